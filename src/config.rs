@@ -57,6 +57,20 @@ pub enum TimeMode {
     Lockstep,
 }
 
+/// What starts a real-time tick (`[loop] realtime_trigger`).
+#[derive(Clone, Copy, Debug, Default, Deserialize, PartialEq, Eq, clap::ValueEnum)]
+#[serde(rename_all = "lowercase")]
+pub enum RealtimeTrigger {
+    /// A new state from the simulator (at most one tick per period of state time; a tick on
+    /// the latest state after 1.5 periods without one), as PX4's controllers run on the arrival
+    /// of their sensor data: the state's age at the tick is the loop's own latency.
+    #[default]
+    State,
+    /// A free-running timer at the loop rate sampling the latest state: the state waits up to a
+    /// period for its tick.
+    Timer,
+}
+
 /// Which controller the loop runs.
 #[derive(Clone, Copy, Debug, Default, Deserialize, PartialEq, Eq, clap::ValueEnum)]
 #[serde(rename_all = "kebab-case")]
@@ -150,6 +164,12 @@ pub struct LoopConfig {
     pub retransmit_ms: u64,
     /// Give up when the simulator is silent this long [s, wall].
     pub sim_timeout_s: f64,
+    /// Real-time mode: what starts a tick.
+    pub realtime_trigger: RealtimeTrigger,
+    /// SCHED_FIFO priority of the loop thread and of the simulator `up` starts (1..=99; 0 =
+    /// ordinary scheduling). Needs CAP_SYS_NICE or an RLIMIT_RTPRIO allowance; refused, both
+    /// warn and run on.
+    pub rt_priority: u8,
 }
 
 impl Default for LoopConfig {
@@ -159,6 +179,8 @@ impl Default for LoopConfig {
             controller: ControllerKind::Cascade,
             retransmit_ms: 200,
             sim_timeout_s: 5.0,
+            realtime_trigger: RealtimeTrigger::State,
+            rt_priority: 0,
         }
     }
 }
@@ -302,6 +324,12 @@ impl DaemonConfig {
                 "must be finite and >= 0 (0 = as fast as possible)",
             );
         }
+        if self.control_loop.rt_priority > 99 {
+            return bad(
+                "loop.rt_priority",
+                "must be 0 (off) or a SCHED_FIFO priority 1..=99",
+            );
+        }
         if !(self.control_loop.sim_timeout_s.is_finite() && self.control_loop.sim_timeout_s > 0.0) {
             return bad("loop.sim_timeout_s", "must be finite and > 0");
         }
@@ -372,6 +400,22 @@ mod tests {
             .to_string();
         assert!(e.contains("loop.rate_hz"), "{e}");
         assert!(DaemonConfig::parse("[loop]\nrate_hz = 1000.0\n").is_ok());
+    }
+
+    #[test]
+    fn realtime_knobs_parse_and_a_priority_over_99_is_refused() {
+        let c = DaemonConfig::parse("[loop]\nrealtime_trigger = \"timer\"\nrt_priority = 10\n")
+            .unwrap();
+        assert_eq!(c.control_loop.realtime_trigger, RealtimeTrigger::Timer);
+        assert_eq!(c.control_loop.rt_priority, 10);
+        let bundled = DaemonConfig::parse(BUNDLED).unwrap().control_loop;
+        assert_eq!(bundled.realtime_trigger, RealtimeTrigger::State);
+        assert_eq!(bundled.rt_priority, 0);
+        let e = DaemonConfig::parse("[loop]\nrt_priority = 100\n")
+            .unwrap_err()
+            .to_string();
+        assert!(e.contains("loop.rt_priority"), "{e}");
+        assert!(DaemonConfig::parse("[loop]\nrealtime_trigger = \"gyro\"\n").is_err());
     }
 
     #[test]

@@ -511,7 +511,22 @@ fn fly(f: Flight) -> anyhow::Result<(StopReason, LoopStats)> {
         duration_s: f.duration_s,
         retransmit: Duration::from_millis(cfg.control_loop.retransmit_ms),
         sim_timeout: Duration::from_secs_f64(cfg.control_loop.sim_timeout_s),
+        trigger: cfg.control_loop.realtime_trigger,
     };
+    if cfg.control_loop.rt_priority > 0 {
+        if let Err(e) = ndsc_sim::rt::set_fifo_priority(cfg.control_loop.rt_priority) {
+            eprintln!(
+                "ndscd: SCHED_FIFO priority {} refused ({e}); running with ordinary scheduling",
+                cfg.control_loop.rt_priority
+            );
+        }
+    }
+    if cfg.time.mode == TimeMode::Realtime {
+        // 1 us of timer slack instead of 50 us: the timer trigger's deadlines are its jitter.
+        if let Err(e) = ndsc_sim::rt::set_timer_slack_ns(1_000) {
+            tracing::debug!("timer slack: {e}");
+        }
+    }
     let result = rt.block_on(async {
         let mut link = SimLink::connect(
             cfg.sim_link.bind,
@@ -608,6 +623,8 @@ pub fn run(args: UpArgs) -> anyhow::Result<()> {
             &cfg.time.speed.to_string(),
             "--control-rate-hz",
             &cfg.control_loop.rate_hz.to_string(),
+            "--rt-priority",
+            &cfg.control_loop.rt_priority.to_string(),
             "--scenario",
             &args.scenario.to_string_lossy(),
         ]

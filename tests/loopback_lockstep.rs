@@ -17,7 +17,7 @@ use std::time::Duration;
 use common::root;
 use common::sim::{fly, sim_args};
 use ndsc_sim::{ActuatorCommand, Airframe, Scenario, SimState, Simulator};
-use ndscd::config::TimeMode;
+use ndscd::config::{RealtimeTrigger, TimeMode};
 use ndscd::daemon::{
     CascadeController, Controller, LoopParams, LoopStats, StopReason, TickRecord, TickSink,
 };
@@ -55,6 +55,7 @@ fn params(duration_s: Option<f64>) -> LoopParams {
         duration_s,
         retransmit: Duration::from_millis(200),
         sim_timeout: Duration::from_secs(10),
+        trigger: RealtimeTrigger::State,
     }
 }
 

@@ -13,6 +13,7 @@ pub mod mavudp;
 pub mod model;
 pub mod propulsion;
 pub mod rigid_body;
+pub mod rt;
 pub mod scenario;
 pub mod shell;
 pub mod simulator;

@@ -543,6 +543,14 @@ pub fn split_frames(mut buf: &[u8]) -> Vec<&[u8]> {
     v
 }
 
+/// The socket's descriptor, for waiting on it with a precise deadline (`crate::rt`).
+#[cfg(unix)]
+impl std::os::fd::AsRawFd for MavSocket {
+    fn as_raw_fd(&self) -> std::os::fd::RawFd {
+        self.sock.as_raw_fd()
+    }
+}
+
 #[cfg(test)]
 #[allow(
     clippy::unwrap_used,

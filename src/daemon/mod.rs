@@ -5,8 +5,12 @@
 //!   ([`SimulatedClock`]) and the command echoes it, so the simulator advances exactly one
 //!   period per tick. A lost datagram is recovered by resending the last command after
 //!   `retransmit` of wall time (the simulator's time check makes that idempotent).
-//! - `realtime`: ticks on the monotonic clock at the loop rate, each using the latest state;
-//!   the ticks come from a timer thread sleeping to absolute deadlines ([`tick::PreciseTicker`]).
+//! - `realtime`: the monotonic clock, each tick using the latest state. By default
+//!   (`realtime_trigger = "state"`) a tick starts on a new state's arrival, at most once per
+//!   period of state time, with a tick on the latest state after 1.5 periods without one (PX4's
+//!   controllers run on their sensor data the same way); with `"timer"` the ticks come from a
+//!   timer thread sleeping to absolute deadlines ([`tick::PreciseTicker`]) and a state waits up
+//!   to a period for its tick.
 //!
 //! The loop measures itself: wall time between ticks (period and jitter), the age of the state
 //! each tick used (datagram arrival to command sent), retransmits and duplicates, and the link's
@@ -27,7 +31,7 @@ use nalgebra::Vector3;
 use ndsc_sim::{ActuatorCommand, Airframe, Scenario, SimState};
 
 use crate::clock::{Clock, MonotonicClock, SimulatedClock};
-use crate::config::{ControllerKind, TimeMode};
+use crate::config::{ControllerKind, RealtimeTrigger, TimeMode};
 use crate::flight::{Cascade, CascadeConfig, NominalAirframe, VehicleState};
 use crate::guidance::{Reference, ReferenceGenerator, TrajectoryReference};
 use crate::link::{SimEvent, SimLink};
@@ -372,6 +376,9 @@ pub struct LoopStats {
     pub duplicates: u64,
     /// Realtime ticks without a new state since the previous tick.
     pub stale_ticks: u64,
+    /// Realtime ticks on the state trigger that the fallback started (no state due for 1.5
+    /// periods of wall time).
+    pub fallback_ticks: u64,
     /// The simulator link's socket counters.
     pub link: ndsc_sim::mavudp::LinkStats,
     /// The simulator link's translation counters.
@@ -391,7 +398,7 @@ impl LoopStats {
         format!(
             "ticks={} t={:.3}s wall={:.3}s ({:.0} ticks/s) period mean={:.3}ms jitter(std)={:.3}ms p50={:.3}ms p99={:.3}ms max={:.3}ms \
              state age mean={:.3}ms p50={:.3}ms p99={:.3}ms max={:.3}ms \
-             tick latency p50={:.3}ms p99={:.3}ms max={:.3}ms retransmits={} duplicates={} stale={} incomplete={} {}",
+             tick latency p50={:.3}ms p99={:.3}ms max={:.3}ms retransmits={} duplicates={} stale={} fallback={} incomplete={} {}",
             self.ticks,
             self.last_t_s,
             self.wall_s,
@@ -411,6 +418,7 @@ impl LoopStats {
             self.retransmits,
             self.duplicates,
             self.stale_ticks,
+            self.fallback_ticks,
             self.assembly.incomplete,
             self.link.summary()
         )
@@ -430,6 +438,8 @@ pub struct LoopParams {
     pub retransmit: Duration,
     /// Give up after this much silence from the simulator [wall].
     pub sim_timeout: Duration,
+    /// Real time: what starts a tick.
+    pub trigger: RealtimeTrigger,
 }
 
 /// Why the loop ended.
@@ -653,59 +663,114 @@ impl Loop {
         sink: &mut dyn TickSink,
         shutdown: &mut std::pin::Pin<&mut F>,
     ) -> anyhow::Result<StopReason> {
-        let clock = MonotonicClock::start();
+        let mut rt = Realtime {
+            clock: MonotonicClock::start(),
+            latest: None,
+            used_time_us: None,
+            last_t: None,
+        };
+        match p.trigger {
+            RealtimeTrigger::State => {
+                self.realtime_on_state(&mut rt, link, ctl, p, sink, shutdown)
+                    .await
+            }
+            RealtimeTrigger::Timer => {
+                self.realtime_on_timer(&mut rt, link, ctl, p, sink, shutdown)
+                    .await
+            }
+        }
+    }
+
+    /// Real time, ticking on each new state: a state at least [`min_state_step_us`] of state
+    /// time after the one last used starts a tick at once (a faster stream is decimated to the
+    /// loop rate, a slower one sets the pace); after 1.5 periods of wall time without one, a
+    /// tick runs on the latest state (counted stale) so commands and the silence check go on.
+    async fn realtime_on_state<F: Future<Output = ()>>(
+        &mut self,
+        rt: &mut Realtime,
+        link: &mut SimLink,
+        ctl: &mut dyn Controller,
+        p: &LoopParams,
+        sink: &mut dyn TickSink,
+        shutdown: &mut std::pin::Pin<&mut F>,
+    ) -> anyhow::Result<StopReason> {
+        let period = Duration::from_secs_f64(1.0 / p.rate_hz);
+        let min_step_us = min_state_step_us(p.rate_hz);
+        let mut last_tick = tokio::time::Instant::now();
+        loop {
+            // tokio's timer is millisecond-grained (tick.rs): good enough for a fallback.
+            let fallback_at = last_tick + period.mul_f64(1.5);
+            let due = tokio::select! {
+                biased;
+                _ = shutdown.as_mut() => return Ok(StopReason::Shutdown),
+                r = link.recv() => match r {
+                    Ok(events) => {
+                        let mut due = None;
+                        for ev in events {
+                            match ev {
+                                SimEvent::State(s) => {
+                                    if rt.latest.is_some_and(|l| s.time_us <= l.time_us) {
+                                        self.stats.duplicates += 1;
+                                        continue;
+                                    }
+                                    if rt.used_time_us.is_none_or(|u| s.time_us >= u + min_step_us) {
+                                        due = Some(s.received);
+                                    }
+                                    rt.latest = Some(s);
+                                }
+                                SimEvent::Text(sev, text) => sink.on_sim_text(sev, &text),
+                            }
+                        }
+                        due
+                    }
+                    Err(e) => {
+                        tracing::debug!("simulator link: {e}");
+                        tokio::task::yield_now().await;
+                        None
+                    }
+                },
+                _ = tokio::time::sleep_until(fallback_at) => {
+                    self.stats.fallback_ticks += 1;
+                    Some(Instant::now())
+                }
+            };
+            if let Some(start) = due {
+                last_tick = tokio::time::Instant::now();
+                if let Some(reason) = self.realtime_tick(rt, link, ctl, p, sink, start).await? {
+                    return Ok(reason);
+                }
+            }
+            self.heartbeat(link).await;
+        }
+    }
+
+    /// Real time, ticking on the daemon's own clock and sampling the latest state.
+    async fn realtime_on_timer<F: Future<Output = ()>>(
+        &mut self,
+        rt: &mut Realtime,
+        link: &mut SimLink,
+        ctl: &mut dyn Controller,
+        p: &LoopParams,
+        sink: &mut dyn TickSink,
+        shutdown: &mut std::pin::Pin<&mut F>,
+    ) -> anyhow::Result<StopReason> {
         let period = Duration::from_secs_f64(1.0 / p.rate_hz);
         // Absolute deadlines from a timer thread, not tokio's millisecond `interval` (tick.rs).
         let ticker = tick::PreciseTicker::start(period).context("starting the tick thread")?;
-        let mut latest: Option<crate::link::SimSample> = None;
-        let mut used_time_us: Option<u64> = None;
-        let mut last_t: Option<f64> = None;
         loop {
             tokio::select! {
                 biased;
                 _ = shutdown.as_mut() => return Ok(StopReason::Shutdown),
                 _ = ticker.tick() => {
-                    let woke = Instant::now();
-                    let t = clock.now_s();
-                    if p.duration_s.is_some_and(|d| t >= d) {
-                        return Ok(StopReason::Duration);
-                    }
-                    let Some(s) = latest else {
-                        anyhow::ensure!(
-                            t < p.sim_timeout.as_secs_f64(),
-                            "no state from the simulator within {:.1} s", t
-                        );
-                        let _ = link.send_heartbeat().await;
-                        continue;
-                    };
-                    anyhow::ensure!(
-                        s.received.elapsed() < p.sim_timeout,
-                        "the simulator was silent for {:.1} s", s.received.elapsed().as_secs_f64()
-                    );
-                    if used_time_us == Some(s.time_us) {
-                        self.stats.stale_ticks += 1;
-                    }
-                    used_time_us = Some(s.time_us);
-                    let dt = last_t.map_or(1.0 / p.rate_hz, |l| t - l);
-                    last_t = Some(t);
-                    let cmd = ctl.step(t, &s.state, dt);
-                    if let Err(e) = link.send_actuators(&cmd, clock.now_us(), false).await {
-                        tracing::warn!("actuators to the simulator: {e}");
-                    }
-                    self.tick_sent(woke);
-                    self.stats.commands += 1;
-                    let report = ctl.report();
-                    self.record(sink, t, dt, &s.state, &cmd, &report, s.received)?;
-                    sink.on_frames(t, &link.take_captured())?;
-                    if s.state.crashed {
-                        return Ok(StopReason::Crashed);
+                    if let Some(reason) = self.realtime_tick(rt, link, ctl, p, sink, Instant::now()).await? {
+                        return Ok(reason);
                     }
                 }
                 r = link.recv() => match r {
                     Ok(events) => {
                         for ev in events {
                             match ev {
-                                SimEvent::State(s) => latest = Some(s),
+                                SimEvent::State(s) => rt.latest = Some(s),
                                 SimEvent::Text(sev, text) => sink.on_sim_text(sev, &text),
                             }
                         }
@@ -719,11 +784,108 @@ impl Loop {
             self.heartbeat(link).await;
         }
     }
+
+    /// One real-time tick on the latest state; `start` is what started it (the state's arrival
+    /// or the timer's wake-up), for the tick latency. `Some` when the loop must stop.
+    async fn realtime_tick(
+        &mut self,
+        rt: &mut Realtime,
+        link: &mut SimLink,
+        ctl: &mut dyn Controller,
+        p: &LoopParams,
+        sink: &mut dyn TickSink,
+        start: Instant,
+    ) -> anyhow::Result<Option<StopReason>> {
+        let t = rt.clock.now_s();
+        if p.duration_s.is_some_and(|d| t >= d) {
+            return Ok(Some(StopReason::Duration));
+        }
+        let Some(s) = rt.latest else {
+            anyhow::ensure!(
+                t < p.sim_timeout.as_secs_f64(),
+                "no state from the simulator within {:.1} s",
+                t
+            );
+            let _ = link.send_heartbeat().await;
+            return Ok(None);
+        };
+        anyhow::ensure!(
+            s.received.elapsed() < p.sim_timeout,
+            "the simulator was silent for {:.1} s",
+            s.received.elapsed().as_secs_f64()
+        );
+        if rt.used_time_us == Some(s.time_us) {
+            self.stats.stale_ticks += 1;
+        }
+        rt.used_time_us = Some(s.time_us);
+        let dt = rt.last_t.map_or(1.0 / p.rate_hz, |l| t - l);
+        rt.last_t = Some(t);
+        let cmd = ctl.step(t, &s.state, dt);
+        if let Err(e) = link.send_actuators(&cmd, rt.clock.now_us(), false).await {
+            tracing::warn!("actuators to the simulator: {e}");
+        }
+        self.tick_sent(start);
+        self.stats.commands += 1;
+        let report = ctl.report();
+        self.record(sink, t, dt, &s.state, &cmd, &report, s.received)?;
+        sink.on_frames(t, &link.take_captured())?;
+        Ok(s.state.crashed.then_some(StopReason::Crashed))
+    }
+}
+
+/// The real-time loop's state between ticks.
+struct Realtime {
+    clock: MonotonicClock,
+    /// The newest state received.
+    latest: Option<crate::link::SimSample>,
+    /// The time stamp of the state the last tick used [us].
+    used_time_us: Option<u64>,
+    /// The loop-clock time of the last tick [s].
+    last_t: Option<f64>,
+}
+
+/// The least state time [us] between two states that start ticks at `rate_hz`: seven eighths
+/// of a period, so a stream at the loop rate ticks on every state (its stamps are whole
+/// microseconds, rounded) and one at four times the rate on every fourth.
+fn min_state_step_us(rate_hz: f64) -> u64 {
+    let period_us = (1e6 / rate_hz).round() as u64;
+    period_us - period_us / 8
 }
 
 #[cfg(test)]
 mod tests {
     use super::*;
+
+    #[test]
+    fn a_stream_at_the_rate_ticks_on_every_state_and_a_faster_one_is_decimated() {
+        // Which state times (us) start ticks when every state of a stream at `stream_hz`
+        // arrives, as realtime_on_state decides.
+        let ticks = |rate_hz: f64, stream_hz: f64, n: u64| {
+            let step = min_state_step_us(rate_hz);
+            let mut used: Option<u64> = None;
+            let mut out = Vec::new();
+            for k in 0..n {
+                let t = (k as f64 * 1e6 / stream_hz).round() as u64;
+                if used.is_none_or(|u| t >= u + step) {
+                    used = Some(t);
+                    out.push(t);
+                }
+            }
+            out
+        };
+        assert_eq!(
+            ticks(250.0, 250.0, 6),
+            vec![0, 4000, 8000, 12000, 16000, 20000]
+        );
+        assert_eq!(ticks(250.0, 1000.0, 13), vec![0, 4000, 8000, 12000]);
+        // 300 Hz: stamps 3333 or 3334 us apart after rounding, still every state; a stream at
+        // four times that rate, every fourth.
+        assert_eq!(ticks(300.0, 300.0, 7).len(), 7);
+        assert_eq!(ticks(300.0, 1200.0, 13).len(), 4);
+        // Slower than the rate: the stream sets the pace.
+        assert_eq!(ticks(250.0, 200.0, 3), vec![0, 5000, 10000]);
+        assert_eq!(min_state_step_us(250.0), 3500);
+    }
 
     #[test]
     fn histogram_quantiles_within_a_bin() {

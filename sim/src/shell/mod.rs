@@ -106,6 +106,10 @@ pub struct RunArgs {
     /// simulator never outlives it).
     #[arg(long)]
     pub exit_on_stdin_eof: bool,
+    /// Run the loop thread under SCHED_FIFO at this priority (1..=99; 0 = ordinary scheduling).
+    /// Needs CAP_SYS_NICE or an RLIMIT_RTPRIO allowance; refused, it warns and runs on.
+    #[arg(long, default_value_t = 0, value_parser = clap::value_parser!(u8).range(0..=99))]
+    pub rt_priority: u8,
 }
 
 /// Runs the shell until stopped (SIGINT, SIGTERM, `--duration`, stdin EOF when asked).
@@ -146,6 +150,14 @@ pub fn run(args: RunArgs) -> anyhow::Result<()> {
     }
     let stop = stop_flag(args.exit_on_stdin_eof);
     let mut shell = Shell::new(sim, sock, &scenario, &args);
+    if args.rt_priority > 0 {
+        if let Err(e) = crate::rt::set_fifo_priority(args.rt_priority) {
+            eprintln!(
+                "ndsc-sim: SCHED_FIFO priority {} refused ({e}); running with ordinary scheduling",
+                args.rt_priority
+            );
+        }
+    }
     let result = match args.mode {
         Mode::Lockstep => shell.lockstep(&stop),
         Mode::Realtime => shell.realtime(&stop),

@@ -1,20 +1,45 @@
-//! The simulator shell's real-time mode: physics on the wall clock, states sent when due,
-//! actuator commands applied at the next physics step.
+//! The simulator shell's real-time mode: physics on the wall clock, each state sent the moment
+//! physics reaches its time, actuator commands applied from the physics step in which they
+//! arrive.
+//!
+//! The loop waits on the socket with a precise deadline (`ppoll`, crate::rt) for whichever
+//! comes first: a command, or the time the next state is due. On a command it first steps the
+//! physics up to the arrival (with the old command), then applies it, so a command acts from
+//! the step whose interval contains its arrival, as before. It used to wake at every physics
+//! step inside the socket's receive timeout, which the kernel keeps in jiffies: the state stream
+//! then left on a millisecond grid, a step (1 ms) after its time plus up to a jiffy late, and a
+//! daemon ticking on the states' arrival inherited that jitter (docs/PERFORMANCE.md). Now it
+//! wakes twice per state period (the state's deadline, the daemon's answer) instead of at every
+//! physics step.
 
 use std::collections::VecDeque;
+use std::os::fd::AsRawFd;
 use std::sync::atomic::{AtomicBool, Ordering};
 use std::time::{Duration, Instant};
 
 use super::mav::MavMessage;
 use super::Shell;
+use crate::rt;
+
+/// Most datagrams read per wake-up (a flood cannot hold the physics back).
+const MAX_DRAIN: usize = 256;
+/// Longest wait without a state due, so housekeeping (heartbeats, stop flag) keeps running.
+const MAX_WAIT: Duration = Duration::from_millis(50);
 
 impl Shell {
     pub(super) fn realtime(&mut self, stop: &AtomicBool) -> anyhow::Result<()> {
         let h = self.sim.physics_step_s();
+        // Timer slack of 1 us instead of 50 us: the state's deadline is the stream's jitter.
+        if let Err(e) = rt::set_timer_slack_ns(1_000) {
+            tracing::debug!("timer slack: {e}");
+        }
         let wall0 = Instant::now();
         let mut k: u64 = 0;
-        let mut next_state_s = 0.0;
+        // States sampled (at their physics time) and waiting for their send time [s].
         let mut pending: VecDeque<(f64, Vec<MavMessage>)> = VecDeque::new();
+        let first = self.sample(self.time_us(0.0));
+        pending.push_back((self.latency_s, first));
+        let mut next_state_s = self.state_period_s;
         loop {
             if stop.load(Ordering::SeqCst)
                 || self.duration_s.is_some_and(|d| k as f64 * h >= d - 1e-9)
@@ -22,53 +47,70 @@ impl Shell {
                 break;
             }
             self.housekeeping();
-            // Physics catches up with the wall clock (bounded, then resynchronised).
-            let target = (wall0.elapsed().as_secs_f64() / h).floor() as u64;
-            let mut budget = 200;
-            while k < target && budget > 0 {
-                let t = k as f64 * h;
-                if t >= next_state_s - 1e-9 {
-                    let msgs = self.sample(self.time_us(t));
-                    pending.push_back((t + self.latency_s, msgs));
-                    next_state_s += self.state_period_s;
-                }
-                let cmd = self.cmd;
-                self.sim.step(&cmd, h);
-                self.check_crash();
-                k += 1;
-                budget -= 1;
-            }
-            if k < target {
-                k = target; // overloaded: skip ahead rather than run ever later
-            }
+            // Send what is due, then wait for a command or the next state's time.
             let now_s = k as f64 * h;
             while pending.front().is_some_and(|p| p.0 <= now_s + 1e-9) {
                 if let Some((_, msgs)) = pending.pop_front() {
                     self.send_peers(&msgs);
                 }
             }
-            // Wait for actuators until the next physics tick.
-            let next = Duration::from_secs_f64((k + 1) as f64 * h);
-            let mut wait = next.saturating_sub(wall0.elapsed());
-            loop {
-                match self.sock.recv(Some(wait.max(Duration::from_micros(50)))) {
-                    Ok(Some(r)) => {
-                        for f in &r.frames {
-                            if let MavMessage::HIL_ACTUATOR_CONTROLS(d) = &f.msg {
-                                self.take_actuators(d);
-                            }
-                        }
-                    }
-                    Ok(None) => break,
-                    Err(e) => tracing::debug!("recv: {e}"),
+            let due_s = pending
+                .front()
+                .map_or(next_state_s, |p| p.0.min(next_state_s));
+            let deadline = (wall0 + Duration::from_secs_f64(due_s)).min(Instant::now() + MAX_WAIT);
+            let readable =
+                rt::wait_readable_until(self.sock.as_raw_fd(), deadline).unwrap_or_else(|e| {
+                    tracing::debug!("wait: {e}");
+                    std::thread::sleep(deadline.saturating_duration_since(Instant::now()));
+                    false
+                });
+            // Physics catches up with the wall clock (bounded, then resynchronised), sampling
+            // each state when physics reaches its time; commands read now act from here on.
+            let target = (wall0.elapsed().as_secs_f64() / h + 1e-9).floor() as u64;
+            let mut budget = 200;
+            while k < target && budget > 0 {
+                let cmd = self.cmd;
+                self.sim.step(&cmd, h);
+                self.check_crash();
+                k += 1;
+                budget -= 1;
+                let t = k as f64 * h;
+                if t >= next_state_s - 1e-9 {
+                    let msgs = self.sample(self.time_us(t));
+                    pending.push_back((t + self.latency_s, msgs));
+                    next_state_s += self.state_period_s;
                 }
-                wait = next.saturating_sub(wall0.elapsed());
-                if wait.is_zero() {
-                    break;
-                }
+            }
+            if k < target {
+                k = target; // overloaded: skip ahead rather than run ever later
+                next_state_s = next_state_s.max(k as f64 * h);
+            }
+            if readable {
+                self.drain_commands();
             }
         }
         self.steps = k;
         Ok(())
+    }
+
+    /// Applies every actuator command waiting on the socket (the newest wins), without blocking.
+    fn drain_commands(&mut self) {
+        for _ in 0..MAX_DRAIN {
+            match self.sock.recv(Some(Duration::ZERO)) {
+                Ok(Some(r)) => {
+                    for f in &r.frames {
+                        if let MavMessage::HIL_ACTUATOR_CONTROLS(d) = &f.msg {
+                            self.take_actuators(d);
+                        }
+                    }
+                }
+                Ok(None) => return,
+                Err(e) => {
+                    // Counted by the socket (e.g. ICMP port unreachable from a peer gone).
+                    tracing::debug!("recv: {e}");
+                    return;
+                }
+            }
+        }
     }
 }
