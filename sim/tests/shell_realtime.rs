@@ -1,0 +1,119 @@
+//! The `ndsc-sim` binary in real time over loopback UDP: the state stream carries every state
+//! period, each exactly one period of simulated time after the last, and a command acts on the
+//! physics as soon as it arrives. Nothing about wall-clock timing is asserted (that is measured:
+//! docs/PERFORMANCE.md, tools/bench.sh).
+
+use std::io::{BufRead, BufReader};
+use std::net::SocketAddr;
+use std::path::{Path, PathBuf};
+use std::process::{Child, Command, Stdio};
+use std::time::{Duration, Instant};
+
+use mav::MavMessage;
+use ndsc_sim::mavudp::{mav, MavSocket};
+
+/// Kills the child on drop, whatever happens in the test.
+struct ChildGuard(Child);
+
+impl Drop for ChildGuard {
+    fn drop(&mut self) {
+        let _ = self.0.kill();
+        let _ = self.0.wait();
+    }
+}
+
+fn root() -> PathBuf {
+    Path::new(env!("CARGO_MANIFEST_DIR"))
+        .parent()
+        .unwrap()
+        .to_path_buf()
+}
+
+fn spawn_realtime_sim() -> (ChildGuard, SocketAddr) {
+    let mut child = Command::new(env!("CARGO_BIN_EXE_ndsc-sim"))
+        .current_dir(root())
+        .args(["run", "--bind", "127.0.0.1:0", "--exit-on-stdin-eof"])
+        .args(["--mode", "realtime", "--control-rate-hz", "250"])
+        .stdin(Stdio::piped())
+        .stdout(Stdio::piped())
+        .stderr(Stdio::inherit())
+        .spawn()
+        .expect("spawn ndsc-sim");
+    let stdout = child.stdout.take().unwrap();
+    let guard = ChildGuard(child);
+    let mut line = String::new();
+    BufReader::new(stdout).read_line(&mut line).unwrap();
+    let addr = line
+        .trim()
+        .strip_prefix("ndsc-sim listening ")
+        .unwrap_or_else(|| panic!("first line: {line:?}"))
+        .parse()
+        .unwrap();
+    (guard, addr)
+}
+
+fn heartbeat() -> MavMessage {
+    MavMessage::HEARTBEAT(mav::HEARTBEAT_DATA {
+        mavtype: mav::MavType::MAV_TYPE_GCS,
+        autopilot: mav::MavAutopilot::MAV_AUTOPILOT_INVALID,
+        mavlink_version: 3,
+        ..Default::default()
+    })
+}
+
+/// A plain (not lockstep) command: full right aileron, the rest neutral, throttle at 0.5.
+fn roll_right() -> MavMessage {
+    let mut controls = [0f32; 16];
+    controls[0] = 1.0;
+    controls[3] = 0.5;
+    MavMessage::HIL_ACTUATOR_CONTROLS(mav::HIL_ACTUATOR_CONTROLS_DATA {
+        controls,
+        ..Default::default()
+    })
+}
+
+/// Receives states until `n` have arrived or 10 s have passed: (time [us], roll rate [rad/s]).
+fn states(sock: &mut MavSocket, n: usize) -> Vec<(u64, f32)> {
+    let mut out = Vec::new();
+    let end = Instant::now() + Duration::from_secs(10);
+    while out.len() < n && Instant::now() < end {
+        if let Ok(Some(r)) = sock.recv(Some(Duration::from_millis(100))) {
+            for f in r.frames {
+                if let MavMessage::HIL_STATE_QUATERNION(s) = f.msg {
+                    out.push((s.time_usec, s.rollspeed));
+                }
+            }
+        }
+    }
+    out
+}
+
+#[test]
+fn realtime_stream_has_every_period_once_and_a_command_acts_at_once() {
+    let (_sim, addr) = spawn_realtime_sim();
+    let mut sock = MavSocket::bind("127.0.0.1:0", 255, 190).unwrap();
+    sock.send_to(&[heartbeat()], addr).unwrap();
+    let before = states(&mut sock, 100);
+    assert_eq!(before.len(), 100, "states received in 10 s");
+    // Consecutive states are exactly one period (4 ms) of simulated time apart: none skipped,
+    // none repeated, whatever the wake-ups' timing.
+    for w in before.windows(2) {
+        assert_eq!(w[1].0 - w[0].0, 4000, "{:?}", w);
+    }
+    // Trimmed straight flight: no roll rate to speak of.
+    let p0 = before.last().unwrap().1;
+    assert!(p0.abs() < 1e-3, "roll rate in trim {p0} rad/s");
+    // Full right aileron: the Cessna 182's roll rate builds through the actuator's lag; 25
+    // periods (0.1 s) later it is 0.09 rad/s when the command acts within the period it was
+    // sent in (measured), 0.06 rad/s had it waited 25 ms.
+    sock.send_to(&[roll_right()], addr).unwrap();
+    let after = states(&mut sock, 25);
+    assert_eq!(after.len(), 25);
+    assert_eq!(after[0].0 - before.last().unwrap().0, 4000);
+    let p1 = after.last().unwrap().1;
+    assert!(
+        p1 > 0.06,
+        "roll rate 0.1 s after full right aileron {p1} rad/s"
+    );
+    assert!(after.windows(2).all(|w| w[1].1 > w[0].1), "{after:?}");
+}
