@@ -128,22 +128,26 @@ def bench_pingpong(seconds, up, down, prefix=()):
     return json.loads(r.stdout)
 
 
-def realtime_config(tmp):
+def realtime_config(tmp, trigger="state", rt_priority=0):
     with open("configs/ndscd.toml") as f:
         text = f.read()
+    for key, want in (("realtime_trigger", f'"{trigger}"'), ("rt_priority", str(rt_priority))):
+        text, n = re.subn(rf"(?m)^{key} = .*$", f"{key} = {want}", text)
+        if n != 1:
+            raise SystemExit(f"configs/ndscd.toml changed shape: no single {key} line")
     text = re.sub(r'(?m)^mode = "lockstep"', 'mode = "realtime"', text)
     text = re.sub(r"(?m)^csv_rate_hz = .*$", "csv_rate_hz = 250.0", text)  # every tick
     text = re.sub(r"(?m)^tlog = true", "tlog = false", text)
     if not re.search(r'(?m)^mode = "realtime"', text) or "csv_rate_hz = 250.0" not in text:
         raise SystemExit("configs/ndscd.toml changed shape: cannot switch it to realtime")
-    path = f"{tmp}/realtime.toml"
+    path = f"{tmp}/realtime-{trigger}-{rt_priority}.toml"
     with open(path, "w") as f:
         f.write(text)
     return path
 
 
-def bench_realtime(tmp, seconds, flood, prefix=()):
-    cfg = realtime_config(tmp)
+def bench_realtime(tmp, seconds, flood, prefix=(), trigger="state", rt_priority=0):
+    cfg = realtime_config(tmp, trigger, rt_priority)
     logs = tempfile.mkdtemp(dir=tmp, prefix="rt")
     port = free_port()
     cmd = [*prefix, NDSCD, "up", "--config", cfg, "--duration", str(seconds), "--quiet", "--log-dir",
@@ -285,22 +289,29 @@ def main():
                 f"{t['jitter_p50_us']:.0f} / {t['jitter_p99_us']:.0f} / {t['jitter_max_us']:.0f} us")
 
     rt = {}
-    runs = [("idle", False, ()), ("flooded", True, ())]
-    if subprocess.run(["chrt", "-f", "10", "true"], capture_output=True).returncode == 0:
-        # Diagnosis, not a target: the same idle run with SCHED_FIFO (chrt is inherited by the
-        # simulator child), which removes the wait for a CPU on a loaded machine.
-        runs.append(("idle, SCHED_FIFO (diagnosis)", False, ("chrt", "-f", "10")))
-    for key, flood, prefix in runs:
-        say(f"\n4/5. real time 250 Hz, {args.realtime_s:.0f} s, {key}")
-        r = bench_realtime(tmp, args.realtime_s, flood, prefix)
+    # (label, flooded, trigger, rt_priority): the default configuration (the targets), the
+    # timer trigger for comparison, and SCHED_FIFO where this user may set it.
+    runs = [("idle", False, "state", 0), ("flooded", True, "state", 0),
+            ("idle, timer trigger", False, "timer", 0)]
+    fifo = subprocess.run(["chrt", "-f", "10", "true"], capture_output=True).returncode == 0
+    if fifo:
+        runs += [("idle, SCHED_FIFO", False, "state", 10),
+                 ("flooded, SCHED_FIFO", True, "state", 10)]
+    for key, flood, trigger, prio in runs:
+        say(f"\n4/5. real time 250 Hz, {args.realtime_s:.0f} s, {key} "
+            f"(realtime_trigger = \"{trigger}\", rt_priority = {prio})")
+        r = bench_realtime(tmp, args.realtime_s, flood, (), trigger, prio)
         rt[key] = r
         say(f"   ticks {r['ticks']}; jitter |period - 4 ms| p50/p99/max: "
             f"{fmt3(r['jitter_us'])} us (target p99 <= 100)")
         say(f"   state age (datagram in -> command out) p50/p99/max: "
             f"{fmt3(r['state_age_us'])} us (target p99 <= 200)")
         if r["tick_latency_us"]:
-            say(f"   tick latency (tick wake -> command out) p50/p99/max: "
+            say(f"   tick latency (tick start -> command out) p50/p99/max: "
                 f"{fmt3(r['tick_latency_us'])} us")
+        m = re.search(r"stale=(\d+) fallback=(\d+)", r["stop_line"])
+        if m:
+            say(f"   stale ticks {m.group(1)}, fallback ticks {m.group(2)}")
         for role in ("daemon", "sim"):
             if role in r:
                 say(f"   {role:6s}: peak RSS {r[role]['vmhwm_mib']:.1f} MiB, CPU "
@@ -310,15 +321,15 @@ def main():
             say(f"   flood: {fl['sent']} datagrams at {fl['rate_per_s']:.0f}/s "
                 f"({fl['valid']} valid, {fl['invalid']} invalid), {fl['replies']} datagrams back")
             say(f"   daemon's {r['gcs_line']}")
-        if prefix:
+        if trigger != "state":
             continue
         ok[f"jitter p99 <= 100 us ({key})"] = r["jitter_us"][1] <= 100
         ok[f"state age p99 <= 200 us ({key})"] = r["state_age_us"][1] <= 200
-        if key == "idle":
+        if prio == 0:
             for role in ("daemon", "sim"):
                 if role in r:
-                    ok[f"{role} RSS <= 20 MiB"] = r[role]["vmhwm_mib"] <= 20
-                    ok[f"{role} CPU <= 5 %"] = r[role]["cpu_pct"] <= 5
+                    ok[f"{role} RSS <= 20 MiB ({key})"] = r[role]["vmhwm_mib"] <= 20
+                    ok[f"{role} CPU <= 5 % ({key})"] = r[role]["cpu_pct"] <= 5
 
     say("\n6. sweep of ten 300 s helix runs (configs/sweeps/bench10.toml, --jobs 2)")
     sw = bench_sweep(tmp)
