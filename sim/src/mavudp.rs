@@ -13,7 +13,10 @@
 //!
 //! One socket answers several peers: every address that sent at least one valid frame is
 //! remembered (up to [`MAX_PEERS`]) and [`MavSocket::send_to_peers`] serves them all. Outgoing
-//! frames are MAVLink 2 with this end's system/component id and a wrapping sequence counter.
+//! frames are MAVLink 2 with this end's system/component id and a wrapping sequence counter,
+//! framed here (header, the crate's `Message::ser` payload, our own table-driven checksum in
+//! [`crc`]) rather than through `MAVLinkV2MessageRaw`, whose bit-at-a-time CRC dominated the
+//! lockstep profile.
 // Untrusted bytes (network, files) must never panic here (DESIGN.md, Bad input and faults).
 #![deny(
     clippy::unwrap_used,
@@ -22,13 +25,15 @@
     clippy::panic
 )]
 
+mod crc;
+
 use std::io;
 use std::net::{SocketAddr, ToSocketAddrs, UdpSocket};
 use std::time::Duration;
 
 use mav::MavMessage;
 pub use mavlink::dialects::common as mav;
-use mavlink::{MAVLinkV2MessageRaw, MavHeader, MavlinkVersion, Message};
+use mavlink::{MavHeader, MavlinkVersion, Message};
 
 /// Most peers one socket remembers; later newcomers are served only once a slot is free.
 pub const MAX_PEERS: usize = 16;
@@ -42,6 +47,8 @@ const V2_HEADER: usize = 10; // STX + 9 header bytes
 const V1_HEADER: usize = 6; // STX + 5 header bytes
 const CRC_LEN: usize = 2;
 const SIGNATURE_LEN: usize = 13;
+/// Largest MAVLink payload [bytes] (the length field is one byte).
+const MAX_PAYLOAD: usize = 255;
 
 /// Why (the rest of) a datagram was dropped.
 #[derive(Clone, Copy, Debug, PartialEq, Eq)]
@@ -221,7 +228,7 @@ fn decode_frame(buf: &[u8]) -> Result<(usize, Option<Frame>), DecodeError> {
     }
     let crc_at = header_len + payload_len;
     let crc_input = frame.get(1..crc_at).ok_or(DecodeError::Malformed)?;
-    let crc = mavlink::calculate_crc(crc_input, MavMessage::extra_crc(msgid));
+    let crc = crc::frame_crc(crc_input, MavMessage::extra_crc(msgid));
     if crc != u16::from_le_bytes([byte(crc_at)?, byte(crc_at + 1)?]) {
         return Err(DecodeError::BadCrc { msgid });
     }
@@ -262,20 +269,56 @@ impl Encoder {
     }
 
     /// Appends one frame carrying `msg` to `out`; returns the frame's length [bytes].
+    ///
+    /// MAVLink 2 (mavlink.io, Serialization): magic 0xFD, payload length, incompatibility and
+    /// compatibility flags (both 0: unsigned, 8-bit system id), sequence, system id, component
+    /// id, message id (3 bytes little-endian), the payload with its trailing zero bytes cut
+    /// (`Message::ser` does that for V2, keeping at least one byte), then the checksum over
+    /// everything after the magic plus the message's CRC_EXTRA, little-endian.
     pub fn encode(&mut self, msg: &MavMessage, out: &mut Vec<u8>) -> usize {
-        let mut raw = MAVLinkV2MessageRaw::new();
-        raw.serialize_message(
-            MavHeader {
-                system_id: self.system_id as u32,
-                component_id: self.component_id,
-                sequence: self.seq,
-            },
-            msg,
-        );
+        let start = out.len();
+        out.resize(start + V2_HEADER + MAX_PAYLOAD + CRC_LEN, 0);
+        let n = self.frame_into(msg, out.get_mut(start..).unwrap_or_default());
+        out.truncate(start + n);
         self.seq = self.seq.wrapping_add(1);
-        let bytes = raw.raw_bytes();
-        out.extend_from_slice(bytes);
-        bytes.len()
+        n
+    }
+
+    /// Writes one frame at the start of `buf` (at least a header, the largest payload and a
+    /// checksum long); returns its length, 0 if `buf` is too short (never, from `encode`).
+    fn frame_into(&self, msg: &MavMessage, buf: &mut [u8]) -> usize {
+        let Some((header, rest)) = buf.split_at_mut_checked(V2_HEADER) else {
+            return 0;
+        };
+        let Some(payload) = rest.get_mut(..MAX_PAYLOAD) else {
+            return 0;
+        };
+        // At most the message's encoded length, itself at most MAX_PAYLOAD.
+        let len = msg.ser(MavlinkVersion::V2, payload).min(MAX_PAYLOAD);
+        let id = msg.message_id();
+        let [id0, id1, id2, _] = id.to_le_bytes();
+        header.copy_from_slice(&[
+            STX_V2,
+            len as u8,
+            0,
+            0,
+            self.seq,
+            self.system_id,
+            self.component_id,
+            id0,
+            id1,
+            id2,
+        ]);
+        let crc_at = V2_HEADER + len;
+        let Some(covered) = buf.get(1..crc_at) else {
+            return 0;
+        };
+        let crc = crc::frame_crc(covered, MavMessage::extra_crc(id));
+        let Some(dst) = buf.get_mut(crc_at..crc_at + CRC_LEN) else {
+            return 0;
+        };
+        dst.copy_from_slice(&crc.to_le_bytes());
+        crc_at + CRC_LEN
     }
 }
 
@@ -661,6 +704,110 @@ mod tests {
             decode_datagram(&[], &mut Vec::new(), &mut st),
             Some(DecodeError::BadMagic)
         );
+    }
+
+    /// Our framing against the crate's `MAVLinkV2MessageRaw::serialize_message`, frame by frame.
+    fn assert_same_as_crate(enc: &mut Encoder, msg: &MavMessage) {
+        let mut raw = mavlink::MAVLinkV2MessageRaw::new();
+        raw.serialize_message(
+            MavHeader {
+                system_id: enc.system_id as u32,
+                component_id: enc.component_id,
+                sequence: enc.seq,
+            },
+            msg,
+        );
+        let mut out = vec![0xAA]; // appended, not overwritten
+        let n = enc.encode(msg, &mut out);
+        assert_eq!(n, raw.raw_bytes().len(), "{msg:?}");
+        assert_eq!(&out[1..], raw.raw_bytes(), "{msg:?}");
+        assert_eq!(out[0], 0xAA);
+    }
+
+    fn spread() -> Vec<MavMessage> {
+        let mut param_id = [0u8; 16];
+        param_id[..8].copy_from_slice(b"NDSC_K_X");
+        let mut text = [0u8; 50];
+        text[..11].copy_from_slice(b"hello world");
+        vec![
+            heartbeat(),
+            MavMessage::HIL_ACTUATOR_CONTROLS(mav::HIL_ACTUATOR_CONTROLS_DATA {
+                time_usec: 123_456_789,
+                controls: [
+                    0.1, -0.2, 0.3, 0.9, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0,
+                ],
+                mode: mav::MavModeFlag::MAV_MODE_FLAG_SAFETY_ARMED
+                    | mav::MavModeFlag::MAV_MODE_FLAG_HIL_ENABLED,
+                flags: mav::HilActuatorControlsFlags::from_bits_truncate(1),
+            }),
+            MavMessage::HIL_STATE_QUATERNION(mav::HIL_STATE_QUATERNION_DATA {
+                time_usec: 4000,
+                attitude_quaternion: [0.9, 0.1, -0.2, 0.3],
+                rollspeed: 0.01,
+                pitchspeed: -0.02,
+                yawspeed: 0.03,
+                lat: 473_977_420,
+                lon: 85_455_940,
+                alt: 488_000,
+                vx: 1500,
+                vy: -20,
+                vz: 3,
+                ind_airspeed: 1500,
+                true_airspeed: 1510,
+                xacc: 1,
+                yacc: -2,
+                zacc: -1000,
+            }),
+            // Trailing zero bytes (the value 0.0, type and index at the end of the wire order
+            // are zero except param_type): truncated in MAVLink 2.
+            MavMessage::PARAM_VALUE(mav::PARAM_VALUE_DATA {
+                param_value: 0.0,
+                param_count: 0,
+                param_index: 0,
+                param_id: param_id.into(),
+                param_type: mav::MavParamType::MAV_PARAM_TYPE_UINT8,
+            }),
+            MavMessage::PARAM_VALUE(mav::PARAM_VALUE_DATA {
+                param_value: 0.0,
+                param_count: 0,
+                param_index: 0,
+                param_id: [0u8; 16].into(),
+                param_type: mav::MavParamType::DEFAULT,
+            }),
+            MavMessage::STATUSTEXT(mav::STATUSTEXT_DATA {
+                severity: mav::MavSeverity::MAV_SEVERITY_WARNING,
+                text: text.into(),
+            }),
+            // A message with extension fields in the XML (progress, result_param2, targets):
+            // this build of the crate does not emit extensions, so only the base fields go out.
+            MavMessage::COMMAND_ACK(mav::COMMAND_ACK_DATA {
+                command: mav::MavCmd::MAV_CMD_COMPONENT_ARM_DISARM,
+                result: mav::MavResult::MAV_RESULT_ACCEPTED,
+            }),
+            MavMessage::default_message_from_id(0).unwrap(),
+        ]
+    }
+
+    #[test]
+    fn frames_are_byte_identical_to_the_crates() {
+        let mut enc = Encoder::new(1, 1);
+        for m in spread() {
+            assert_same_as_crate(&mut enc, &m);
+        }
+        let mut gcs = Encoder::new(255, 190);
+        for m in spread() {
+            assert_same_as_crate(&mut gcs, &m);
+        }
+    }
+
+    #[test]
+    fn sequence_wraps_at_255_and_frames_stay_identical() {
+        let mut enc = Encoder::new(7, 42);
+        let msgs = spread();
+        for k in 0..300 {
+            assert_eq!(enc.seq, (k % 256) as u8);
+            assert_same_as_crate(&mut enc, &msgs[k % msgs.len()]);
+        }
     }
 
     #[test]
