@@ -7,7 +7,8 @@
 //! nanosleep), and two ways a tokio loop could get the latter: tokio's `sleep_until` to 2 ms
 //! before the deadline, then `std::thread::sleep` for the rest (blocking the runtime for up to
 //! 2 ms), and a timer thread sleeping to absolute deadlines that wakes the async loop through a
-//! `tokio::sync::Notify`.
+//! `tokio::sync::Notify`. Last, the state trigger's path: datagrams sent on absolute deadlines
+//! by one thread, received by a tokio socket (the period between arrivals).
 //! Prints one JSON object per timer: |period - nominal| p50, p99, max [us].
 //!
 //! `cargo run --release --example timer_jitter -- --seconds 5 --rate 250`
@@ -115,4 +116,37 @@ fn main() {
         ticks.push(Instant::now());
     }
     println!("{}", summary("thread_sleep_absolute", period, &ticks));
+
+    // The path the daemon's state trigger takes (src/daemon/mod.rs): a sender thread sleeping to
+    // absolute deadlines sends a 320 B datagram (the simulator's state), a tokio UDP socket
+    // receives it; the period is measured between arrivals. Two wake-ups in series, no work.
+    let rx = std::net::UdpSocket::bind("127.0.0.1:0").expect("bind");
+    rx.set_nonblocking(true).expect("nonblocking");
+    let to = rx.local_addr().expect("addr");
+    let sender = std::thread::spawn(move || {
+        let tx = std::net::UdpSocket::bind("127.0.0.1:0").expect("bind");
+        let start = Instant::now();
+        for k in 1..=n + 1 {
+            let deadline = start + period * k as u32;
+            if let Some(d) = deadline.checked_duration_since(Instant::now()) {
+                std::thread::sleep(d);
+            }
+            let _ = tx.send_to(&[0u8; 320], to);
+        }
+    });
+    let ticks = rt.block_on(async {
+        let rx = tokio::net::UdpSocket::from_std(rx).expect("tokio socket");
+        let mut buf = [0u8; 2048];
+        let mut ticks = Vec::with_capacity(n);
+        for _ in 0..n {
+            let got = tokio::time::timeout(Duration::from_secs(5), rx.recv(&mut buf)).await;
+            if !matches!(got, Ok(Ok(_))) {
+                break;
+            }
+            ticks.push(Instant::now());
+        }
+        ticks
+    });
+    sender.join().expect("sender thread");
+    println!("{}", summary("udp_paced_stream", period, &ticks));
 }
