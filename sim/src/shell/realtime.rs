@@ -25,6 +25,9 @@ use crate::rt;
 const MAX_DRAIN: usize = 256;
 /// Longest wait without a state due, so housekeeping (heartbeats, stop flag) keeps running.
 const MAX_WAIT: Duration = Duration::from_millis(50);
+/// How long before a state's deadline the socket wait ends and a plain sleep takes over (as the
+/// daemon's timer does, src/daemon/tick.rs).
+const LEAD: Duration = Duration::from_micros(300);
 
 impl Shell {
     pub(super) fn realtime(&mut self, stop: &AtomicBool) -> anyhow::Result<()> {
@@ -58,12 +61,21 @@ impl Shell {
                 .front()
                 .map_or(next_state_s, |p| p.0.min(next_state_s));
             let deadline = (wall0 + Duration::from_secs_f64(due_s)).min(Instant::now() + MAX_WAIT);
-            let readable =
-                rt::wait_readable_until(self.sock.as_raw_fd(), deadline).unwrap_or_else(|e| {
+            // Wait on the socket until LEAD before the deadline, then sleep the rest: a
+            // wake-up from an idle (halted) virtual CPU is where the tail comes from, and the
+            // short sleep that follows lands while the CPU is still awake.
+            let early = deadline.checked_sub(LEAD).unwrap_or(deadline);
+            let mut readable = rt::wait_readable_until(self.sock.as_raw_fd(), early)
+                .unwrap_or_else(|e| {
                     tracing::debug!("wait: {e}");
-                    std::thread::sleep(deadline.saturating_duration_since(Instant::now()));
                     false
                 });
+            if !readable {
+                if let Some(d) = deadline.checked_duration_since(Instant::now()) {
+                    std::thread::sleep(d);
+                }
+                readable = true; // a command may have come during the sleep: poll
+            }
             // Physics catches up with the wall clock (bounded, then resynchronised), sampling
             // each state when physics reaches its time; commands read now act from here on.
             let target = (wall0.elapsed().as_secs_f64() / h + 1e-9).floor() as u64;
