@@ -83,6 +83,20 @@ pub struct Frame {
     pub raw: Vec<u8>,
 }
 
+/// One decoded frame without a copy of its bytes: `span` says where they are in the datagram
+/// (the receive path of a loop that wants no allocation per datagram, [`decode_datagram_at`]).
+#[derive(Clone, Debug)]
+pub struct FrameAt {
+    /// Sender's system id, component id and sequence.
+    pub header: MavHeader,
+    /// MAVLink 1 or 2.
+    pub version: MavlinkVersion,
+    /// The message.
+    pub msg: MavMessage,
+    /// The frame's bytes in the datagram it was decoded from.
+    pub span: std::ops::Range<usize>,
+}
+
 /// Receive and send counters of one socket. Every datagram lands in exactly one of
 /// `datagrams_ok` or `datagrams_dropped` (dropped = at least one frame was thrown away).
 #[derive(Clone, Copy, Debug, Default, PartialEq, Eq)]
@@ -141,10 +155,37 @@ pub fn decode_datagram(
     out: &mut Vec<Frame>,
     stats: &mut LinkStats,
 ) -> Option<DecodeError> {
+    decode_each(buf, stats, |f| {
+        out.push(Frame {
+            header: f.header,
+            version: f.version,
+            msg: f.msg,
+            raw: buf.get(f.span).unwrap_or_default().to_vec(),
+        })
+    })
+}
+
+/// [`decode_datagram`] without copying each frame's bytes: the frames are appended to `out`
+/// with their place in `buf`. Same checks, same counters.
+pub fn decode_datagram_at(
+    buf: &[u8],
+    out: &mut Vec<FrameAt>,
+    stats: &mut LinkStats,
+) -> Option<DecodeError> {
+    decode_each(buf, stats, |f| out.push(f))
+}
+
+/// The datagram loop of both decoders: every good frame goes to `sink`.
+fn decode_each(
+    buf: &[u8],
+    stats: &mut LinkStats,
+    mut sink: impl FnMut(FrameAt),
+) -> Option<DecodeError> {
     stats.datagrams += 1;
-    let mut rest = buf;
+    let mut at = 0;
     let mut skipped = false;
     let err = loop {
+        let rest = buf.get(at..).unwrap_or_default();
         if rest.is_empty() {
             if buf.is_empty() {
                 stats.malformed += 1;
@@ -153,15 +194,20 @@ pub fn decode_datagram(
             break None;
         }
         match decode_frame(rest) {
-            Ok((len, Some(frame))) => {
+            Ok((len, Some((header, version, msg)))) => {
                 stats.frames += 1;
-                out.push(frame);
-                rest = rest.get(len..).unwrap_or_default();
+                sink(FrameAt {
+                    header,
+                    version,
+                    msg,
+                    span: at..at + len,
+                });
+                at += len;
             }
             Ok((len, None)) => {
                 stats.unknown += 1;
                 skipped = true;
-                rest = rest.get(len..).unwrap_or_default();
+                at += len;
             }
             Err(e) => {
                 match e {
@@ -181,9 +227,12 @@ pub fn decode_datagram(
     err
 }
 
+/// A decoded frame's header, version and message.
+type Decoded = (MavHeader, MavlinkVersion, MavMessage);
+
 /// Decodes the frame at the start of `buf`: its length and the frame, or `None` for a
 /// well-framed message outside the dialect.
-fn decode_frame(buf: &[u8]) -> Result<(usize, Option<Frame>), DecodeError> {
+fn decode_frame(buf: &[u8]) -> Result<(usize, Option<Decoded>), DecodeError> {
     let (version, header_len, sig_len) = match buf.first() {
         Some(&STX_V2) => {
             let flags = *buf.get(2).ok_or(DecodeError::Malformed)?;
@@ -237,15 +286,7 @@ fn decode_frame(buf: &[u8]) -> Result<(usize, Option<Frame>), DecodeError> {
         .ok_or(DecodeError::Malformed)?;
     let msg = MavMessage::parse(version, msgid, payload)
         .map_err(|_| DecodeError::BadPayload { msgid })?;
-    Ok((
-        total,
-        Some(Frame {
-            header,
-            version,
-            msg,
-            raw: frame.to_vec(),
-        }),
-    ))
+    Ok((total, Some((header, version, msg))))
 }
 
 /// Encodes MAVLink 2 frames from one system/component with a wrapping sequence counter.
@@ -374,6 +415,20 @@ pub struct Received {
     pub error: Option<DecodeError>,
 }
 
+/// What one `recv_into` produced besides the frames, which went to the caller's vector.
+#[derive(Debug)]
+pub struct RecvInfo<'a> {
+    /// Sender.
+    pub from: SocketAddr,
+    /// The sender had not been seen before (and was remembered).
+    pub new_peer: bool,
+    /// Why the rest of the datagram was dropped.
+    pub error: Option<DecodeError>,
+    /// The datagram, which the frames' `span`s index (the socket's buffer, until its next
+    /// receive).
+    pub datagram: &'a [u8],
+}
+
 impl MavSocket {
     /// Binds `addr` (e.g. `127.0.0.1:0` for an ephemeral port).
     pub fn bind<A: ToSocketAddrs>(addr: A, system_id: u8, component_id: u8) -> io::Result<Self> {
@@ -427,6 +482,42 @@ impl MavSocket {
                     new_peer,
                     frames,
                     error,
+                }))
+            }
+            Err(e)
+                if matches!(
+                    e.kind(),
+                    io::ErrorKind::WouldBlock | io::ErrorKind::TimedOut
+                ) =>
+            {
+                Ok(None)
+            }
+            Err(e) => {
+                self.stats.recv_errors += 1;
+                Err(e)
+            }
+        }
+    }
+
+    /// [`MavSocket::recv`] into the caller's `frames` (cleared first; reused, so a loop
+    /// allocates nothing per datagram), the frames' bytes left in the socket's buffer.
+    pub fn recv_into(
+        &mut self,
+        timeout: Option<Duration>,
+        frames: &mut Vec<FrameAt>,
+    ) -> io::Result<Option<RecvInfo<'_>>> {
+        frames.clear();
+        self.set_mode(timeout)?;
+        match self.sock.recv_from(&mut self.buf) {
+            Ok((n, from)) => {
+                let datagram = self.buf.get(..n).unwrap_or_default();
+                let error = decode_datagram_at(datagram, frames, &mut self.stats);
+                let new_peer = !frames.is_empty() && self.peers.note(from);
+                Ok(Some(RecvInfo {
+                    from,
+                    new_peer,
+                    error,
+                    datagram,
                 }))
             }
             Err(e)
@@ -553,6 +644,30 @@ impl AsyncMavSocket {
         }
     }
 
+    /// [`AsyncMavSocket::recv`] into the caller's `frames` (cleared first; reused, so a loop
+    /// allocates nothing per datagram), the frames' bytes left in the socket's buffer.
+    /// Cancel-safe like `recv` (cancelled, `frames` is left empty).
+    pub async fn recv_into(&mut self, frames: &mut Vec<FrameAt>) -> io::Result<RecvInfo<'_>> {
+        frames.clear();
+        match self.sock.recv_from(&mut self.buf).await {
+            Ok((n, from)) => {
+                let datagram = self.buf.get(..n).unwrap_or_default();
+                let error = decode_datagram_at(datagram, frames, &mut self.stats);
+                let new_peer = !frames.is_empty() && self.peers.note(from);
+                Ok(RecvInfo {
+                    from,
+                    new_peer,
+                    error,
+                    datagram,
+                })
+            }
+            Err(e) => {
+                self.stats.recv_errors += 1;
+                Err(e)
+            }
+        }
+    }
+
     /// Encodes `msgs` as one datagram and sends it to `to`; returns the bytes sent (the frames,
     /// back to back, for `.tlog` files).
     pub async fn send_to(&mut self, msgs: &[MavMessage], to: SocketAddr) -> io::Result<&[u8]> {
@@ -574,16 +689,17 @@ impl AsyncMavSocket {
 }
 
 /// Splits a buffer of frames we encoded ourselves into the individual frames (for `.tlog`).
-pub fn split_frames(mut buf: &[u8]) -> Vec<&[u8]> {
-    let mut v = Vec::new();
-    while let (true, Some(&STX_V2), Some(&len)) = (buf.len() >= V2_HEADER, buf.first(), buf.get(1))
-    {
+pub fn split_frames(mut buf: &[u8]) -> impl Iterator<Item = &[u8]> {
+    std::iter::from_fn(move || {
+        let (true, Some(&STX_V2), Some(&len)) = (buf.len() >= V2_HEADER, buf.first(), buf.get(1))
+        else {
+            return None;
+        };
         let total = (V2_HEADER + len as usize + CRC_LEN).min(buf.len());
         let (frame, rest) = buf.split_at(total);
-        v.push(frame);
         buf = rest;
-    }
-    v
+        Some(frame)
+    })
 }
 
 /// The socket's descriptor, for waiting on it with a precise deadline (`crate::rt`).
@@ -648,7 +764,7 @@ mod tests {
         }
         assert_eq!(st.datagrams_ok, 1);
         assert_eq!(st.rejected(), 0);
-        assert_eq!(split_frames(&buf).len(), 2);
+        assert_eq!(split_frames(&buf).count(), 2);
     }
 
     #[test]
@@ -808,6 +924,62 @@ mod tests {
             assert_eq!(enc.seq, (k % 256) as u8);
             assert_same_as_crate(&mut enc, &msgs[k % msgs.len()]);
         }
+    }
+
+    #[test]
+    fn decode_at_finds_the_same_frames_and_their_bytes() {
+        let mut buf = encoded(&spread());
+        // An unknown frame in the middle, then garbage: skipped, then the rest dropped.
+        let mut alien = vec![STX_V2, 3, 0, 0, 0, 9, 9, 0xFF, 0xFF, 0xFF, 1, 2, 3, 0, 0];
+        alien.extend_from_slice(&encoded(&[heartbeat()]));
+        buf.extend_from_slice(&alien);
+        buf.extend_from_slice(b"junk");
+        let (mut owned, mut at) = (Vec::new(), Vec::new());
+        let (mut st1, mut st2) = (LinkStats::default(), LinkStats::default());
+        let e1 = decode_datagram(&buf, &mut owned, &mut st1);
+        let e2 = decode_datagram_at(&buf, &mut at, &mut st2);
+        assert_eq!(e1, Some(DecodeError::BadMagic));
+        assert_eq!(e1, e2);
+        assert_eq!(st1, st2);
+        assert_eq!(owned.len(), spread().len() + 1);
+        assert_eq!(owned.len(), at.len());
+        let mut end = 0;
+        for (o, a) in owned.iter().zip(&at) {
+            assert_eq!(o.header, a.header);
+            assert_eq!(o.msg, a.msg);
+            assert_eq!(o.raw, &buf[a.span.clone()]);
+            assert!(a.span.start >= end); // in order, not overlapping
+            end = a.span.end;
+        }
+    }
+
+    #[test]
+    fn recv_into_clears_and_reuses_the_callers_vector() {
+        let mut a = MavSocket::bind("127.0.0.1:0", 1, 1).unwrap();
+        let mut b = MavSocket::bind("127.0.0.1:0", 255, 190).unwrap();
+        let a_addr = a.local_addr().unwrap();
+        b.send_to(&[heartbeat(), heartbeat(), heartbeat()], a_addr)
+            .unwrap();
+        b.send_to(&[heartbeat()], a_addr).unwrap();
+        let mut frames = Vec::new();
+        let wait = Some(Duration::from_secs(5));
+        let r = a.recv_into(wait, &mut frames).unwrap().expect("datagram");
+        assert!(r.new_peer);
+        assert_eq!(r.error, None);
+        let first = r.datagram.to_vec();
+        assert_eq!(frames.len(), 3);
+        assert_eq!(
+            &first[frames[2].span.clone()],
+            split_frames(&first).nth(2).unwrap()
+        );
+        let cap = frames.capacity();
+        let r = a.recv_into(wait, &mut frames).unwrap().expect("datagram");
+        assert!(!r.new_peer);
+        assert_eq!(frames.len(), 1);
+        assert_eq!(frames[0].header.sequence, 3);
+        assert_eq!(frames[0].span, 0..r.datagram.len());
+        assert_eq!(frames.capacity(), cap);
+        assert_eq!(a.stats.frames, 4);
     }
 
     #[test]

@@ -19,4 +19,4 @@ pub mod sim_link;
 pub mod translate;
 pub mod translate_streams;
 
-pub use sim_link::{Assembler, AssemblyStats, SimEvent, SimLink, SimSample};
+pub use sim_link::{Assembler, AssemblyStats, SimEvent, SimEvents, SimLink, SimSample};

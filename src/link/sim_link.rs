@@ -31,7 +31,7 @@ use std::time::Instant;
 
 use mav::MavMessage;
 use nalgebra::{Quaternion, UnitQuaternion, Vector3};
-use ndsc_sim::mavudp::{mav, split_frames, AsyncMavSocket, LinkStats};
+use ndsc_sim::mavudp::{mav, split_frames, AsyncMavSocket, FrameAt, LinkStats};
 use ndsc_sim::{ActuatorCommand, RigidBodyState, SimState, SurfaceDeflections};
 
 /// One state from the simulator.
@@ -54,6 +54,84 @@ pub enum SimEvent {
     State(SimSample),
     /// A STATUSTEXT from the simulator (severity as MAVLink's 0..7, text).
     Text(u8, String),
+}
+
+/// The events one datagram completed, in order: iterate to take them. The common case, one
+/// state, is kept inline, so a control period allocates nothing for it.
+#[derive(Clone, Debug, Default, PartialEq)]
+pub struct SimEvents {
+    first: Option<SimEvent>,
+    rest: Vec<SimEvent>,
+}
+
+impl SimEvents {
+    fn push(&mut self, e: SimEvent) {
+        if self.first.is_none() {
+            self.first = Some(e);
+        } else {
+            self.rest.push(e);
+        }
+    }
+
+    /// How many events.
+    pub fn len(&self) -> usize {
+        usize::from(self.first.is_some()) + self.rest.len()
+    }
+
+    /// No event.
+    pub fn is_empty(&self) -> bool {
+        self.first.is_none()
+    }
+}
+
+impl IntoIterator for SimEvents {
+    type Item = SimEvent;
+    type IntoIter = std::iter::Chain<std::option::IntoIter<SimEvent>, std::vec::IntoIter<SimEvent>>;
+
+    fn into_iter(self) -> Self::IntoIter {
+        self.first.into_iter().chain(self.rest)
+    }
+}
+
+/// Copies of the frames sent and received since the last [`SimLink::take_captured`], in
+/// buffers kept from one period to the next (a `.tlog` of the link allocates nothing per
+/// period once warm).
+#[derive(Debug, Default)]
+struct Capture {
+    frames: Vec<Vec<u8>>,
+    /// How many of `frames` hold this period's frames.
+    len: usize,
+}
+
+impl Capture {
+    fn push(&mut self, bytes: &[u8]) {
+        match self.frames.get_mut(self.len) {
+            Some(v) => {
+                v.clear();
+                v.extend_from_slice(bytes);
+            }
+            None => self.frames.push(bytes.to_vec()),
+        }
+        self.len += 1;
+    }
+
+    fn take(&mut self) -> &[Vec<u8>] {
+        let n = std::mem::take(&mut self.len);
+        self.frames.get(..n).unwrap_or_default()
+    }
+}
+
+/// The frames of one [`SimLink::take_captured`], borrowed from the link (a slice of frames;
+/// the daemon's sinks take it as `&[Vec<u8>]`).
+#[derive(Clone, Copy, Debug)]
+pub struct Captured<'a>(&'a [Vec<u8>]);
+
+impl std::ops::Deref for Captured<'_> {
+    type Target = [Vec<u8>];
+
+    fn deref(&self) -> &[Vec<u8>] {
+        self.0
+    }
 }
 
 /// Counters of the translation (on top of the socket's [`LinkStats`]).
@@ -215,7 +293,9 @@ pub struct SimLink {
     sock: AsyncMavSocket,
     sim_addr: SocketAddr,
     assembler: Assembler,
-    capture: Option<Vec<Vec<u8>>>,
+    capture: Option<Capture>,
+    /// The frames of the last datagram (reused).
+    frames: Vec<FrameAt>,
 }
 
 impl SimLink {
@@ -231,21 +311,20 @@ impl SimLink {
             sim_addr,
             assembler: Assembler::default(),
             capture: None,
+            frames: Vec::new(),
         })
     }
 
     /// Keeps a copy of every frame sent and received (for `.tlog`); drain with
     /// [`SimLink::take_captured`].
     pub fn capture_frames(&mut self, on: bool) {
-        self.capture = on.then(Vec::new);
+        self.capture = on.then(Capture::default);
     }
 
-    /// The frames captured since the last call.
-    pub fn take_captured(&mut self) -> Vec<Vec<u8>> {
-        self.capture
-            .as_mut()
-            .map(std::mem::take)
-            .unwrap_or_default()
+    /// The frames captured since the last call (their buffers are reused by the next
+    /// capture).
+    pub fn take_captured(&mut self) -> Captured<'_> {
+        Captured(self.capture.as_mut().map_or(&[], Capture::take))
     }
 
     /// Our address.
@@ -265,16 +344,16 @@ impl SimLink {
 
     /// Waits for the next datagram and returns what it completed (possibly nothing).
     /// Cancel-safe. Datagrams from other addresses than the simulator are counted and ignored.
-    pub async fn recv(&mut self) -> io::Result<Vec<SimEvent>> {
-        let r = self.sock.recv().await?;
+    pub async fn recv(&mut self) -> io::Result<SimEvents> {
+        let r = self.sock.recv_into(&mut self.frames).await?;
         let now = Instant::now();
+        let mut events = SimEvents::default();
         if r.from != self.sim_addr {
-            return Ok(Vec::new());
+            return Ok(events);
         }
-        let mut events = Vec::new();
-        for f in &r.frames {
+        for f in &self.frames {
             if let Some(c) = self.capture.as_mut() {
-                c.push(f.raw.clone());
+                c.push(r.datagram.get(f.span.clone()).unwrap_or_default());
             }
             if let Some(e) = self.assembler.handle(&f.msg, now) {
                 events.push(e);
@@ -322,7 +401,7 @@ impl SimLink {
         let sim = self.sim_addr;
         let bytes = self.sock.send_to(msgs, sim).await?;
         if let Some(c) = self.capture.as_mut() {
-            c.extend(split_frames(bytes).into_iter().map(<[u8]>::to_vec));
+            split_frames(bytes).for_each(|f| c.push(f));
         }
         Ok(())
     }
@@ -383,6 +462,41 @@ mod tests {
         let rebuilt = st.body.q_nb * (v_air * Vector3::new(ca * cb, sb, sa * cb));
         assert!((rebuilt - (m.vel_ned_mps - m.wind_ned_mps)).norm() < 1e-4);
         assert_eq!(a.stats.samples, 1);
+    }
+
+    #[test]
+    fn events_come_out_in_order_first_one_inline() {
+        let mut ev = SimEvents::default();
+        assert!(ev.is_empty());
+        assert_eq!(ev.clone().into_iter().count(), 0);
+        for k in 0..3u8 {
+            ev.push(SimEvent::Text(k, format!("t{k}")));
+        }
+        assert_eq!(ev.len(), 3);
+        assert!(!ev.is_empty());
+        let got: Vec<_> = ev.into_iter().collect();
+        let want: Vec<_> = (0..3u8)
+            .map(|k| SimEvent::Text(k, format!("t{k}")))
+            .collect();
+        assert_eq!(got, want);
+    }
+
+    #[test]
+    fn capture_hands_out_each_periods_frames_once_in_reused_buffers() {
+        let mut c = Capture::default();
+        assert!(c.take().is_empty());
+        c.push(&[1, 2, 3]);
+        c.push(&[4]);
+        assert_eq!(c.take(), &[vec![1, 2, 3], vec![4]]);
+        assert!(c.take().is_empty()); // taken
+        let buf0 = c.frames[0].as_ptr();
+        c.push(&[5, 6]);
+        assert_eq!(c.take(), &[vec![5, 6]]);
+        assert_eq!(c.frames[0].as_ptr(), buf0); // the same buffer, refilled
+        for k in 0..5u8 {
+            c.push(&[k]);
+        }
+        assert_eq!(c.take().len(), 5);
     }
 
     #[test]

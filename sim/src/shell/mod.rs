@@ -234,8 +234,6 @@ struct Shell {
     crash_reported: bool,
     reported_rejected: u64,
     last_heartbeat: Option<Instant>,
-    /// Last state datagram sent: its time [us] and messages.
-    last_sample: Option<(u64, Vec<MavMessage>)>,
 }
 
 impl Shell {
@@ -261,7 +259,6 @@ impl Shell {
             crash_reported: false,
             reported_rejected: 0,
             last_heartbeat: None,
-            last_sample: None,
         }
     }
 
@@ -282,8 +279,15 @@ impl Shell {
     }
 
     fn sample(&mut self, time_us: u64) -> Vec<MavMessage> {
+        let mut out = Vec::with_capacity(telemetry::STATE_MESSAGES);
+        self.sample_into(time_us, &mut out);
+        out
+    }
+
+    /// [`Shell::sample`] into a reused vector.
+    fn sample_into(&mut self, time_us: u64, out: &mut Vec<MavMessage>) {
         let m: Measured = self.sensors.measure(self.sim.state(), time_us);
-        telemetry::state_messages(&m, &self.home)
+        telemetry::state_messages_into(&m, &self.home, out);
     }
 
     fn send_peers(&mut self, msgs: &[MavMessage]) {
@@ -370,31 +374,35 @@ impl Shell {
 
     fn lockstep(&mut self, stop: &AtomicBool) -> anyhow::Result<()> {
         let delay = (self.latency_s / self.period_s).round() as usize;
-        let mut pending: VecDeque<(u64, Vec<MavMessage>)> = VecDeque::with_capacity(delay + 1);
-        let first = self.sample(0);
+        // Samples taken and not yet dropped, oldest first: the one served (sent after each
+        // step, and again to a new peer or on a stale command) is the front, `delay` periods
+        // behind the physics. The message vector of a sample dropped is reused for the next
+        // one, and the frames' vector for every datagram: no allocation per step.
+        let mut pending: VecDeque<(u64, Vec<MavMessage>)> = VecDeque::with_capacity(delay + 2);
+        let mut first = Vec::with_capacity(telemetry::STATE_MESSAGES);
+        self.sample_into(0, &mut first);
         pending.push_back((0, first));
-        // The sample served is the oldest one kept, `delay` periods behind the physics.
-        let serve = |p: &VecDeque<(u64, Vec<MavMessage>)>| p.front().cloned();
-        self.last_sample = serve(&pending);
+        let mut spare: Vec<MavMessage> = Vec::with_capacity(telemetry::STATE_MESSAGES);
+        let mut frames = Vec::new();
         let wall0 = Instant::now();
         while !self.done(stop) {
             self.housekeeping();
             // A fixed timeout (set once on the socket): housekeeping runs at least this often.
-            let r = match self.sock.recv(Some(LOCKSTEP_POLL)) {
-                Ok(Some(r)) => r,
+            let (from, new_peer) = match self.sock.recv_into(Some(LOCKSTEP_POLL), &mut frames) {
+                Ok(Some(r)) => (r.from, r.new_peer),
                 Ok(None) => continue,
                 Err(e) => {
                     tracing::debug!("recv: {e}");
                     continue;
                 }
             };
-            if r.new_peer {
-                if let Some((_, msgs)) = self.last_sample.clone() {
-                    let _ = self.sock.send_to(&msgs, r.from);
+            if new_peer {
+                if let Some((_, msgs)) = pending.front() {
+                    let _ = self.sock.send_to(msgs, from);
                 }
             }
             let mut act = None;
-            for f in &r.frames {
+            for f in &frames {
                 if let MavMessage::HIL_ACTUATOR_CONTROLS(d) = &f.msg {
                     act = Some(self.take_actuators(d));
                 }
@@ -405,12 +413,12 @@ impl Shell {
             if !lockstep {
                 continue; // a plain command: held until the next lockstep step
             }
-            let last_t = self.last_sample.as_ref().map_or(0, |s| s.0);
+            let last_t = pending.front().map_or(0, |s| s.0);
             if t_cmd != last_t {
                 // A retransmit (older) or a confused peer: serve the last state again, no step.
                 self.stale_commands += 1;
-                if let Some((_, msgs)) = self.last_sample.clone() {
-                    let _ = self.sock.send_to(&msgs, r.from);
+                if let Some((_, msgs)) = pending.front() {
+                    let _ = self.sock.send_to(msgs, from);
                 }
                 continue;
             }
@@ -419,10 +427,13 @@ impl Shell {
             self.steps += 1;
             self.check_crash();
             let t_us = self.time_us(self.steps as f64 * self.period_s);
-            let msgs = self.sample(t_us);
+            let mut msgs = std::mem::take(&mut spare);
+            self.sample_into(t_us, &mut msgs);
             pending.push_back((t_us, msgs));
             while pending.len() > delay + 1 {
-                pending.pop_front();
+                if let Some((_, old)) = pending.pop_front() {
+                    spare = old;
+                }
             }
             if self.speed > 0.0 {
                 let target =
@@ -432,10 +443,8 @@ impl Shell {
                     std::thread::sleep(target - el);
                 }
             }
-            self.last_sample = serve(&pending);
-            if let Some(sample) = self.last_sample.take() {
-                self.send_peers(&sample.1);
-                self.last_sample = Some(sample);
+            if let Some((_, msgs)) = pending.front() {
+                self.send_peers(msgs);
             }
         }
         Ok(())

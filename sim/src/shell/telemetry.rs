@@ -134,6 +134,16 @@ pub fn isa_pressure_temperature(h_m: f64) -> (f64, f64) {
 
 /// The messages of one sample, in the documented order (HIL_STATE_QUATERNION last).
 pub fn state_messages(m: &Measured, home: &Home) -> Vec<MavMessage> {
+    let mut out = Vec::with_capacity(STATE_MESSAGES);
+    state_messages_into(m, home, &mut out);
+    out
+}
+
+/// How many messages one sample is.
+pub const STATE_MESSAGES: usize = 6;
+
+/// [`state_messages`] into `out` (cleared first), so a loop can reuse one vector.
+pub fn state_messages_into(m: &Measured, home: &Home, out: &mut Vec<MavMessage>) {
     let q = m.q_nb.quaternion();
     let qf = [q.w as f32, q.i as f32, q.j as f32, q.k as f32];
     let w = m.omega_body_radps;
@@ -149,7 +159,7 @@ pub fn state_messages(m: &Measured, home: &Home) -> Vec<MavMessage> {
     let (p_pa, temp_c) = isa_pressure_temperature(alt);
     let ias = m.airspeed_mps * (m.air_density_kgpm3 / RHO0_KGPM3).max(0.0).sqrt();
 
-    vec![
+    let msgs: [MavMessage; STATE_MESSAGES] = [
         MavMessage::ATTITUDE_QUATERNION(mav::ATTITUDE_QUATERNION_DATA {
             time_boot_ms,
             q1: qf[0],
@@ -226,7 +236,9 @@ pub fn state_messages(m: &Measured, home: &Home) -> Vec<MavMessage> {
             yacc: sat_i16(acc_mg.y),
             zacc: sat_i16(acc_mg.z),
         }),
-    ]
+    ];
+    out.clear();
+    out.extend(msgs);
 }
 
 /// A STATUSTEXT with `text` cut to the 50 characters one message carries.
