@@ -15,8 +15,8 @@
 //! remembered (up to [`MAX_PEERS`]) and [`MavSocket::send_to_peers`] serves them all. Outgoing
 //! frames are MAVLink 2 with this end's system/component id and a wrapping sequence counter,
 //! framed here (header, the crate's `Message::ser` payload, our own table-driven checksum in
-//! [`crc`]) rather than through `MAVLinkV2MessageRaw`, whose bit-at-a-time CRC dominated the
-//! lockstep profile.
+//! the private `crc` module) rather than through `MAVLinkV2MessageRaw`, whose bit-at-a-time CRC
+//! dominated the lockstep profile.
 // Untrusted bytes (network, files) must never panic here (DESIGN.md, Bad input and faults).
 #![deny(
     clippy::unwrap_used,
