@@ -485,8 +485,7 @@ pub async fn run_loop<F: Future<Output = ()>>(
     lp.stats.wall_s = lp.start.elapsed().as_secs_f64();
     lp.stats.link = link.link_stats();
     lp.stats.assembly = link.assembly_stats();
-    let frames = link.take_captured();
-    sink.on_frames(lp.stats.last_t_s, &frames)?;
+    sink.on_frames(lp.stats.last_t_s, link.take_captured())?;
     sink.finish(&lp.stats)?;
     Ok((reason?, lp.stats))
 }
@@ -642,7 +641,7 @@ impl Loop {
                 }
                 let report = ctl.report();
                 self.record(sink, t, dt, &s.state, &cmd, &report, s.received)?;
-                sink.on_frames(t, &link.take_captured())?;
+                sink.on_frames(t, link.take_captured())?;
                 last_time_us = Some(s.time_us);
                 last_cmd = Some((cmd, s.time_us));
                 if done {
@@ -828,7 +827,7 @@ impl Loop {
         self.stats.commands += 1;
         let report = ctl.report();
         self.record(sink, t, dt, &s.state, &cmd, &report, s.received)?;
-        sink.on_frames(t, &link.take_captured())?;
+        sink.on_frames(t, link.take_captured())?;
         Ok(s.state.crashed.then_some(StopReason::Crashed))
     }
 }

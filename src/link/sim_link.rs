@@ -121,19 +121,6 @@ impl Capture {
     }
 }
 
-/// The frames of one [`SimLink::take_captured`], borrowed from the link (a slice of frames;
-/// the daemon's sinks take it as `&[Vec<u8>]`).
-#[derive(Clone, Copy, Debug)]
-pub struct Captured<'a>(&'a [Vec<u8>]);
-
-impl std::ops::Deref for Captured<'_> {
-    type Target = [Vec<u8>];
-
-    fn deref(&self) -> &[Vec<u8>] {
-        self.0
-    }
-}
-
 /// Counters of the translation (on top of the socket's [`LinkStats`]).
 #[derive(Clone, Copy, Debug, Default, PartialEq, Eq)]
 pub struct AssemblyStats {
@@ -323,8 +310,8 @@ impl SimLink {
 
     /// The frames captured since the last call (their buffers are reused by the next
     /// capture).
-    pub fn take_captured(&mut self) -> Captured<'_> {
-        Captured(self.capture.as_mut().map_or(&[], Capture::take))
+    pub fn take_captured(&mut self) -> &[Vec<u8>] {
+        self.capture.as_mut().map_or(&[], Capture::take)
     }
 
     /// Our address.
