@@ -309,9 +309,9 @@ def main():
         if r["tick_latency_us"]:
             say(f"   tick latency (tick start -> command out) p50/p99/max: "
                 f"{fmt3(r['tick_latency_us'])} us")
-        m = re.search(r"stale=(\d+) fallback=(\d+)", r["stop_line"])
-        if m:
-            say(f"   stale ticks {m.group(1)}, fallback ticks {m.group(2)}")
+        st = re.search(r"stale=(\d+) fallback=(\d+)", r["stop_line"])
+        if st:
+            say(f"   stale ticks {st.group(1)}, fallback ticks {st.group(2)}")
         for role in ("daemon", "sim"):
             if role in r:
                 say(f"   {role:6s}: peak RSS {r[role]['vmhwm_mib']:.1f} MiB, CPU "
