@@ -28,6 +28,10 @@ const MAX_WAIT: Duration = Duration::from_millis(50);
 /// How long before a state's deadline the socket wait ends and a plain sleep takes over (as the
 /// daemon's timer does, src/daemon/tick.rs).
 const LEAD: Duration = Duration::from_micros(300);
+/// The last stretch before a state's deadline is a busy wait: 100 us per 4 ms period, 1.5 % of
+/// a core; it took the daemon's jitter p99 from 354-950 to 219-318 us in three paired 20 s
+/// runs (docs/PERFORMANCE.md).
+const SPIN: Duration = Duration::from_micros(100);
 
 impl Shell {
     pub(super) fn realtime(&mut self, stop: &AtomicBool) -> anyhow::Result<()> {
@@ -61,9 +65,10 @@ impl Shell {
                 .front()
                 .map_or(next_state_s, |p| p.0.min(next_state_s));
             let deadline = (wall0 + Duration::from_secs_f64(due_s)).min(Instant::now() + MAX_WAIT);
-            // Wait on the socket until LEAD before the deadline, then sleep the rest: a
-            // wake-up from an idle (halted) virtual CPU is where the tail comes from, and the
-            // short sleep that follows lands while the CPU is still awake.
+            // Wait on the socket until LEAD before the deadline, then sleep to SPIN before it
+            // and spin the rest: a wake-up from an idle (halted) virtual CPU is where the tail
+            // comes from; the short sleep that follows lands while the CPU is still awake, and
+            // the spin takes the sleep's own wake-up out of the state's send time.
             let early = deadline.checked_sub(LEAD).unwrap_or(deadline);
             let mut readable = rt::wait_readable_until(self.sock.as_raw_fd(), early)
                 .unwrap_or_else(|e| {
@@ -71,8 +76,12 @@ impl Shell {
                     false
                 });
             if !readable {
-                if let Some(d) = deadline.checked_duration_since(Instant::now()) {
+                let spin_from = deadline.checked_sub(SPIN).unwrap_or(deadline);
+                if let Some(d) = spin_from.checked_duration_since(Instant::now()) {
                     std::thread::sleep(d);
+                }
+                while Instant::now() < deadline {
+                    std::hint::spin_loop();
                 }
                 readable = true; // a command may have come during the sleep: poll
             }
