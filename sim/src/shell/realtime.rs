@@ -9,8 +9,9 @@
 //! step inside the socket's receive timeout, which the kernel keeps in jiffies: the state stream
 //! then left on a millisecond grid, a step (1 ms) after its time plus up to a jiffy late, and a
 //! daemon ticking on the states' arrival inherited that jitter (docs/PERFORMANCE.md). Now it
-//! wakes twice per state period (the state's deadline, the daemon's answer) instead of at every
-//! physics step.
+//! wakes three times per state period (the daemon's answer; `LEAD` before the state's
+//! deadline, then a short sleep and `SPIN` of busy wait to it) instead of at every physics
+//! step: 1.8 to 3.8 % of a core at 250 Hz, against 4.3 % before.
 
 use std::collections::VecDeque;
 use std::os::fd::AsRawFd;
