@@ -101,6 +101,16 @@ fn realtime_stream_has_every_period_once_and_a_command_acts_at_once() {
         assert_eq!(w[1].0 - w[0].0, 4000, "{:?}", w);
     }
     // Trimmed straight flight: no roll rate to speak of.
+    let mut before = before;
+    // Whatever queued while the checks above ran, so the command goes out right after the
+    // newest state.
+    while let Ok(Some(r)) = sock.recv(Some(Duration::ZERO)) {
+        for f in r.frames {
+            if let MavMessage::HIL_STATE_QUATERNION(s) = f.msg {
+                before.push((s.time_usec, s.rollspeed));
+            }
+        }
+    }
     let p0 = before.last().unwrap().1;
     assert!(p0.abs() < 1e-3, "roll rate in trim {p0} rad/s");
     // Full right aileron: the Cessna 182's roll rate builds through the actuator's lag; 25
