@@ -702,32 +702,7 @@ impl Loop {
             let due = tokio::select! {
                 biased;
                 _ = shutdown.as_mut() => return Ok(StopReason::Shutdown),
-                r = link.recv() => match r {
-                    Ok(events) => {
-                        let mut due = None;
-                        for ev in events {
-                            match ev {
-                                SimEvent::State(s) => {
-                                    if rt.latest.is_some_and(|l| s.time_us <= l.time_us) {
-                                        self.stats.duplicates += 1;
-                                        continue;
-                                    }
-                                    if rt.used_time_us.is_none_or(|u| s.time_us >= u + min_step_us) {
-                                        due = Some(s.received);
-                                    }
-                                    rt.latest = Some(s);
-                                }
-                                SimEvent::Text(sev, text) => sink.on_sim_text(sev, &text),
-                            }
-                        }
-                        due
-                    }
-                    Err(e) => {
-                        tracing::debug!("simulator link: {e}");
-                        tokio::task::yield_now().await;
-                        None
-                    }
-                },
+                r = link.recv() => self.absorb(rt, r, sink, min_step_us).await,
                 _ = tokio::time::sleep_until(fallback_at) => {
                     self.stats.fallback_ticks += 1;
                     Some(Instant::now())
@@ -765,23 +740,51 @@ impl Loop {
                         return Ok(reason);
                     }
                 }
-                r = link.recv() => match r {
-                    Ok(events) => {
-                        for ev in events {
-                            match ev {
-                                SimEvent::State(s) => rt.latest = Some(s),
-                                SimEvent::Text(sev, text) => sink.on_sim_text(sev, &text),
-                            }
-                        }
-                    }
-                    Err(e) => {
-                        tracing::debug!("simulator link: {e}");
-                        tokio::task::yield_now().await;
-                    }
-                },
+                r = link.recv() => {
+                    self.absorb(rt, r, sink, 0).await;
+                }
             }
             self.heartbeat(link).await;
         }
+    }
+
+    /// Takes in what one receive from the simulator produced: a newer state becomes the latest
+    /// (an older or repeated one is counted as a duplicate), a text goes to the sink. Returns the
+    /// arrival of a state due a tick on the state trigger: at least `min_step_us` of state time
+    /// after the one the last tick used.
+    async fn absorb(
+        &mut self,
+        rt: &mut Realtime,
+        received: std::io::Result<crate::link::SimEvents>,
+        sink: &mut dyn TickSink,
+        min_step_us: u64,
+    ) -> Option<Instant> {
+        let events = match received {
+            Ok(events) => events,
+            Err(e) => {
+                // Counted by the socket (e.g. ICMP port unreachable before the sim is up).
+                tracing::debug!("simulator link: {e}");
+                tokio::task::yield_now().await;
+                return None;
+            }
+        };
+        let mut due = None;
+        for ev in events {
+            match ev {
+                SimEvent::State(s) => {
+                    if rt.latest.is_some_and(|l| s.time_us <= l.time_us) {
+                        self.stats.duplicates += 1;
+                        continue;
+                    }
+                    if rt.used_time_us.is_none_or(|u| s.time_us >= u + min_step_us) {
+                        due = Some(s.received);
+                    }
+                    rt.latest = Some(s);
+                }
+                SimEvent::Text(sev, text) => sink.on_sim_text(sev, &text),
+            }
+        }
+        due
     }
 
     /// One real-time tick on the latest state; `start` is what started it (the state's arrival
