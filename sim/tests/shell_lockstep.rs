@@ -1,64 +1,16 @@
 //! The `ndsc-sim` binary over loopback UDP: lockstep stepping, decoded state against an
 //! in-process simulator, retransmits, malformed datagrams and out-of-range commands.
 
-use std::io::{BufRead, BufReader};
-use std::net::{SocketAddr, UdpSocket};
+use std::net::UdpSocket;
 use std::path::{Path, PathBuf};
-use std::process::{Child, Command, Stdio};
 use std::time::{Duration, Instant};
 
 use mav::MavMessage;
 use ndsc_sim::mavudp::{mav, MavSocket};
+
+mod common;
+use common::{heartbeat, root, spawn_sim};
 use ndsc_sim::{ActuatorCommand, Airframe, Scenario, Simulator};
-
-/// Kills the child on drop, whatever happens in the test.
-struct ChildGuard(Child);
-
-impl Drop for ChildGuard {
-    fn drop(&mut self) {
-        let _ = self.0.kill();
-        let _ = self.0.wait();
-    }
-}
-
-fn root() -> PathBuf {
-    Path::new(env!("CARGO_MANIFEST_DIR"))
-        .parent()
-        .unwrap()
-        .to_path_buf()
-}
-
-fn spawn_sim(extra: &[&str]) -> (ChildGuard, SocketAddr) {
-    let mut child = Command::new(env!("CARGO_BIN_EXE_ndsc-sim"))
-        .current_dir(root())
-        .args(["run", "--bind", "127.0.0.1:0", "--exit-on-stdin-eof"])
-        .args(extra)
-        .stdin(Stdio::piped())
-        .stdout(Stdio::piped())
-        .stderr(Stdio::inherit())
-        .spawn()
-        .expect("spawn ndsc-sim");
-    let stdout = child.stdout.take().unwrap();
-    let guard = ChildGuard(child);
-    let mut line = String::new();
-    BufReader::new(stdout).read_line(&mut line).unwrap();
-    let addr = line
-        .trim()
-        .strip_prefix("ndsc-sim listening ")
-        .unwrap_or_else(|| panic!("first line: {line:?}"))
-        .parse()
-        .unwrap();
-    (guard, addr)
-}
-
-fn heartbeat() -> MavMessage {
-    MavMessage::HEARTBEAT(mav::HEARTBEAT_DATA {
-        mavtype: mav::MavType::MAV_TYPE_GCS,
-        autopilot: mav::MavAutopilot::MAV_AUTOPILOT_INVALID,
-        mavlink_version: 3,
-        ..Default::default()
-    })
-}
 
 fn actuators(t_us: u64, c: &ActuatorCommand) -> MavMessage {
     let mut controls = [0f32; 16];
