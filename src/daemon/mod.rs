@@ -683,7 +683,8 @@ impl Loop {
     /// Real time, ticking on each new state: a state at least [`min_state_step_us`] of state
     /// time after the one last used starts a tick at once (a faster stream is decimated to the
     /// loop rate, a slower one sets the pace); after 1.5 periods of wall time without one, a
-    /// tick runs on the latest state (counted stale) so commands and the silence check go on.
+    /// tick runs on the latest state (counted in `fallback_ticks`, and in `stale_ticks` when it
+    /// reuses the state of the tick before) so commands and the silence check go on.
     async fn realtime_on_state<F: Future<Output = ()>>(
         &mut self,
         rt: &mut Realtime,
