@@ -31,15 +31,13 @@ use crate::daemon::{
 };
 use crate::flight::CascadeConfig;
 use crate::guidance::geo::GeoOrigin;
-use crate::guidance::mission::MissionContext;
 use crate::guidance::TrajectoryReference;
 use crate::link::gcs::{self, GcsAddrs};
-use crate::link::translate::Geo;
 use crate::link::SimLink;
 use crate::logs::{CsvSink, TlogSink};
-use crate::protocol::ground::Session;
-use crate::vehicle::aggregate::Vehicle;
+use crate::protocol::router::Router;
 use crate::vehicle::params::{load_startup, Persister};
+use crate::vehicle::{Autopilot, Frame};
 
 /// The configuration file read when `--config` is not given (if it exists).
 pub const DEFAULT_CONFIG: &str = "configs/ndscd.toml";
@@ -400,13 +398,12 @@ async fn ground_controller(
     for i in issues {
         eprintln!("ndscd: parameters: {i}");
     }
-    let origin = GeoOrigin::default();
-    let ctx = MissionContext {
-        origin,
-        home_ned_m: nalgebra::Vector3::zeros(),
-    };
-    let vehicle = Vehicle::new(TrajectoryReference::from(&scenario.trajectory), ctx);
-    let session = Session::new(vehicle, store.clone());
+    let autopilot = Autopilot::new(
+        TrajectoryReference::from(&scenario.trajectory),
+        Frame::at(GeoOrigin::default()),
+        store.clone(),
+    );
+    let router = Router::new();
     let g = &cfg.gcs_link;
     let signing_key = match &cfg.signing.key_file {
         Some(p) => Some(crate::link::signing::load_key(p)?),
@@ -420,19 +417,16 @@ async fn ground_controller(
             api_remote: Some(g.api_address),
             signing_key,
         },
-        session.heartbeat(0.0),
-        Geo {
-            origin,
-            home_ned_m: ctx.home_ned_m,
-        },
+        router.heartbeat(&autopilot, 0.0),
+        *autopilot.frame(),
     )
     .await
     .context("binding the ground links")?;
     let persister = Persister::new(params_path, &store);
     Ok(Some(VehicleController::new(
-        session,
+        autopilot,
+        router,
         airframe.clone(),
-        origin,
         Some(handle),
         Some(persister),
     )?))

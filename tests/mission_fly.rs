@@ -13,15 +13,57 @@ use ndscd::guidance::mission::{MissionContext, MissionEvent, MissionGuidance, Na
 use ndscd::guidance::path::PosVel;
 use ndscd::guidance::Reference;
 use ndscd::protocol::mission::{
-    Incoming, MissionCount, MissionItemInt, MissionProtocol, MissionResult, Outgoing,
-    MISSION_TYPE_MISSION,
+    Incoming, MissionCount, MissionCurrent, MissionItemInt, MissionProtocol, MissionResult,
+    Outgoing, MISSION_TYPE_MISSION,
 };
 use ndscd::protocol::Endpoint;
+use ndscd::vehicle::mission::MissionStore;
 
 const GCS: Endpoint = Endpoint {
     system_id: 255,
     component_id: 190,
 };
+
+/// The protocol machine and the store it borrows (the vehicle's, in the daemon), called as the
+/// machine was when it owned the store.
+#[derive(Clone)]
+struct Machine {
+    proto: MissionProtocol,
+    store: MissionStore,
+}
+
+#[allow(dead_code)]
+impl Machine {
+    fn new() -> Self {
+        Self {
+            proto: MissionProtocol::new(),
+            store: MissionStore::default(),
+        }
+    }
+    fn handle(&mut self, ev: Incoming, from: Endpoint, now_s: f64) -> Vec<Outgoing> {
+        self.proto.handle(&mut self.store, ev, from, now_s)
+    }
+    fn poll(&mut self, now_s: f64) -> Vec<Outgoing> {
+        self.proto.poll(now_s)
+    }
+    fn busy(&self) -> bool {
+        self.proto.busy()
+    }
+    fn store(&self) -> &MissionStore {
+        &self.store
+    }
+    fn mission_current(&self) -> MissionCurrent {
+        self.proto.mission_current(&self.store)
+    }
+    fn item_reached(&mut self, seq: u16) -> Vec<Outgoing> {
+        self.proto.item_reached(seq)
+    }
+    /// The vehicle notes the progress in its store, the machine says it.
+    fn current_progressed(&mut self, seq: u16) -> Vec<Outgoing> {
+        self.store.note_progress(seq);
+        self.proto.current_progressed(&self.store, seq)
+    }
+}
 
 /// MISSION_ITEM_INT for a point at north, east [m] and `alt` above home, as a GCS would send it.
 fn item(
@@ -50,7 +92,7 @@ fn item(
     }
 }
 
-fn upload(m: &mut MissionProtocol, items: &[MissionItemInt]) {
+fn upload(m: &mut Machine, items: &[MissionItemInt]) {
     let mut out = m.handle(
         Incoming::Count(MissionCount {
             count: items.len() as u16,
@@ -74,7 +116,7 @@ struct Flown {
     complete_at: Option<f64>,
     /// Largest 3-D distance aircraft - reference after the first 30 s [m].
     max_err_m: f64,
-    proto: MissionProtocol,
+    proto: Machine,
     /// Final aircraft position NED [m].
     end_pos_ned_m: Vector3<f64>,
 }
@@ -98,7 +140,7 @@ fn fly(items: &[MissionItemInt], duration_s: f64) -> Flown {
     let mut sim = Simulator::new(airframe.clone(), &scenario).unwrap();
     let mut cascade =
         Cascade::new(&config, NominalAirframe::new(airframe, &config.limits)).unwrap();
-    let mut proto = MissionProtocol::new();
+    let mut proto = Machine::new();
     upload(&mut proto, items);
 
     let rate_hz = 250.0;

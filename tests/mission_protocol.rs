@@ -10,10 +10,11 @@
 use std::collections::VecDeque;
 
 use ndscd::protocol::mission::{
-    Incoming, MissionAck, MissionCount, MissionItemInt, MissionProtocol, MissionRequestInt,
-    MissionRequestList, MissionResult, Outgoing, MISSION_TYPE_MISSION,
+    Incoming, MissionAck, MissionCount, MissionCurrent, MissionItemInt, MissionProtocol,
+    MissionRequestInt, MissionRequestList, MissionResult, Outgoing, MISSION_TYPE_MISSION,
 };
 use ndscd::protocol::Endpoint;
+use ndscd::vehicle::mission::MissionStore;
 
 /// SplitMix64 (Steele, Lea, Flood 2014): a seeded generator without a dependency.
 struct StdRng(u64);
@@ -36,6 +37,47 @@ const GCS: Endpoint = Endpoint {
     system_id: 255,
     component_id: 190,
 };
+
+/// The protocol machine and the store it borrows (the vehicle's, in the daemon), called as the
+/// machine was when it owned the store.
+#[derive(Clone)]
+struct Machine {
+    proto: MissionProtocol,
+    store: MissionStore,
+}
+
+#[allow(dead_code)]
+impl Machine {
+    fn new() -> Self {
+        Self {
+            proto: MissionProtocol::new(),
+            store: MissionStore::default(),
+        }
+    }
+    fn handle(&mut self, ev: Incoming, from: Endpoint, now_s: f64) -> Vec<Outgoing> {
+        self.proto.handle(&mut self.store, ev, from, now_s)
+    }
+    fn poll(&mut self, now_s: f64) -> Vec<Outgoing> {
+        self.proto.poll(now_s)
+    }
+    fn busy(&self) -> bool {
+        self.proto.busy()
+    }
+    fn store(&self) -> &MissionStore {
+        &self.store
+    }
+    fn mission_current(&self) -> MissionCurrent {
+        self.proto.mission_current(&self.store)
+    }
+    fn item_reached(&mut self, seq: u16) -> Vec<Outgoing> {
+        self.proto.item_reached(seq)
+    }
+    /// The vehicle notes the progress in its store, the machine says it.
+    fn current_progressed(&mut self, seq: u16) -> Vec<Outgoing> {
+        self.store.note_progress(seq);
+        self.proto.current_progressed(&self.store, seq)
+    }
+}
 const TICK_S: f64 = 0.01;
 const DROP: f64 = 0.2;
 const DUPLICATE: f64 = 0.1;
@@ -108,7 +150,7 @@ fn same(a: &[MissionItemInt], b: &[MissionItemInt]) -> bool {
         })
 }
 
-fn stored(m: &MissionProtocol) -> Vec<MissionItemInt> {
+fn stored(m: &Machine) -> Vec<MissionItemInt> {
     // Read the store back through the download path on a lossless link.
     let mut m = m.clone();
     let mut out = Vec::new();
@@ -138,11 +180,7 @@ fn stored(m: &MissionProtocol) -> Vec<MissionItemInt> {
 
 /// Uploads `mission` through the lossy link; returns the ACK result the GCS saw (None: it gave
 /// up without one).
-fn lossy_upload(
-    m: &mut MissionProtocol,
-    rng: &mut StdRng,
-    mission: &[MissionItemInt],
-) -> Option<u8> {
+fn lossy_upload(m: &mut Machine, rng: &mut StdRng, mission: &[MissionItemInt]) -> Option<u8> {
     let mut up = Lossy::<Incoming> {
         queue: VecDeque::new(),
     };
@@ -205,7 +243,7 @@ fn lossy_uploads_store_all_or_nothing() {
     let (mut accepted, mut refused) = (0, 0);
     for seed in 0..200u64 {
         let mut rng = StdRng::seed_from_u64(seed);
-        let mut m = MissionProtocol::new();
+        let mut m = Machine::new();
         let old = items(3, 0);
         assert_eq!(
             lossy_upload(&mut m, &mut StdRng::seed_from_u64(u64::MAX), &old).map(|_| ()),
@@ -247,7 +285,7 @@ fn lossy_downloads_return_the_stored_mission() {
     let mut complete = 0;
     for seed in 0..200u64 {
         let mut rng = StdRng::seed_from_u64(seed);
-        let mut m = MissionProtocol::new();
+        let mut m = Machine::new();
         lossy_upload(&mut m, &mut StdRng::seed_from_u64(u64::MAX), &mission);
         let mut up = Lossy::<Incoming> {
             queue: VecDeque::new(),

@@ -1,121 +1,56 @@
-//! The loop's controller when ground stations are served: the vehicle (modes, arming, the
-//! reference each mode flies), the parameter registry and the mission store in a
-//! [`Session`], the flight cascade tracking the vehicle's reference, and the ground links'
-//! queues. Everything runs inside the control tick on the loop's clock; the links are a
-//! separate task ([`crate::link::gcs`]), reached only through bounded queues polled without
-//! waiting, so the network can never hold a tick up.
+//! The loop's controller when ground stations are served: plumbing around the
+//! [`Pilot`] (the autopilot core and the flight cascade) and the ground [`Router`]. Everything
+//! runs inside the control tick on the loop's clock; the links are a separate task
+//! ([`crate::link::gcs`]), reached only through bounded queues polled without waiting, so the
+//! network can never hold a tick up.
 //!
-//! Per tick: health from the state -> the ground's messages (decoded by the link task) ->
-//! a changed parameter set rebuilds the cascade from the registry's snapshot (so it applies on
-//! this very tick; rebuilding restarts the laws' integrators) and is handed to the saver thread
-//! (atomic file write, off the loop) -> the vehicle's reference -> the cascade -> disarmed
-//! replaces the output with neutral surfaces and zero throttle -> the outgoing batch.
-//!
-//! Failsafe on bad simulator state: a state that is not finite, or one whose simulator time
-//! has not moved for [`STATE_STALE_S`] of loop time (realtime mode reuses the last sample),
-//! replaces the armed output with [`VehicleController::failsafe_command`]: neutral aileron and
-//! rudder, the elevator and throttle of straight and level trim at FW_AIRSPD_TRIM. Without a
-//! valid attitude there is nothing to close a loop on, so the output is open loop: the
-//! airframe's own stability holds it near trim, the way PX4's fixed-wing descend failsafe
-//! (`FixedwingPositionControl::control_auto_descend`) flies wings level at a fixed setpoint
-//! when position is lost. It is said once (STATUSTEXT CRITICAL), SYS_STATUS reports the
-//! AHRS/GPS sensors unhealthy while it lasts, and the first good state ends it (STATUSTEXT
-//! INFO) with the cascade reset, so no integrator carries what it wound up on the stale state.
+//! Per tick: the autopilot observes the state (health, the bad-state failsafe) -> the ground's
+//! messages (decoded by the link task) go through the router to the protocol machines or the
+//! autopilot -> the pilot steps (a changed parameter set reconfigures the cascade on this very
+//! tick and is handed to the saver thread: atomic file write, off the loop; the reference; the
+//! cascade; the override when disarmed or in the failsafe) -> the outgoing batch.
 
 use std::sync::mpsc as std_mpsc;
 use std::thread::JoinHandle;
 
-use anyhow::Context;
 use ndsc_sim::{ActuatorCommand, Airframe, SimState};
 
 use super::{Controller, ControllerReport};
-use crate::flight::{Cascade, CascadeConfig, NominalAirframe, VehicleState};
-use crate::guidance::geo::GeoOrigin;
+use crate::flight::VehicleState;
 use crate::guidance::path::PosVel;
 use crate::link::gcs::{GcsHandle, OutBatch};
-use crate::link::translate::Geo;
-use crate::protocol::ground::{Out, Route, Session};
+use crate::protocol::router::{Out, Route, Router};
 use crate::protocol::streams::Telemetry;
-use crate::protocol::{Severity, StatusText};
 use crate::vehicle::params::{ParamStore, Persister};
+use crate::vehicle::{Autopilot, Observation, Pilot};
 
-/// Loop time a state may go unrenewed before the failsafe output replaces the cascade's [s]:
-/// 20 control periods at 250 Hz, so scheduling hiccups of a loaded machine do not trip it, and
-/// with one period of detection the failsafe output is out within 100 ms of the last new state.
-pub const STATE_STALE_S: f64 = 0.08;
+pub use crate::vehicle::failsafe::STATE_STALE_S;
+pub use crate::vehicle::pilot::failsafe_command;
 
 /// Most ground messages handled per tick (the rest wait for the next tick).
 pub const MAX_INBOUND_PER_TICK: usize = 256;
 
 /// The controller.
 pub struct VehicleController {
-    cascade: Cascade<NominalAirframe>,
-    airframe: Airframe,
-    session: Session,
+    pilot: Pilot,
+    router: Router,
     gcs: Option<GcsHandle>,
-    params_generation: u64,
     saver: Option<(std_mpsc::Sender<ParamStore>, JoinHandle<()>)>,
-    origin: GeoOrigin,
     last: ControllerReport,
-    /// `eta` of the position and attitude laws (NAMED_VALUE_FLOAT), cached per parameter set.
-    eta: (f64, f64),
-    /// The simulator's time of the last state seen [s] (a new state moves it).
-    last_sim_time_s: Option<f64>,
-    /// The output while the state is bad (see the module doc).
-    failsafe_cmd: ActuatorCommand,
-    /// Why the failsafe output is on (None: it is off).
-    failsafe: Option<&'static str>,
-}
-
-/// Straight and level trim of `airframe` at `airspeed_mps` (sea-level ISA density), as a
-/// normalised command with ailerons and rudder neutral; if trim fails, neutral surfaces and
-/// zero throttle (a glide).
-pub fn failsafe_command(airframe: &Airframe, airspeed_mps: f64) -> ActuatorCommand {
-    let req = ndsc_sim::trim::TrimRequest {
-        airspeed_mps,
-        gamma_rad: 0.0,
-        radius_m: None,
-        // ISA sea level [kg/m^3] (ICAO Doc 7488)
-        rho_kgpm3: 1.225,
-        wings_level: true,
-    };
-    match ndsc_sim::trim::trim(airframe, &req) {
-        Ok(t) => {
-            let c = ndsc_sim::model::command_from_surfaces(airframe, &t.surfaces(), t.throttle);
-            ActuatorCommand {
-                roll: 0.0,
-                yaw: 0.0,
-                ..c
-            }
-            .sanitized()
-        }
-        Err(_) => ActuatorCommand::default(),
-    }
-}
-
-fn build(config: &CascadeConfig, airframe: &Airframe) -> anyhow::Result<Cascade<NominalAirframe>> {
-    let model = NominalAirframe::new(airframe.clone(), &config.limits);
-    Cascade::new(config, model).context("building the cascade")
 }
 
 impl VehicleController {
-    /// Flies `session`'s vehicle with the cascade of its registry's values. `gcs`: the ground
-    /// links (None: no ground station, e.g. tests of the loop). `persist`: where accepted
-    /// parameter changes are saved.
+    /// Flies `autopilot` with the cascade of its registry's values on `airframe`, serving the
+    /// ground through `router`. `gcs`: the ground links (None: no ground station, e.g. tests of
+    /// the loop). `persist`: where accepted parameter changes are saved.
     pub fn new(
-        session: Session,
+        autopilot: Autopilot,
+        router: Router,
         airframe: Airframe,
-        origin: GeoOrigin,
         gcs: Option<GcsHandle>,
         persist: Option<Persister>,
     ) -> anyhow::Result<Self> {
-        let config = session.params.cascade_config();
-        let cascade = build(&config, &airframe)?;
-        let trim_mps = session
-            .params
-            .get("FW_AIRSPD_TRIM")
-            .map_or(50.0, |v| v.as_f64());
-        let failsafe_cmd = failsafe_command(&airframe, trim_mps);
+        let pilot = Pilot::new(autopilot, airframe)?;
         let saver = persist.map(|mut p| {
             let (tx, rx) = std_mpsc::channel::<ParamStore>();
             let h = std::thread::spawn(move || {
@@ -135,24 +70,17 @@ impl VehicleController {
             (tx, h)
         });
         Ok(Self {
-            cascade,
-            airframe,
-            params_generation: session.params.generation(),
-            session,
+            pilot,
+            router,
             gcs,
             saver,
-            origin,
             last: ControllerReport::default(),
-            eta: (config.position.eta, config.attitude.eta),
-            last_sim_time_s: None,
-            failsafe_cmd,
-            failsafe: None,
         })
     }
 
     /// The output while the simulator's state is stale or not finite (armed).
     pub fn failsafe_command(&self) -> ActuatorCommand {
-        self.failsafe_cmd
+        self.pilot.failsafe_command()
     }
 
     /// The ground links' bound addresses (GCS, API).
@@ -165,16 +93,14 @@ impl VehicleController {
         self.gcs.as_ref().map(|g| g.stats.clone())
     }
 
-    /// The session (tests, the status line).
-    pub fn session(&self) -> &Session {
-        &self.session
+    /// The autopilot (tests, the status line).
+    pub fn autopilot(&self) -> &Autopilot {
+        self.pilot.autopilot()
     }
 
-    fn geo(&self) -> Geo {
-        Geo {
-            origin: self.origin,
-            home_ned_m: self.session.vehicle.home_ned_m(),
-        }
+    /// The ground router (tests).
+    pub fn router(&self) -> &Router {
+        &self.router
     }
 }
 
@@ -190,114 +116,33 @@ impl Drop for VehicleController {
 impl Controller for VehicleController {
     fn step(&mut self, t_s: f64, state: &SimState, dt_s: f64) -> ActuatorCommand {
         let vs = VehicleState::from_sim(state);
-        let mut out: Vec<(Route, Out)> = Vec::new();
-        // A state is new when the simulator's time moved (realtime mode may reuse the last one).
-        if self.last_sim_time_s != Some(state.time_s) {
-            self.last_sim_time_s = Some(state.time_s);
-            self.session.vehicle.health.last_state_s = Some(t_s);
-        }
-        let h = &mut self.session.vehicle.health;
-        let (was_finite, was_crashed) = (h.state_finite, h.crashed);
-        h.state_finite = vs.is_finite();
-        h.crashed |= state.crashed;
-        let say = |out: &mut Vec<(Route, Out)>, severity, text: &str| {
-            out.push((
-                Route::All,
-                Out::Text(StatusText {
-                    severity,
-                    text: text.to_string(),
-                }),
-            ))
+        let obs = Observation {
+            pv: PosVel {
+                pos_ned_m: state.body.pos_ned_m,
+                vel_ned_mps: state.vel_ned_mps,
+            },
+            sample_time_s: state.time_s,
+            finite: vs.is_finite(),
+            crashed: state.crashed,
         };
-        let stale = h
-            .last_state_s
-            .is_some_and(|last| t_s - last > STATE_STALE_S);
-        let bad = if !h.state_finite {
-            Some("not finite")
-        } else if stale {
-            Some("stale")
-        } else {
-            None
-        };
-        match (self.failsafe, bad) {
-            (None, Some(why)) => say(
-                &mut out,
-                Severity::Critical,
-                &format!("State {why}: failsafe, wings level at trim"),
-            ),
-            (Some(_), None) => {
-                let text = if was_finite {
-                    "State fresh again: failsafe off"
-                } else {
-                    "State finite again: failsafe off"
-                };
-                say(&mut out, Severity::Info, text);
-            }
-            (Some(a), Some(b)) if a != b => say(
-                &mut out,
-                Severity::Critical,
-                &format!("State {b}: failsafe, wings level at trim"),
-            ),
-            _ => {}
-        }
-        let recovered = self.failsafe.is_some() && bad.is_none();
-        self.failsafe = bad;
-        let h = &mut self.session.vehicle.health;
-        if h.crashed && !was_crashed {
-            say(
-                &mut out,
-                Severity::Emergency,
-                "Vehicle crashed (ground contact)",
-            );
-        }
-        let pv = PosVel {
-            pos_ned_m: state.body.pos_ned_m,
-            vel_ned_mps: state.vel_ned_mps,
-        };
-        self.session.observe(pv);
+        let ap = self.pilot.autopilot_mut();
+        let seen = ap.observe(t_s, &obs);
+        let mut out: Vec<(Route, Out)> = self.router.observed(ap, seen, t_s);
         if let Some(g) = self.gcs.as_mut() {
             for _ in 0..MAX_INBOUND_PER_TICK {
                 let Ok(m) = g.inbound.try_recv() else { break };
-                out.extend(self.session.handle(m.link, m.from, m.msg, t_s));
+                out.extend(self.router.handle(ap, m.link, m.from, m.msg, t_s));
             }
         }
-        if self.session.params.generation() != self.params_generation {
-            self.params_generation = self.session.params.generation();
-            let config = self.session.params.cascade_config();
-            // Reconfigure, not rebuild: the laws keep their integrals and filters, so a new
-            // gain takes effect on this tick without an engage transient.
-            let model = NominalAirframe::new(self.airframe.clone(), &config.limits);
-            match self.cascade.reconfigure(&config, model) {
-                Ok(()) => {
-                    self.eta = (config.position.eta, config.attitude.eta);
-                }
-                Err(e) => out.push((
-                    Route::All,
-                    Out::Text(StatusText {
-                        severity: Severity::Error,
-                        text: format!("Params: cascade kept: {e}"),
-                    }),
-                )),
-            }
+        let step = self.pilot.step(t_s, &vs, dt_s);
+        if step.params_changed {
             if let Some((tx, _)) = &self.saver {
-                let _ = tx.send(self.session.params.clone());
+                let _ = tx.send(self.pilot.autopilot().params().clone());
             }
         }
-        let (reference, more) = self.session.tick(t_s, pv);
-        out.extend(more);
-        if self.session.vehicle.take_engage() {
-            self.cascade.reset();
-        }
-        if recovered {
-            self.cascade.reset();
-        }
-        let (mut cmd, inn) = self.cascade.step(&vs, &reference, dt_s);
-        if self.failsafe.is_some() {
-            cmd = self.failsafe_cmd;
-        }
-        if !self.session.vehicle.armed() {
-            cmd = ActuatorCommand::default(); // neutral surfaces, zero throttle
-        }
+        let (cmd, reference, inn) = (step.cmd, step.reference, step.internals);
+        let ap = self.pilot.autopilot_mut();
+        out.extend(self.router.tick(ap, t_s, step.events));
         self.last = ControllerReport {
             reference,
             u_n_mps2: inn.u_n_mps2,
@@ -306,15 +151,16 @@ impl Controller for VehicleController {
             alpha_cmd_rad: inn.setpoint.alpha_rad,
             saturated: inn.saturated,
             held: inn.held,
-            mode: if self.session.vehicle.armed() {
-                self.session.vehicle.mode().name()
+            mode: if ap.armed() {
+                ap.mode().name()
             } else {
                 "DISARMED"
             },
         };
         if let Some(g) = &self.gcs {
             if !out.is_empty() {
-                let nav = self.session.nav();
+                let (eta_pos, eta_att) = self.pilot.eta();
+                let ap = self.pilot.autopilot_mut();
                 let telemetry = Telemetry {
                     t_s,
                     state: *state,
@@ -327,19 +173,19 @@ impl Controller for VehicleController {
                     z1_att_rad: inn.z_att[0].norm(),
                     eps_rate_pos: inn.pos_eps_rate_max,
                     eps_rate_att: inn.att_eps_rate_max,
-                    eta_pos: self.eta.0,
-                    eta_att: self.eta.1,
-                    mode: self.session.vehicle.mode(),
-                    armed: self.session.vehicle.armed(),
-                    home_ned_m: self.session.vehicle.home_ned_m(),
-                    armable: self.session.vehicle.health.armable(t_s),
-                    state_bad: self.failsafe.is_some() || state.crashed,
-                    airspeed_target_mps: self.session.vehicle.speed_cmd_mps(nav),
+                    eta_pos,
+                    eta_att,
+                    mode: ap.mode(),
+                    armed: ap.armed(),
+                    home_ned_m: ap.frame().home_ned_m,
+                    armable: ap.health().armable(t_s),
+                    state_bad: ap.failsafe_active() || state.crashed,
+                    airspeed_target_mps: ap.airspeed_target_mps(),
                 };
                 g.send(OutBatch {
                     telemetry: Some(telemetry),
-                    geo: self.geo(),
-                    mission_current: self.session.mission.mission_current(),
+                    geo: *ap.frame(),
+                    mission_current: self.router.mission_current(ap),
                     msgs: out,
                 });
             }
@@ -359,13 +205,13 @@ impl Controller for VehicleController {
 #[cfg(test)]
 mod tests {
     use super::*;
-    use crate::guidance::mission::MissionContext;
+    use crate::flight::CascadeConfig;
     use crate::guidance::TrajectoryReference;
     use crate::link::gcs::{GcsStats, Inbound};
     use crate::protocol::commands::{id, CommandIn};
-    use crate::protocol::ground::GroundIn;
+    use crate::protocol::router::GroundIn;
     use crate::protocol::Endpoint;
-    use crate::vehicle::aggregate::Vehicle;
+    use crate::vehicle::Frame;
     use ndsc_sim::{Scenario, Simulator};
     use std::path::Path;
     use std::sync::{Arc, Mutex};
@@ -378,12 +224,9 @@ mod tests {
         let sc = Scenario::load(&root.join("configs/scenarios/helix.toml")).unwrap();
         let af = Airframe::load(&sc.airframe_path(root)).unwrap();
         let state = *Simulator::new(af.clone(), &sc).unwrap().state();
-        let ctx = MissionContext {
-            origin: GeoOrigin::default(),
-            home_ned_m: nalgebra::Vector3::zeros(),
-        };
-        let session = Session::new(
-            Vehicle::new(TrajectoryReference::from(&sc.trajectory), ctx),
+        let autopilot = Autopilot::new(
+            TrajectoryReference::from(&sc.trajectory),
+            Frame::default(),
             ParamStore::from_cascade_config(&CascadeConfig::default()).0,
         );
         let (in_tx, in_rx) = mpsc::channel(64);
@@ -396,7 +239,7 @@ mod tests {
             api_addr: any,
             stats: Arc::new(Mutex::new(GcsStats::default())),
         };
-        let c = VehicleController::new(session, af, ctx.origin, Some(handle), None).unwrap();
+        let c = VehicleController::new(autopilot, Router::new(), af, Some(handle), None).unwrap();
         (c, (in_tx, out_rx), state)
     }
 
@@ -434,7 +277,7 @@ mod tests {
                 // PX4's force value: a disarm in the air is refused without it.
                 params: [
                     0.0,
-                    crate::vehicle::aggregate::FORCE_ARM_DISARM as f32,
+                    crate::vehicle::commander::FORCE_ARM_DISARM as f32,
                     0.0,
                     0.0,
                 ],

@@ -28,46 +28,21 @@
 
 use std::f64::consts::PI;
 
-use nalgebra::{Vector2, Vector3};
+use nalgebra::Vector2;
 
-use super::geo::GeoOrigin;
 use super::path::{Leader, LeaderLimits, OrbitProgress, PathTarget, PosVel};
 use super::rtl::rtl_orbit;
 use super::Reference;
-use crate::vehicle::mission::{AltRef, GlobalPoint, ItemKind, MissionItem};
+use crate::vehicle::mission::{ItemKind, MissionItem};
 
 /// Loiter circles are at least this many turn radii [-] (bank in reserve for the vector field).
 pub const LOITER_RADIUS_MARGIN: f64 = 1.25;
 /// Upper bound on DO_ items executed in one go (a DO_JUMP loop without NAV_ items).
 pub const MAX_DO_STEPS_PER_ENTRY: usize = 1000;
 
-/// Where the mission's coordinates are measured from.
-#[derive(Clone, Copy, Debug, PartialEq)]
-pub struct MissionContext {
-    /// The local NED frame's geodetic origin (the simulator's home: PX4 SITL's default).
-    pub origin: GeoOrigin,
-    /// Home in local NED [m] (relative altitudes are above it; RTL returns to it).
-    pub home_ned_m: Vector3<f64>,
-}
-
-impl MissionContext {
-    /// An item's point as north, east [m] and altitude up [m] in the local frame.
-    pub fn point(&self, g: &GlobalPoint) -> (Vector2<f64>, f64) {
-        let ned = self.origin.e7_to_ned(g.lat_e7, g.lon_e7, self.origin.alt_m);
-        (
-            Vector2::new(ned.x, ned.y),
-            self.alt_up_m(g.alt_m as f64, g.alt_ref),
-        )
-    }
-
-    /// An altitude in `r` as altitude up in the local frame [m].
-    pub fn alt_up_m(&self, alt_m: f64, r: AltRef) -> f64 {
-        match r {
-            AltRef::Msl => alt_m - self.origin.alt_m,
-            AltRef::Home => -self.home_ned_m.z + alt_m,
-        }
-    }
-}
+/// Where the mission's coordinates are measured from: the vehicle's local frame (origin and
+/// home), which does every global <-> local conversion.
+pub use crate::vehicle::frame::Frame as MissionContext;
 
 /// The navigation parameters (a snapshot of the parameter registry's values, pushed by the shell).
 #[derive(Clone, Copy, Debug, PartialEq)]
@@ -509,87 +484,13 @@ impl MissionGuidance {
     }
 }
 
-/// AUTO.LOITER (PX4's HOLD, also a paused mission): circle from where the reference is, on a
-/// circle tangent to the course (no transient), NAV_LOITER_RAD, clockwise, at the current
-/// altitude; or around a given point (the NAV_LOITER_UNLIM and DO_REPOSITION commands).
-#[derive(Clone, Debug)]
-pub struct Hold {
-    leader: Leader,
-    target: PathTarget,
-    alt_m: f64,
-    speed_mps: f64,
-    params: NavParams,
-}
-
-impl Hold {
-    /// Loiter here, taking over from `start` at `t_s` [s].
-    pub fn here(start: &Reference, t_s: f64, params: NavParams) -> Self {
-        let leader = Leader::from_reference(start, t_s, &params.limits);
-        let speed = params.cruise_speed_mps;
-        let r = params.loiter_radius_m(None, speed.max(leader.speed_mps));
-        let t = leader.tangent();
-        Self {
-            target: PathTarget::Orbit {
-                center_ne_m: leader.pos_ne_m + Vector2::new(-t.y, t.x) * r,
-                radius_m: r,
-                clockwise: true,
-            },
-            alt_m: leader.alt_m,
-            leader,
-            speed_mps: speed,
-            params,
-        }
-    }
-
-    /// Loiter around `center_ne_m` (north, east [m]) at `alt_m` (up [m]); `radius_m` `None` =
-    /// NAV_LOITER_RAD (never below [`LOITER_RADIUS_MARGIN`] turn radii).
-    pub fn around(
-        start: &Reference,
-        t_s: f64,
-        center_ne_m: Vector2<f64>,
-        radius_m: Option<f64>,
-        clockwise: bool,
-        alt_m: f64,
-        params: NavParams,
-    ) -> Self {
-        let leader = Leader::from_reference(start, t_s, &params.limits);
-        let speed = params.cruise_speed_mps;
-        Self {
-            target: PathTarget::Orbit {
-                center_ne_m,
-                radius_m: params.loiter_radius_m(radius_m.map(|r| r as f32), speed),
-                clockwise,
-            },
-            alt_m,
-            leader,
-            speed_mps: speed,
-            params,
-        }
-    }
-
-    /// The circle flown.
-    pub fn orbit(&self) -> PathTarget {
-        self.target
-    }
-
-    /// Advances to `t_s` [s].
-    pub fn step(&mut self, t_s: f64, _vehicle: &PosVel) -> Reference {
-        self.leader.advance(
-            t_s,
-            &self.target,
-            self.speed_mps,
-            self.alt_m,
-            &self.params.limits,
-        );
-        self.leader.reference()
-    }
-}
-
 #[cfg(test)]
 mod tests {
     use super::*;
+    use crate::guidance::geo::GeoOrigin;
     use crate::vehicle::mission::item::*;
     use crate::vehicle::mission::ItemFields;
+    use nalgebra::Vector3;
 
     /// The point mass follows any reference: a 45 deg bank limit and a 350 m loiter radius keep
     /// the tests short (the guidance logic does not depend on the numbers).
@@ -899,36 +800,6 @@ mod tests {
         assert!(run.complete_at.is_some());
         assert_eq!(run.reached[0], 0);
         assert_eq!(run.reached.len(), 1 + MAX_DO_STEPS_PER_ENTRY);
-    }
-
-    #[test]
-    fn hold_here_enters_its_circle_without_a_transient() {
-        let p = params();
-        let start = Reference {
-            pos_ned_m: Vector3::new(100.0, 200.0, -120.0),
-            vel_ned_mps: Vector3::new(0.0, 50.0, 0.0),
-            ..Reference::default()
-        };
-        let mut h = Hold::here(&start, 10.0, p);
-        let PathTarget::Orbit {
-            center_ne_m,
-            radius_m,
-            ..
-        } = h.orbit()
-        else {
-            panic!()
-        };
-        // Flying east, clockwise: the centre is south of us, one radius away.
-        assert!((center_ne_m - Vector2::new(100.0 - radius_m, 200.0)).norm() < 1e-9);
-        let v = PosVel::default();
-        let mut worst = 0.0f64;
-        for k in 1..=20_000 {
-            let r = h.step(10.0 + k as f64 * 0.01, &v);
-            worst = worst.max(((r.pos_ned_m.xy() - center_ne_m).norm() - radius_m).abs());
-            assert!((r.pos_ned_m.z + 120.0).abs() < 1e-9);
-        }
-        // Only the bank build-up at the start (<= 30 deg/s) moves it off the circle.
-        assert!(worst < 10.0, "{worst}");
     }
 
     #[test]

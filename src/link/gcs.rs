@@ -32,9 +32,9 @@ use tokio::net::UdpSocket;
 use tokio::sync::mpsc;
 
 use super::translate::{self, Geo, Wire};
-use crate::protocol::ground::{GroundIn, LinkId, Out, Route};
 use crate::protocol::identity::HeartbeatInfo;
 use crate::protocol::mission::MissionCurrent;
+use crate::protocol::router::{GroundIn, LinkId, Out, Route};
 use crate::protocol::streams::Telemetry;
 use crate::protocol::{Endpoint, OURS};
 

@@ -4,7 +4,7 @@
 //!
 //! - [`sim_link`]: to the simulator (HIL_ACTUATOR_CONTROLS out, state in).
 //! - [`gcs`]: the GCS and API links (one task, two sockets, bounded queues to the loop);
-//! - [`translate`]: MAVLink <-> the ground session's types (`crate::protocol::ground`).
+//! - [`translate`]: MAVLink <-> the ground router's types (`crate::protocol::router`).
 // Untrusted bytes (network, files) must never panic here (DESIGN.md, Bad input and faults).
 #![deny(
     clippy::unwrap_used,

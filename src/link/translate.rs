@@ -1,4 +1,4 @@
-//! MAVLink <-> the ground session's project types (`crate::protocol::ground`): the only place
+//! MAVLink <-> the ground router's project types (`crate::protocol::router`): the only place
 //! the ground links' messages meet rust-mavlink (STYLE.md 4).
 //!
 //! The workspace builds rust-mavlink without `mav2-message-extensions`, so its structs lack the
@@ -23,12 +23,11 @@ use mavlink::Message;
 use nalgebra::Vector3;
 use ndsc_sim::mavudp::{mav, Frame};
 
-use crate::guidance::geo::GeoOrigin;
 use crate::protocol::commands::CommandIn;
-use crate::protocol::ground::{GroundIn, Out};
 use crate::protocol::identity::{HeartbeatInfo, FLIGHT_SW_VERSION};
 use crate::protocol::mission as mp;
 use crate::protocol::params::{ParamEvent, ParamRequestList, ParamRequestRead, ParamSet};
+use crate::protocol::router::{GroundIn, Out};
 use crate::protocol::streams::Telemetry;
 use crate::protocol::{Endpoint, Severity};
 use crate::vehicle::modes::FlightMode;
@@ -43,14 +42,9 @@ pub enum Wire {
     Raw { msg_id: u32, payload: Vec<u8> },
 }
 
-/// Mission items, commands and STATUSTEXT read the position/altitude context from here.
-#[derive(Clone, Copy, Debug, PartialEq)]
-pub struct Geo {
-    /// The local frame's origin.
-    pub origin: GeoOrigin,
-    /// Home NED [m].
-    pub home_ned_m: Vector3<f64>,
-}
+/// Mission items, commands and STATUSTEXT read the position/altitude context from here: the
+/// vehicle's local frame, which does every global <-> local conversion.
+pub use crate::vehicle::frame::Frame as Geo;
 
 /// The payload of a frame (MAVLink 1 or 2), with zero-truncated bytes restored as zeros by
 /// [`ext_u8`].
@@ -241,17 +235,17 @@ pub fn decode(f: &Frame, geo: &Geo) -> Option<(Endpoint, GroundIn)> {
                 #[allow(deprecated)]
                 let up = match s.coordinate_frame {
                     mav::MavFrame::MAV_FRAME_GLOBAL | mav::MavFrame::MAV_FRAME_GLOBAL_INT => {
-                        Some(s.alt as f64 - geo.origin.alt_m)
+                        Some(geo.up_of_msl(s.alt as f64))
                     }
                     mav::MavFrame::MAV_FRAME_GLOBAL_RELATIVE_ALT
                     | mav::MavFrame::MAV_FRAME_GLOBAL_RELATIVE_ALT_INT => {
-                        Some(-geo.home_ned_m.z + s.alt as f64)
+                        Some(geo.up_of_rel(s.alt as f64))
                     }
                     _ => None,
                 };
                 let pos = match up {
                     Some(up) if !pos_ignored => {
-                        let n = geo.origin.e7_to_ned(s.lat_int, s.lon_int, geo.origin.alt_m);
+                        let n = geo.ned_of_e7(s.lat_int, s.lon_int, geo.origin.alt_m);
                         Some(Vector3::new(n.x, n.y, -up))
                     }
                     _ => None,
@@ -661,7 +655,7 @@ pub fn encode(o: &Out, t: Option<&Telemetry>, geo: &Geo, mc: &mp::MissionCurrent
             let mut payload = [0u8; 251];
             payload[0..2].copy_from_slice(&seq.to_le_bytes());
             payload[2] = *session;
-            payload[3] = crate::protocol::ground::ftp::OP_NAK;
+            payload[3] = crate::protocol::router::ftp::OP_NAK;
             payload[4] = 1; // size: one byte of data, the error code
             payload[5] = *req_opcode;
             payload[12] = *error;
@@ -721,6 +715,7 @@ pub fn frame_into(w: &Wire, sys: u8, comp: u8, seq: u8, out: &mut Vec<u8>) {
 )]
 mod tests {
     use super::*;
+    use crate::guidance::geo::GeoOrigin;
     use ndsc_sim::mavudp::{decode_datagram, LinkStats};
 
     fn roundtrip(w: &Wire) -> Frame {

@@ -84,7 +84,7 @@ pub fn stream(s: Stream, t: &Telemetry, geo: &Geo, mc: &mp::MissionCurrent) -> V
     let st = &t.state;
     let pos = st.body.pos_ned_m;
     let vel = st.vel_ned_mps;
-    let (lat, lon, alt) = geo.origin.to_geodetic(&pos);
+    let (lat, lon, alt) = geo.geodetic(&pos);
     let home_up = -geo.home_ned_m.z;
     let (roll, pitch, yaw) = st.body.q_nb.euler_angles();
     let w = st.body.omega_body_radps;
@@ -123,7 +123,7 @@ pub fn stream(s: Stream, t: &Telemetry, geo: &Geo, mc: &mp::MissionCurrent) -> V
             },
         )),
         Stream::HomePosition => {
-            let (hlat, hlon, halt) = geo.origin.to_geodetic(&geo.home_ned_m);
+            let (hlat, hlon, halt) = geo.home_geodetic();
             one(MavMessage::HOME_POSITION(mav::HOME_POSITION_DATA {
                 latitude: e7(hlat),
                 longitude: e7(hlon),
@@ -256,7 +256,7 @@ pub fn stream(s: Stream, t: &Telemetry, geo: &Geo, mc: &mp::MissionCurrent) -> V
         }
         Stream::PositionTargetGlobalInt => {
             let r = &t.reference;
-            let (rlat, rlon, ralt) = geo.origin.to_geodetic(&r.pos_ned_m);
+            let (rlat, rlon, ralt) = geo.geodetic(&r.pos_ned_m);
             use mav::PositionTargetTypemask as P;
             #[allow(deprecated)]
             let frame = mav::MavFrame::MAV_FRAME_GLOBAL_INT;

@@ -14,8 +14,8 @@ use nalgebra::{Vector2, Vector3};
 
 use super::identity::{mode_of, ModeError};
 use super::{targets_us, Endpoint};
-use crate::guidance::geo::GeoOrigin;
-use crate::vehicle::aggregate::VehicleCommand;
+use crate::vehicle::commander::VehicleCommand;
+use crate::vehicle::frame::Frame;
 use crate::vehicle::modes::FlightMode;
 
 /// MAV_CMD values (common.xml).
@@ -145,24 +145,22 @@ impl CommandIn {
     }
 
     /// Altitude up in the local frame [m] of param7, None when unset.
-    fn alt_up_m(&self, origin: &GeoOrigin, home_ned_m: &Vector3<f64>) -> Option<f64> {
+    fn alt_up_m(&self, frame: &Frame) -> Option<f64> {
         let z = self.p7 as f64;
         if !z.is_finite() {
             return None;
         }
         Some(match self.int_frame {
             Some(FRAME_GLOBAL_RELATIVE_ALT) | Some(FRAME_GLOBAL_RELATIVE_ALT_INT) => {
-                -home_ned_m.z + z
+                frame.up_of_rel(z)
             }
-            _ => z - origin.alt_m, // AMSL
+            _ => frame.up_of_msl(z), // AMSL
         })
     }
 
-    fn point_ne(&self, origin: &GeoOrigin) -> Option<Vector2<f64>> {
-        self.lat_lon_deg().map(|(lat, lon)| {
-            let n = origin.to_ned(lat, lon, origin.alt_m);
-            Vector2::new(n.x, n.y)
-        })
+    fn point_ne(&self, frame: &Frame) -> Option<Vector2<f64>> {
+        self.lat_lon_deg()
+            .map(|(lat, lon)| frame.ne_of_deg(lat, lon))
     }
 }
 
@@ -170,12 +168,8 @@ fn param_set(x: f32) -> Option<f32> {
     x.is_finite().then_some(x)
 }
 
-/// Decodes a command into its action (the frame origin and home convert positions).
-pub fn decode(
-    c: &CommandIn,
-    origin: &GeoOrigin,
-    home_ned_m: &Vector3<f64>,
-) -> Result<Action, Rejected> {
+/// Decodes a command into its action (the local frame converts positions).
+pub fn decode(c: &CommandIn, frame: &Frame) -> Result<Action, Rejected> {
     if let Some(f) = c.int_frame {
         let positional = matches!(
             c.command,
@@ -204,7 +198,7 @@ pub fn decode(
                 Action::Vehicle(V::Arm)
             } else if p1 == 0.0 {
                 Action::Vehicle(V::Disarm {
-                    forced: p2 == crate::vehicle::aggregate::FORCE_ARM_DISARM as f32,
+                    forced: p2 == crate::vehicle::commander::FORCE_ARM_DISARM as f32,
                 })
             } else {
                 return Err(Rejected::denied(format!(
@@ -223,16 +217,16 @@ pub fn decode(
         }
         id::NAV_RETURN_TO_LAUNCH => Action::Vehicle(V::SetMode(FlightMode::Rtl)),
         id::NAV_TAKEOFF => Action::Vehicle(V::Takeoff {
-            alt_above_home_m: c.alt_up_m(origin, home_ned_m).map(|up| up + home_ned_m.z),
+            alt_above_home_m: c.alt_up_m(frame).map(|up| up + frame.home_ned_m.z),
         }),
         id::NAV_LOITER_UNLIM => Action::Vehicle(V::LoiterAt {
-            center_ne_m: c.point_ne(origin),
-            alt_up_m: c.alt_up_m(origin, home_ned_m),
+            center_ne_m: c.point_ne(frame),
+            alt_up_m: c.alt_up_m(frame),
             radius_m: param_set(p3).filter(|r| *r != 0.0).map(|r| r.abs() as f64),
         }),
         id::DO_REPOSITION => Action::Vehicle(V::LoiterAt {
-            center_ne_m: c.point_ne(origin),
-            alt_up_m: c.alt_up_m(origin, home_ned_m),
+            center_ne_m: c.point_ne(frame),
+            alt_up_m: c.alt_up_m(frame),
             radius_m: param_set(p3).filter(|r| *r > 0.0).map(|r| r as f64),
         }),
         id::MISSION_START => Action::Vehicle(V::MissionStart {
@@ -253,10 +247,10 @@ pub fn decode(
                 Action::Vehicle(V::SetHome(None))
             } else {
                 let ne = c
-                    .point_ne(origin)
+                    .point_ne(frame)
                     .ok_or_else(|| Rejected::denied("Set home: no position given"))?;
                 let up = c
-                    .alt_up_m(origin, home_ned_m)
+                    .alt_up_m(frame)
                     .ok_or_else(|| Rejected::denied("Set home: no altitude given"))?;
                 Action::Vehicle(V::SetHome(Some(Vector3::new(ne.x, ne.y, -up))))
             }
@@ -321,6 +315,7 @@ pub fn decode_set_mode(base_mode: u8, custom_mode: u32) -> Result<FlightMode, Re
 #[cfg(test)]
 mod tests {
     use super::*;
+    use crate::guidance::geo::GeoOrigin;
 
     fn cmd(command: u16, params: [f32; 4], p5: f64, p6: f64, p7: f32) -> CommandIn {
         CommandIn {
@@ -352,16 +347,14 @@ mod tests {
             NAN,
         );
         assert_eq!(
-            decode(&c, &GeoOrigin::default(), &Vector3::zeros()),
+            decode(&c, &Frame::default()),
             Ok(Action::Vehicle(VehicleCommand::SetMode(
                 FlightMode::Mission
             )))
         );
         let c = cmd(id::DO_SET_MODE, [1.0, 4.0, 6.0, 0.0], 0.0, 0.0, 0.0); // AUTO.LAND
         assert_eq!(
-            decode(&c, &GeoOrigin::default(), &Vector3::zeros())
-                .unwrap_err()
-                .result,
+            decode(&c, &Frame::default()).unwrap_err().result,
             CmdResult::Denied
         );
         assert!(c.for_us());
@@ -371,7 +364,7 @@ mod tests {
     fn unknown_command_is_unsupported() {
         let c = cmd(31000, [0.0; 4], 0.0, 0.0, 0.0);
         assert_eq!(
-            decode(&c, &GeoOrigin::default(), &Vector3::zeros()).unwrap_err(),
+            decode(&c, &Frame::default()).unwrap_err(),
             Rejected::unsupported()
         );
     }
@@ -391,7 +384,7 @@ mod tests {
             center_ne_m: Some(ne),
             alt_up_m: Some(up),
             radius_m: Some(r),
-        })) = decode(&c, &o, &Vector3::zeros())
+        })) = decode(&c, &Frame::at(o))
         else {
             panic!()
         };
@@ -399,7 +392,7 @@ mod tests {
         assert!((up - 150.0).abs() < 1e-3 && r == 400.0);
         let here = cmd(id::DO_REPOSITION, [NAN; 4], f64::NAN, f64::NAN, NAN);
         assert_eq!(
-            decode(&here, &o, &Vector3::zeros()),
+            decode(&here, &Frame::at(o)),
             Ok(Action::Vehicle(VehicleCommand::LoiterAt {
                 center_ne_m: None,
                 alt_up_m: None,
@@ -420,7 +413,13 @@ mod tests {
             center_ne_m: Some(ne),
             alt_up_m: Some(up),
             ..
-        })) = decode(&ci, &o, &home)
+        })) = decode(
+            &ci,
+            &Frame {
+                origin: o,
+                home_ned_m: home,
+            },
+        )
         else {
             panic!()
         };
@@ -433,16 +432,16 @@ mod tests {
         let o = GeoOrigin::default();
         for p2 in [-1.0, NAN] {
             let c = cmd(id::DO_CHANGE_SPEED, [0.0, p2, -1.0, 0.0], 0.0, 0.0, 0.0);
-            assert_eq!(decode(&c, &o, &Vector3::zeros()), Ok(Action::NoOp));
+            assert_eq!(decode(&c, &Frame::at(o)), Ok(Action::NoOp));
         }
         let c = cmd(id::DO_CHANGE_SPEED, [0.0, -2.0, -1.0, 0.0], 0.0, 0.0, 0.0);
         assert_eq!(
-            decode(&c, &o, &Vector3::zeros()),
+            decode(&c, &Frame::at(o)),
             Ok(Action::Vehicle(VehicleCommand::ChangeSpeed(None)))
         );
         let c = cmd(id::DO_CHANGE_SPEED, [0.0, 45.0, -1.0, 0.0], 0.0, 0.0, 0.0);
         assert_eq!(
-            decode(&c, &o, &Vector3::zeros()),
+            decode(&c, &Frame::at(o)),
             Ok(Action::Vehicle(VehicleCommand::ChangeSpeed(Some(45.0))))
         );
     }

@@ -5,10 +5,10 @@
 //! in seconds of the daemon's one clock (simulated time in lockstep and batch).
 
 pub mod commands;
-pub mod ground;
 pub mod identity;
 pub mod mission;
 pub mod params;
+pub mod router;
 pub mod streams;
 
 /// A MAVLink endpoint: who sent a message, or who it is for.

@@ -1,7 +1,10 @@
-//! The ground session (pure): every message from the ground links, dispatched to the parameter,
-//! mission and command handling and to the vehicle; every message to them, with its route. The
-//! daemon runs it inside the control tick, on the loop's clock (`now_s`, simulated time in
-//! lockstep); `src/link` translates MAVLink to [`GroundIn`] and [`Out`] to MAVLink.
+//! The ground router (pure): every message from the ground links, dispatched to the parameter
+//! and mission protocol machines (which borrow the autopilot's stores) or to the autopilot
+//! ([`Autopilot::apply`]); every message to them, with its route. It keeps only what faces the
+//! protocol: the transfer machines and the link each transfer is on, the stream intervals, the
+//! heartbeat timing. The daemon runs it inside the control tick, on the loop's clock (`now_s`,
+//! simulated time in lockstep); `src/link` translates MAVLink to [`GroundIn`] and [`Out`] to
+//! MAVLink.
 //!
 //! Routing: answers to one partner (COMMAND_ACK, a parameter list, a mission transfer) go back
 //! on the link they came from; the heartbeat, streams, STATUSTEXT, parameter set echoes (PX4
@@ -15,12 +18,10 @@ use super::mission::{self as mproto, MissionProtocol, MissionState};
 use super::params::{ParamEvent, ParamOutgoing, ParamProtocol, ParamValueOut};
 use super::streams::{Stream, Streams};
 use super::{targets_us, Endpoint, Severity, StatusText};
-use crate::guidance::mission::{MissionEvent, NavParams};
-use crate::guidance::path::{LeaderLimits, PosVel};
-use crate::guidance::Reference;
-use crate::vehicle::aggregate::{Refusal, Vehicle, VehicleCommand, VehicleNote};
+use crate::guidance::mission::MissionEvent;
+use crate::vehicle::autopilot::{Autopilot, Event};
+use crate::vehicle::commander::{Refusal, VehicleCommand};
 use crate::vehicle::modes::FlightMode;
-use crate::vehicle::params::{DatalinkLossAction, ParamStore};
 
 /// Which ground link (0 = GCS, 1 = API in the daemon).
 pub type LinkId = u8;
@@ -33,17 +34,6 @@ pub enum Route {
     /// One link.
     Link(LinkId),
 }
-
-/// NAV_FW_ALT_RAD: altitude acceptance of a fixed-wing climb [m] (PX4's default, 10 m).
-pub const ALT_ACCEPTANCE_M: f64 = 10.0;
-
-/// The references turn at most at this share of what the cascade can follow: the bank limit
-/// (FW_R_LIM) and, tighter with the default gains, the bank whose lateral acceleration the
-/// position loop can still command, `atan(u_max / g)` (its output saturates at `u_max` per
-/// axis). The rest is the loop's reserve for corrections: with the whole limit any error in a
-/// turn can only grow (seen: 1 km behind after an RTL turn; guidance::mission's NavParams
-/// default reaches the same 20 deg by measurement).
-pub const REFERENCE_BANK_SHARE: f64 = 0.8;
 
 /// A message from a ground link, in project types (target checked here unless said).
 #[derive(Clone, Debug, PartialEq)]
@@ -141,40 +131,6 @@ pub mod ftp {
     pub const ERR_FILE_NOT_FOUND: u8 = 10;
 }
 
-/// The bank limit of the references [rad] ([`REFERENCE_BANK_SHARE`]).
-pub fn reference_bank_rad(c: &crate::flight::CascadeConfig) -> f64 {
-    let u_lat = c
-        .position
-        .u_max
-        .iter()
-        .take(2)
-        .copied()
-        .fold(f64::INFINITY, f64::min);
-    let by_accel = (u_lat / crate::guidance::path::G_MPS2).atan();
-    REFERENCE_BANK_SHARE * by_accel.min(c.limits.max_bank_deg.to_radians())
-}
-
-/// The navigation parameters of the registry's values.
-pub fn nav_params(store: &ParamStore) -> NavParams {
-    let g = store.guidance();
-    let c = store.cascade_config();
-    NavParams {
-        cruise_speed_mps: g.airspeed_trim_mps,
-        speed_min_mps: g.airspeed_min_mps,
-        speed_max_mps: g.airspeed_max_mps,
-        nav_acc_rad_m: g.acceptance_radius_m,
-        nav_loiter_rad_m: g.loiter_radius_m,
-        alt_acc_rad_m: ALT_ACCEPTANCE_M,
-        rtl_return_alt_m: g.rtl_return_alt_m,
-        takeoff_alt_m: g.takeoff_alt_m,
-        limits: LeaderLimits::new(
-            reference_bank_rad(&c),
-            c.limits.max_climb_mps,
-            c.limits.max_descent_mps,
-        ),
-    }
-}
-
 fn text(severity: Severity, t: impl Into<String>) -> (Route, Out) {
     (
         Route::All,
@@ -185,138 +141,143 @@ fn text(severity: Severity, t: impl Into<String>) -> (Route, Out) {
     )
 }
 
-/// The session.
+/// The router.
 #[derive(Clone, Debug)]
-pub struct Session {
-    /// The vehicle.
-    pub vehicle: Vehicle,
-    /// The parameter registry.
-    pub params: ParamStore,
+pub struct Router {
     param_proto: ParamProtocol,
     param_link: LinkId,
-    /// The mission protocol and its store.
-    pub mission: MissionProtocol,
+    mission: MissionProtocol,
     mission_link: LinkId,
     /// The telemetry streams.
     pub streams: Streams,
-    nav: NavParams,
-    nav_generation: u64,
     next_heartbeat_s: Option<f64>,
-    pv: PosVel,
     /// Loop time of the last ground-station heartbeat [s].
     pub last_gcs_heartbeat_s: Option<f64>,
-    /// The ground link is lost (COM_DL_LOSS_T exceeded) and NAV_DLL_ACT was taken.
-    pub link_lost: bool,
 }
 
-impl Session {
-    /// A session over `vehicle` and `params`.
-    pub fn new(vehicle: Vehicle, params: ParamStore) -> Self {
+impl Default for Router {
+    fn default() -> Self {
+        Self::new()
+    }
+}
+
+impl Router {
+    /// Idle machines, default stream rates.
+    pub fn new() -> Self {
         Self {
-            vehicle,
-            nav: nav_params(&params),
-            nav_generation: params.generation(),
-            params,
             param_proto: ParamProtocol::default(),
             param_link: 0,
             mission: MissionProtocol::new(),
             mission_link: 0,
             streams: Streams::default(),
             next_heartbeat_s: None,
-            pv: PosVel::default(),
             last_gcs_heartbeat_s: None,
-            link_lost: false,
         }
     }
 
-    /// The navigation parameters in force.
-    pub fn nav(&self) -> &NavParams {
-        &self.nav
+    /// The mission protocol machine.
+    pub fn mission(&self) -> &MissionProtocol {
+        &self.mission
     }
 
-    /// The heartbeat as it stands.
-    pub fn heartbeat(&self, now_s: f64) -> HeartbeatInfo {
-        let h = &self.vehicle.health;
+    /// MISSION_CURRENT as it stands.
+    pub fn mission_current(&self, ap: &Autopilot) -> mproto::MissionCurrent {
+        self.mission.mission_current(ap.mission())
+    }
+
+    /// The heartbeat of `ap` as it stands.
+    pub fn heartbeat(&self, ap: &Autopilot, now_s: f64) -> HeartbeatInfo {
+        let h = ap.health();
         let status = if h.crashed {
             SystemStatus::Emergency
         } else if h.last_state_s.is_none() {
             SystemStatus::Boot
         } else if h.check_arm(now_s).is_err() {
             SystemStatus::Critical
-        } else if self.vehicle.armed() {
+        } else if ap.armed() {
             SystemStatus::Active
         } else {
             SystemStatus::Standby
         };
         HeartbeatInfo {
-            mode: self.vehicle.mode(),
-            armed: self.vehicle.armed(),
+            mode: ap.mode(),
+            armed: ap.armed(),
             status,
         }
     }
 
-    /// The vehicle's position and velocity for this tick (before [`handle`](Self::handle)).
-    pub fn observe(&mut self, pv: PosVel) {
-        self.pv = pv;
-    }
-
-    fn refresh_nav(&mut self) {
-        if self.params.generation() != self.nav_generation {
-            self.nav = nav_params(&self.params);
-            self.nav_generation = self.params.generation();
-        }
-    }
-
-    fn vehicle_cmd(
+    /// What the autopilot observed (texts only), as messages.
+    pub fn observed(
         &mut self,
-        cmd: VehicleCommand,
+        ap: &mut Autopilot,
+        events: Vec<Event>,
         now_s: f64,
-    ) -> Result<Vec<VehicleNote>, Refusal> {
-        self.refresh_nav();
-        let current = self.mission.store().current();
-        let items = self.mission.store().items().to_vec();
-        self.vehicle
-            .handle(cmd, now_s, &self.pv, &self.nav, &items, current)
+    ) -> Vec<(Route, Out)> {
+        let mut out = Vec::new();
+        self.report(ap, events, now_s, &mut out, false);
+        out
     }
 
-    fn notes(&mut self, notes: Vec<VehicleNote>, now_s: f64, out: &mut Vec<(Route, Out)>) {
-        for n in notes {
-            match n {
-                VehicleNote::ModeChanged(_) => {
-                    out.push((Route::All, Out::Heartbeat(self.heartbeat(now_s))));
+    fn events(
+        &mut self,
+        ap: &mut Autopilot,
+        events: Vec<Event>,
+        now_s: f64,
+        out: &mut Vec<(Route, Out)>,
+    ) {
+        self.report(ap, events, now_s, out, true);
+    }
+
+    fn report(
+        &mut self,
+        ap: &mut Autopilot,
+        events: Vec<Event>,
+        now_s: f64,
+        out: &mut Vec<(Route, Out)>,
+        sync: bool,
+    ) {
+        for e in events {
+            match e {
+                Event::ModeChanged(_) => {
+                    out.push((Route::All, Out::Heartbeat(self.heartbeat(ap, now_s))));
                     self.next_heartbeat_s = Some(now_s + 1.0);
                     out.push((Route::All, Out::Stream(Stream::MissionCurrent)));
                 }
-                VehicleNote::ArmedChanged(_) => {
-                    out.push((Route::All, Out::Heartbeat(self.heartbeat(now_s))));
+                Event::ArmedChanged(_) => {
+                    out.push((Route::All, Out::Heartbeat(self.heartbeat(ap, now_s))));
                     self.next_heartbeat_s = Some(now_s + 1.0);
                 }
-                VehicleNote::Info(t) => out.push(text(Severity::Info, t)),
-                VehicleNote::Mission(ev) => {
+                Event::Text(severity, t) => out.push(text(severity, t)),
+                Event::HomeChanged => out.push((Route::All, Out::Stream(Stream::HomePosition))),
+                Event::ResetLaws => {}
+                Event::Mission(ev) => {
                     let o = match ev {
                         MissionEvent::ItemReached(seq) => self.mission.item_reached(seq),
-                        MissionEvent::CurrentChanged(seq) => self.mission.current_progressed(seq),
+                        MissionEvent::CurrentChanged(seq) => {
+                            self.mission.current_progressed(ap.mission(), seq)
+                        }
                         MissionEvent::Complete => {
                             self.mission.set_run_state(
                                 MissionState::Complete,
                                 mproto::MISSION_MODE_IN_MISSION,
                             );
-                            out.push(text(Severity::Info, "Mission finished, loitering"));
-                            vec![mproto::Outgoing::Current(self.mission.mission_current())]
+                            vec![mproto::Outgoing::Current(self.mission_current(ap))]
                         }
                     };
                     out.extend(o.into_iter().map(|m| (Route::All, Out::Mission(m))));
                 }
             }
         }
-        self.sync_mission_state();
+        if sync {
+            self.sync_mission_state(ap);
+        }
     }
 
-    fn sync_mission_state(&mut self) {
-        let in_mission = self.vehicle.mode() == FlightMode::Mission;
-        let cur = self.mission.mission_current();
+    fn sync_mission_state(&mut self, ap: &Autopilot) {
+        let in_mission = ap.mode() == FlightMode::Mission;
+        let cur = self.mission_current(ap);
         let state = if in_mission {
-            if self.vehicle.mission_complete() {
+            if ap.mission_complete() {
                 MissionState::Complete
             } else {
                 MissionState::Active
@@ -338,8 +299,21 @@ impl Session {
         self.mission.set_run_state(state, mode);
     }
 
+    fn apply(
+        &mut self,
+        ap: &mut Autopilot,
+        cmd: VehicleCommand,
+        now_s: f64,
+        out: &mut Vec<(Route, Out)>,
+    ) -> Result<(), Refusal> {
+        let events = ap.apply(cmd, now_s)?;
+        self.events(ap, events, now_s, out);
+        Ok(())
+    }
+
     fn mission_out(
         &mut self,
+        ap: &mut Autopilot,
         link: LinkId,
         o: Vec<mproto::Outgoing>,
         now_s: f64,
@@ -349,11 +323,10 @@ impl Session {
             match m {
                 mproto::Outgoing::Changed(c) => match c {
                     mproto::MissionChange::Replaced | mproto::MissionChange::Cleared => {
-                        self.refresh_nav();
-                        let n = self.vehicle.mission_replaced(&self.pv, now_s, &self.nav);
-                        self.notes(n, now_s, &mut out);
+                        let n = ap.mission_replaced(now_s);
+                        self.events(ap, n, now_s, &mut out);
                     }
-                    mproto::MissionChange::CurrentSet(seq) => self.vehicle.mission_set_current(seq),
+                    mproto::MissionChange::CurrentSet(seq) => ap.mission_current_set(seq),
                 },
                 m @ (mproto::Outgoing::Current(_)
                 | mproto::Outgoing::ItemReached(_)
@@ -364,9 +337,10 @@ impl Session {
         out
     }
 
-    /// One message from `from` on `link` at `now_s` [s].
+    /// One message from `from` on `link` at `now_s` [s], for the autopilot `ap`.
     pub fn handle(
         &mut self,
+        ap: &mut Autopilot,
         link: LinkId,
         from: Endpoint,
         msg: GroundIn,
@@ -375,10 +349,13 @@ impl Session {
         let mut out = Vec::new();
         match msg {
             GroundIn::Heartbeat => self.last_gcs_heartbeat_s = Some(now_s),
-            GroundIn::LinkSilence { wall_s } => self.link_silence(wall_s, now_s, &mut out),
+            GroundIn::LinkSilence { wall_s } => {
+                let n = ap.ground_link_silence(wall_s, now_s);
+                self.events(ap, n, now_s, &mut out);
+            }
             GroundIn::Command(c) => {
                 if c.for_us() {
-                    self.command(link, c, now_s, &mut out);
+                    self.command(ap, link, c, now_s, &mut out);
                 }
             }
             GroundIn::SetMode {
@@ -388,10 +365,13 @@ impl Session {
             } => {
                 if target_system == 0 || target_system == super::OURS.system_id {
                     match commands::decode_set_mode(base_mode, custom_mode) {
-                        Ok(m) => match self.vehicle_cmd(VehicleCommand::SetMode(m), now_s) {
-                            Ok(n) => self.notes(n, now_s, &mut out),
-                            Err(e) => out.push(text(Severity::Critical, e.to_string())),
-                        },
+                        Ok(m) => {
+                            if let Err(e) =
+                                self.apply(ap, VehicleCommand::SetMode(m), now_s, &mut out)
+                            {
+                                out.push(text(Severity::Critical, e.to_string()));
+                            }
+                        }
                         Err(r) => {
                             if let Some(t) = r.reason {
                                 out.push(text(Severity::Critical, t));
@@ -399,7 +379,7 @@ impl Session {
                         }
                     }
                     // QGC judges a SET_MODE by the next heartbeats: one now either way.
-                    out.push((Route::All, Out::Heartbeat(self.heartbeat(now_s))));
+                    out.push((Route::All, Out::Heartbeat(self.heartbeat(ap, now_s))));
                 }
             }
             GroundIn::Param(ev) => {
@@ -407,7 +387,7 @@ impl Session {
                 if matches!(ev, ParamEvent::RequestList(_)) {
                     self.param_link = link;
                 }
-                let o = self.param_proto.handle(&mut self.params, ev, now_s);
+                let o = self.param_proto.handle(ap.params_mut(), ev, now_s);
                 for p in o {
                     match p {
                         ParamOutgoing::Value(v) => out.push((
@@ -421,12 +401,11 @@ impl Session {
                         ParamOutgoing::Status(s) => out.push((Route::All, Out::Text(s))),
                     }
                 }
-                self.refresh_nav();
             }
             GroundIn::Mission(m) => {
                 self.mission_link = link;
-                let o = self.mission.handle(m, from, now_s);
-                out.extend(self.mission_out(link, o, now_s));
+                let o = self.mission.handle(ap.mission_mut(), m, from, now_s);
+                out.extend(self.mission_out(ap, link, o, now_s));
             }
             GroundIn::PositionTarget {
                 target_system,
@@ -435,9 +414,10 @@ impl Session {
             } => {
                 if targets_us(target_system, target_component) {
                     if let Some(p) = pos_ned_m {
-                        match self.vehicle_cmd(VehicleCommand::OffboardPosition(p), now_s) {
-                            Ok(n) => self.notes(n, now_s, &mut out),
-                            Err(e) => out.push(text(Severity::Warning, e.to_string())),
+                        if let Err(e) =
+                            self.apply(ap, VehicleCommand::OffboardPosition(p), now_s, &mut out)
+                        {
+                            out.push(text(Severity::Warning, e.to_string()));
                         }
                     }
                 }
@@ -494,36 +474,14 @@ impl Session {
         out
     }
 
-    /// Ground-link loss (PX4's COM_DL_LOSS_T / NAV_DLL_ACT): after the timeout the configured
-    /// mode is entered once (armed only); the link's return is said but changes nothing (PX4
-    /// leaves the failsafe mode to the pilot too).
-    fn link_silence(&mut self, wall_s: f64, now_s: f64, out: &mut Vec<(Route, Out)>) {
-        let fs = self.params.failsafe();
-        let lost = wall_s > fs.datalink_loss_timeout_s;
-        if lost && !self.link_lost {
-            self.link_lost = true;
-            let mode = match fs.datalink_loss_action {
-                DatalinkLossAction::Disabled => None,
-                DatalinkLossAction::Hold => Some(FlightMode::Loiter),
-                DatalinkLossAction::Return => Some(FlightMode::Rtl),
-            };
-            match mode {
-                Some(m) if self.vehicle.armed() => {
-                    out.push(text(Severity::Critical, format!("Data link lost: {m}")));
-                    match self.vehicle_cmd(VehicleCommand::SetMode(m), now_s) {
-                        Ok(n) => self.notes(n, now_s, out),
-                        Err(e) => out.push(text(Severity::Critical, e.to_string())),
-                    }
-                }
-                _ => out.push(text(Severity::Warning, "Data link lost")),
-            }
-        } else if !lost && self.link_lost {
-            self.link_lost = false;
-            out.push(text(Severity::Info, "Data link regained"));
-        }
-    }
-
-    fn command(&mut self, link: LinkId, c: CommandIn, now_s: f64, out: &mut Vec<(Route, Out)>) {
+    fn command(
+        &mut self,
+        ap: &mut Autopilot,
+        link: LinkId,
+        c: CommandIn,
+        now_s: f64,
+        out: &mut Vec<(Route, Out)>,
+    ) {
         let ack = |result| {
             (
                 Route::Link(link),
@@ -534,8 +492,7 @@ impl Session {
                 },
             )
         };
-        let origin = self.vehicle.context().origin;
-        let action = match commands::decode(&c, &origin, &self.vehicle.home_ned_m()) {
+        let action = match commands::decode(&c, ap.frame()) {
             Ok(a) => a,
             Err(Rejected { result, reason }) => {
                 out.push(ack(result));
@@ -549,13 +506,10 @@ impl Session {
             Action::NoOp => out.push(ack(CmdResult::Accepted)),
             Action::Vehicle(v) => {
                 let is_mode = matches!(v, VehicleCommand::SetMode(_));
-                match self.vehicle_cmd(v, now_s) {
+                match ap.apply(v, now_s) {
                     Ok(n) => {
                         out.push(ack(CmdResult::Accepted));
-                        self.notes(n, now_s, out);
-                        if c.command == commands::id::DO_SET_HOME {
-                            out.push((Route::All, Out::Stream(Stream::HomePosition)));
-                        }
+                        self.events(ap, n, now_s, out);
                     }
                     Err(e) => {
                         out.push(ack(CmdResult::Denied));
@@ -563,13 +517,14 @@ impl Session {
                     }
                 }
                 if is_mode {
-                    out.push((Route::All, Out::Heartbeat(self.heartbeat(now_s))));
+                    out.push((Route::All, Out::Heartbeat(self.heartbeat(ap, now_s))));
                 }
             }
-            Action::SetMissionCurrent(seq) => match self.mission.set_current(seq) {
+            Action::SetMissionCurrent(seq) => match self.mission.set_current(ap.mission_mut(), seq)
+            {
                 Ok(o) => {
                     out.push(ack(CmdResult::Accepted));
-                    out.extend(self.mission_out(link, o, now_s));
+                    out.extend(self.mission_out(ap, link, o, now_s));
                 }
                 Err(e) => {
                     out.push(ack(CmdResult::Denied));
@@ -639,25 +594,28 @@ impl Session {
         }
     }
 
-    /// The control tick at `now_s` [s]: the reference, then everything due (heartbeat at 1 Hz,
-    /// streams, parameter list batches, mission timeouts).
-    pub fn tick(&mut self, now_s: f64, pv: PosVel) -> (Reference, Vec<(Route, Out)>) {
-        self.pv = pv;
-        self.refresh_nav();
+    /// The control tick at `now_s` [s], after the autopilot's step that produced `events`:
+    /// those, then everything due (heartbeat at 1 Hz, streams, parameter list batches, mission
+    /// timeouts).
+    pub fn tick(
+        &mut self,
+        ap: &mut Autopilot,
+        now_s: f64,
+        events: Vec<Event>,
+    ) -> Vec<(Route, Out)> {
         let mut out = Vec::new();
-        let (r, notes) = self.vehicle.step(now_s, &pv, &self.nav);
-        self.notes(notes, now_s, &mut out);
+        self.events(ap, events, now_s, &mut out);
         if self
             .next_heartbeat_s
             .is_none_or(|t| now_s >= t || t - now_s > 1.0)
         {
-            out.push((Route::All, Out::Heartbeat(self.heartbeat(now_s))));
+            out.push((Route::All, Out::Heartbeat(self.heartbeat(ap, now_s))));
             self.next_heartbeat_s = Some(now_s + 1.0);
         }
         for s in self.streams.due(now_s) {
             out.push((Route::All, Out::Stream(s)));
         }
-        for p in self.param_proto.poll(&self.params, now_s) {
+        for p in self.param_proto.poll(ap.params(), now_s) {
             out.push(match p {
                 ParamOutgoing::Value(v) => (Route::Link(self.param_link), Out::Param(v)),
                 ParamOutgoing::Status(s) => (Route::All, Out::Text(s)),
@@ -665,36 +623,55 @@ impl Session {
         }
         let o = self.mission.poll(now_s);
         let link = self.mission_link;
-        out.extend(self.mission_out(link, o, now_s));
-        (r, out)
+        out.extend(self.mission_out(ap, link, o, now_s));
+        out
     }
 }
 
 #[cfg(test)]
 mod tests {
     use super::*;
-    use crate::guidance::geo::GeoOrigin;
-    use crate::guidance::mission::MissionContext;
     use crate::guidance::{Helix, TrajectoryReference};
     use crate::protocol::identity::custom_mode;
-    use crate::vehicle::params::ParamValue;
+    use crate::vehicle::frame::Frame;
+    use crate::vehicle::navigator::{nav_params, reference_bank_rad};
+    use crate::vehicle::params::{ParamStore, ParamValue};
 
     const GCS: Endpoint = Endpoint {
         system_id: 255,
         component_id: 190,
     };
 
+    /// The router and the autopilot it serves.
+    struct Session {
+        router: Router,
+        vehicle: Autopilot,
+    }
+
+    impl Session {
+        fn handle(
+            &mut self,
+            link: LinkId,
+            from: Endpoint,
+            msg: GroundIn,
+            now_s: f64,
+        ) -> Vec<(Route, Out)> {
+            self.router
+                .handle(&mut self.vehicle, link, from, msg, now_s)
+        }
+    }
+
     fn session() -> Session {
-        let v = Vehicle::new(
+        let mut vehicle = Autopilot::new(
             TrajectoryReference::Helix(Helix::paper(100.0)),
-            MissionContext {
-                origin: GeoOrigin::default(),
-                home_ned_m: Vector3::zeros(),
-            },
+            Frame::default(),
+            ParamStore::new(),
         );
-        let mut s = Session::new(v, ParamStore::new());
-        s.vehicle.health.last_state_s = Some(0.0);
-        s
+        vehicle.health_mut().last_state_s = Some(0.0);
+        Session {
+            router: Router::new(),
+            vehicle,
+        }
     }
 
     fn cmd(command: u16, params: [f32; 4]) -> GroundIn {
@@ -749,7 +726,7 @@ mod tests {
     fn arming_refused_on_a_stale_state_says_why_and_stays_disarmed() {
         let mut s = session();
         // A disarm in the air needs PX4's force value.
-        let force = crate::vehicle::aggregate::FORCE_ARM_DISARM as f32;
+        let force = crate::vehicle::commander::FORCE_ARM_DISARM as f32;
         s.handle(
             0,
             GCS,
@@ -784,8 +761,11 @@ mod tests {
     #[test]
     fn link_loss_takes_nav_dll_act_once_on_the_wall_clock_silence() {
         let mut s = session();
-        s.params.set("NAV_DLL_ACT", ParamValue::Int32(2)).unwrap();
-        let timeout = s.params.failsafe().datalink_loss_timeout_s;
+        s.vehicle
+            .params_mut()
+            .set("NAV_DLL_ACT", ParamValue::Int32(2))
+            .unwrap();
+        let timeout = s.vehicle.params().failsafe().datalink_loss_timeout_s;
         assert!(s
             .handle(
                 0,

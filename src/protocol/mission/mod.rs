@@ -1,0 +1,57 @@
+//! The MAVLink mission protocol as a pure state machine: upload, download, clear,
+//! set current, MISSION_CURRENT and MISSION_ITEM_REACHED, in the project's own message types.
+//!
+//! One transfer at a time, the partner's ids recorded (PX4's `MavlinkMissionManager`). The link
+//! decodes each MISSION_* message into an [`Incoming`] after checking its target with
+//! [`super::targets_us`], calls [`MissionProtocol::handle`] with the sender, and calls
+//! [`MissionProtocol::poll`] every tick for the timeouts. Times are seconds of the daemon's one
+//! clock (simulated time in lockstep and batch).
+//!
+//! Behaviours and where they come from:
+//! - Upload: MISSION_COUNT -> we request every item with MISSION_REQUEST_INT (never the plain
+//!   MISSION_REQUEST: MAVSDK answers that with MAV_MISSION_UNSUPPORTED), re-requesting after
+//!   [`ITEM_RETRY_S`] (PX4's `MAVLINK_MISSION_RETRY_TIMEOUT_DEFAULT`, 250 ms, the per-item timeout
+//!   QGC uses too), at most [`MAX_ITEM_RETRIES`] times per item (QGC's retry count), and giving up
+//!   after [`PROTOCOL_TIMEOUT_S`] of partner silence (PX4's `MAVLINK_MISSION_PROTOCOL_TIMEOUT_DEFAULT`,
+//!   5 s). Each item is decoded and validated as it arrives; the first refusal ends the transfer
+//!   with its MAV_MISSION_RESULT and the old mission stays. The mission replaces the stored one
+//!   only when the last item passed and the whole mission validated (DO_JUMP targets).
+//! - Duplicate items (our re-request crossed the partner's answer) are ignored: answering each
+//!   duplicate with a request would double the traffic on every retry. An item ahead of the one
+//!   expected is answered by re-requesting the expected one.
+//! - A MISSION_COUNT from the same partner mid-upload restarts the upload (PX4 answers ERROR
+//!   unless nothing arrived yet; restarting is what the partner wants when it starts over).
+//! - Another partner mid-transfer gets MISSION_ACK DENIED and a STATUSTEXT; the transfer goes on.
+//! - The final ACCEPTED is repeated if the partner sends the last item again (its copy of our ACK
+//!   was lost) within [`PROTOCOL_TIMEOUT_S`].
+//! - Download: MISSION_REQUEST_LIST -> MISSION_COUNT; MISSION_REQUEST_INT (or MISSION_REQUEST)
+//!   for any seq in range is served with MISSION_ITEM_INT (the link sends MISSION_ITEM for a
+//!   plain request: [`Outgoing::Item::int_form`]) until the partner's MISSION_ACK, or until
+//!   [`PROTOCOL_TIMEOUT_S`] of silence (PX4). A seq out of range ends the download with
+//!   MAV_MISSION_INVALID_SEQUENCE.
+//! - Fence (1) and rally (2) missions: this vehicle stores none. An upload of a non-empty one is
+//!   refused with MAV_MISSION_UNSUPPORTED (what PX4's mission manager answers for a mission type
+//!   it does not handle); a download gets MISSION_COUNT 0 of that type (what PX4 answers when no
+//!   fence or rally points are stored), so neither QGC nor MAVSDK waits for a timeout; clearing
+//!   them is ACCEPTED (there is nothing to clear).
+//! - MISSION_CLEAR_ALL -> MISSION_ACK ACCEPTED; MISSION_SET_CURRENT (and the DO_SET_MISSION_CURRENT
+//!   command through [`MissionProtocol::set_current`]) -> MISSION_CURRENT.
+// Untrusted bytes (network, files) must never panic here (DESIGN.md, Bad input and faults).
+#![deny(
+    clippy::unwrap_used,
+    clippy::expect_used,
+    clippy::indexing_slicing,
+    clippy::panic
+)]
+
+mod messages;
+mod progress;
+mod transfer;
+
+#[cfg(test)]
+mod tests;
+
+pub use messages::*;
+pub use transfer::{
+    MissionProtocol, MissionTimeouts, ITEM_RETRY_S, MAX_ITEM_RETRIES, PROTOCOL_TIMEOUT_S,
+};

@@ -1,0 +1,725 @@
+//! The autopilot core (pure): the one owner of the vehicle's state: modes and arming
+//! ([`Commander`]), the parameter store, the mission store, the local frame and home
+//! ([`Frame`]), the failsafes and the navigator. PX4's commander and navigator in one object;
+//! the ground protocol machines borrow its stores, the shell feeds it observations.
+//!
+//! Per tick: [`Autopilot::observe`] takes the state (health, bad-state failsafe), the ground's
+//! commands are applied ([`Autopilot::apply`], judged on this tick's state), then
+//! [`Autopilot::step`] gives the reference to fly, what to report, and whether the output is
+//! overridden. A refused command changes nothing and says why ([`Refusal`]).
+
+use crate::guidance::mission::{MissionEvent, NavParams};
+use crate::guidance::path::PosVel;
+use crate::guidance::{Reference, TrajectoryReference};
+use crate::protocol::Severity;
+use crate::vehicle::arming::Health;
+use crate::vehicle::commander::{Commander, Refusal, VehicleCommand};
+use crate::vehicle::failsafe::{LinkChange, LinkFailsafe, Observation, StateFailsafe};
+use crate::vehicle::frame::Frame;
+use crate::vehicle::mission::MissionStore;
+use crate::vehicle::modes::FlightMode;
+use crate::vehicle::navigator::{nav_params, Navigator};
+use crate::vehicle::params::{DatalinkLossAction, ParamStore};
+
+/// Something the ground (or the shell) should hear about.
+#[derive(Clone, Debug, PartialEq)]
+pub enum Event {
+    /// The mode changed (send a heartbeat now).
+    ModeChanged(FlightMode),
+    /// Armed or disarmed (the heartbeat's SAFETY_ARMED flag changed: send a heartbeat now, or
+    /// the link's wall-clock heartbeat would repeat the old flag for up to a second).
+    ArmedChanged(bool),
+    /// Mission progress (the store's current item already follows it).
+    Mission(MissionEvent),
+    /// A text for the ground.
+    Text(Severity, String),
+    /// Home moved (send HOME_POSITION).
+    HomeChanged,
+    /// Engage or the end of a failsafe: the shell resets the laws.
+    ResetLaws,
+}
+
+fn info(t: impl Into<String>) -> Event {
+    Event::Text(Severity::Info, t.into())
+}
+
+/// Whether the shell replaces the laws' output.
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub enum Override {
+    /// Fly the laws' output.
+    None,
+    /// Disarmed: neutral surfaces, zero throttle.
+    Neutral,
+    /// Bad state (armed): the trim command the shell computed once.
+    FailsafeTrim,
+}
+
+/// What one step produced.
+#[derive(Clone, Debug, PartialEq)]
+pub struct Step {
+    /// The reference to fly.
+    pub reference: Reference,
+    /// What to report, in order.
+    pub events: Vec<Event>,
+    /// Whether the output is replaced.
+    pub output: Override,
+}
+
+/// The autopilot core.
+#[derive(Clone, Debug)]
+pub struct Autopilot {
+    commander: Commander,
+    navigator: Navigator,
+    params: ParamStore,
+    mission: MissionStore,
+    frame: Frame,
+    state_fs: StateFailsafe,
+    link_fs: LinkFailsafe,
+    nav: NavParams,
+    nav_generation: u64,
+    /// The vehicle's position and velocity of this tick's observation.
+    pv: PosVel,
+}
+
+impl Autopilot {
+    /// ARMED in OFFBOARD flying `builtin` (the aircraft starts in the air), in `frame`, with
+    /// the parameters `params`, no mission.
+    pub fn new(builtin: TrajectoryReference, frame: Frame, params: ParamStore) -> Self {
+        Self {
+            commander: Commander::new(),
+            navigator: Navigator::new(builtin),
+            nav: nav_params(&params),
+            nav_generation: params.generation(),
+            params,
+            mission: MissionStore::default(),
+            frame,
+            state_fs: StateFailsafe::default(),
+            link_fs: LinkFailsafe::default(),
+            pv: PosVel::default(),
+        }
+    }
+
+    /// The mode flown.
+    pub fn mode(&self) -> FlightMode {
+        self.commander.mode()
+    }
+
+    /// Armed.
+    pub fn armed(&self) -> bool {
+        self.commander.armed()
+    }
+
+    /// Health as last observed.
+    pub fn health(&self) -> &Health {
+        &self.commander.health
+    }
+
+    /// Health, to set it directly (tests).
+    pub fn health_mut(&mut self) -> &mut Health {
+        &mut self.commander.health
+    }
+
+    /// The local frame and home.
+    pub fn frame(&self) -> &Frame {
+        &self.frame
+    }
+
+    /// The parameter store.
+    pub fn params(&self) -> &ParamStore {
+        &self.params
+    }
+
+    /// The parameter store, for the parameter protocol (a change applies from the next use).
+    pub fn params_mut(&mut self) -> &mut ParamStore {
+        &mut self.params
+    }
+
+    /// The mission store.
+    pub fn mission(&self) -> &MissionStore {
+        &self.mission
+    }
+
+    /// The mission store, for the mission protocol: it must report what it changed
+    /// ([`Autopilot::mission_replaced`], [`Autopilot::mission_current_set`]).
+    pub fn mission_mut(&mut self) -> &mut MissionStore {
+        &mut self.mission
+    }
+
+    /// The navigation parameters in force.
+    pub fn nav(&mut self) -> &NavParams {
+        self.refresh_nav();
+        &self.nav
+    }
+
+    /// The commanded airspeed [m/s].
+    pub fn airspeed_target_mps(&mut self) -> f64 {
+        self.refresh_nav();
+        self.navigator.speed_cmd_mps(&self.nav)
+    }
+
+    /// Whether the mission is flown and complete.
+    pub fn mission_complete(&self) -> bool {
+        self.navigator.mission_complete()
+    }
+
+    /// The bad-state failsafe output is on.
+    pub fn failsafe_active(&self) -> bool {
+        self.state_fs.active()
+    }
+
+    /// The ground link is lost (COM_DL_LOSS_T exceeded) and NAV_DLL_ACT was taken.
+    pub fn link_lost(&self) -> bool {
+        self.link_fs.lost()
+    }
+
+    fn refresh_nav(&mut self) {
+        if self.params.generation() != self.nav_generation {
+            self.nav = nav_params(&self.params);
+            self.nav_generation = self.params.generation();
+        }
+    }
+
+    /// This tick's state at `now_s` [s]: health and the bad-state failsafe; what to say.
+    pub fn observe(&mut self, now_s: f64, obs: &Observation) -> Vec<Event> {
+        self.pv = obs.pv;
+        self.state_fs
+            .observe(now_s, obs, &mut self.commander.health)
+            .into_iter()
+            .map(|(s, t)| Event::Text(s, t))
+            .collect()
+    }
+
+    /// Applies a command at `now_s` [s] to the vehicle as last observed. Refused: nothing
+    /// changed.
+    pub fn apply(&mut self, cmd: VehicleCommand, now_s: f64) -> Result<Vec<Event>, Refusal> {
+        self.refresh_nav();
+        let before = self.commander.mode;
+        let was_armed = self.commander.armed;
+        let (pv, p, frame) = (self.pv, self.nav, self.frame);
+        let mut home_changed = false;
+        let nav = &mut self.navigator;
+        let items = self.mission.items();
+        let current = self.mission.current();
+        match cmd {
+            VehicleCommand::Arm => self.commander.arm(now_s)?,
+            VehicleCommand::Disarm { forced } => self.commander.disarm(forced)?,
+            VehicleCommand::SetMode(m) => {
+                if m != self.commander.mode {
+                    nav.enter(m, &pv, now_s, &p, &frame, items, current)?;
+                    self.commander.mode = m;
+                }
+            }
+            VehicleCommand::Takeoff { alt_above_home_m } => {
+                if let Some(a) = alt_above_home_m {
+                    if !(a.is_finite() && a > 0.0) {
+                        return Err(Refusal::Invalid(format!("Takeoff altitude {a} m invalid")));
+                    }
+                }
+                let p2 = NavParams {
+                    takeoff_alt_m: alt_above_home_m.unwrap_or(p.takeoff_alt_m),
+                    ..p
+                };
+                nav.enter(FlightMode::Takeoff, &pv, now_s, &p2, &frame, items, current)?;
+                self.commander.mode = FlightMode::Takeoff;
+            }
+            VehicleCommand::LoiterAt {
+                center_ne_m,
+                alt_up_m,
+                radius_m,
+            } => {
+                nav.loiter_at(center_ne_m, alt_up_m, radius_m, &pv, now_s, &p)?;
+                self.commander.mode = FlightMode::Loiter;
+            }
+            VehicleCommand::MissionStart { first } => {
+                if items.is_empty() {
+                    return Err(Refusal::NoMission);
+                }
+                let first = first.unwrap_or(current);
+                if first as usize >= items.len() {
+                    return Err(Refusal::Invalid(format!(
+                        "Mission start item {first} not in the mission ({} items)",
+                        items.len()
+                    )));
+                }
+                // Always a fresh entry.
+                nav.enter(FlightMode::Mission, &pv, now_s, &p, &frame, items, first)?;
+                self.commander.mode = FlightMode::Mission;
+            }
+            VehicleCommand::ChangeSpeed(v) => nav.change_speed(v, &p)?,
+            VehicleCommand::SetHome(at) => {
+                let h = at.unwrap_or(pv.pos_ned_m);
+                if !h.iter().all(|x| x.is_finite()) {
+                    return Err(Refusal::Invalid("Home position not finite".into()));
+                }
+                self.frame.home_ned_m = h;
+                home_changed = true;
+            }
+            VehicleCommand::OffboardPosition(sp) => {
+                let in_offboard = self.commander.mode == FlightMode::Offboard;
+                nav.offboard(sp, in_offboard, &pv, now_s, &p)?;
+            }
+        }
+        let mut events = Vec::new();
+        if self.commander.mode != before {
+            events.push(Event::ModeChanged(self.commander.mode));
+        }
+        if self.commander.armed != was_armed {
+            events.push(Event::ArmedChanged(self.commander.armed));
+        }
+        if home_changed {
+            events.push(Event::HomeChanged);
+        }
+        Ok(events)
+    }
+
+    /// The ground stations have been silent for `wall_s` [s of wall time] (measured by the
+    /// shell): after COM_DL_LOSS_T the NAV_DLL_ACT mode is entered once (armed only); the
+    /// link's return is said but changes nothing (PX4 leaves the failsafe mode to the pilot
+    /// too).
+    pub fn ground_link_silence(&mut self, wall_s: f64, now_s: f64) -> Vec<Event> {
+        let fs = self.params.failsafe();
+        let mut events = Vec::new();
+        match self.link_fs.silence(wall_s, fs.datalink_loss_timeout_s) {
+            Some(LinkChange::Lost) => {
+                let mode = match fs.datalink_loss_action {
+                    DatalinkLossAction::Disabled => None,
+                    DatalinkLossAction::Hold => Some(FlightMode::Loiter),
+                    DatalinkLossAction::Return => Some(FlightMode::Rtl),
+                };
+                match mode {
+                    Some(m) if self.armed() => {
+                        events.push(Event::Text(
+                            Severity::Critical,
+                            format!("Data link lost: {m}"),
+                        ));
+                        match self.apply(VehicleCommand::SetMode(m), now_s) {
+                            Ok(n) => events.extend(n),
+                            Err(e) => events.push(Event::Text(Severity::Critical, e.to_string())),
+                        }
+                    }
+                    _ => events.push(Event::Text(Severity::Warning, "Data link lost".into())),
+                }
+            }
+            Some(LinkChange::Regained) => events.push(info("Data link regained")),
+            None => {}
+        }
+        events
+    }
+
+    /// A new mission was stored or the mission was cleared while flying it: the mission is
+    /// left for a loiter here (PX4 keeps flying the old one until restarted; we do not keep a
+    /// copy of a mission the ground has replaced).
+    pub fn mission_replaced(&mut self, now_s: f64) -> Vec<Event> {
+        self.refresh_nav();
+        if self.commander.mode == FlightMode::Mission {
+            self.navigator.hold(&self.pv, now_s, &self.nav);
+            self.commander.mode = FlightMode::Loiter;
+            return vec![
+                Event::ModeChanged(FlightMode::Loiter),
+                info("Mission changed in flight: holding"),
+            ];
+        }
+        Vec::new()
+    }
+
+    /// The ground set the store's current item: the mission flown goes there.
+    pub fn mission_current_set(&mut self, seq: u16) {
+        self.navigator.mission_set_current(seq);
+    }
+
+    /// The tick at `now_s` [s]: the reference, what happened, and the output override.
+    pub fn step(&mut self, now_s: f64) -> Step {
+        self.refresh_nav();
+        let (reference, notes) = self.navigator.step(
+            now_s,
+            &self.pv,
+            &self.nav,
+            &self.frame,
+            self.mission.items(),
+        );
+        let mut events = Vec::new();
+        if let Some(t) = notes.leash {
+            events.push(info(t));
+        }
+        for ev in notes.mission {
+            match ev {
+                MissionEvent::CurrentChanged(seq) => self.mission.note_progress(seq),
+                MissionEvent::Complete => events.push(info("Mission finished, loitering")),
+                MissionEvent::ItemReached(_) => {}
+            }
+            events.push(Event::Mission(ev));
+        }
+        if notes.climbed {
+            events.push(info("Takeoff: altitude reached, loitering"));
+        }
+        // After the climb-out PX4 switches to AUTO.LOITER; the generator already loiters.
+        if self.navigator.takeoff_climbed() && self.commander.mode == FlightMode::Takeoff {
+            self.commander.mode = FlightMode::Loiter;
+            events.push(Event::ModeChanged(FlightMode::Loiter));
+        }
+        let engage = self.commander.take_engage();
+        let recovered = self.state_fs.take_recovered();
+        if engage || recovered {
+            events.push(Event::ResetLaws);
+        }
+        let output = if !self.armed() {
+            Override::Neutral
+        } else if self.state_fs.active() {
+            Override::FailsafeTrim
+        } else {
+            Override::None
+        };
+        Step {
+            reference,
+            events,
+            output,
+        }
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::guidance::Helix;
+    use crate::vehicle::arming::ArmRefusal;
+    use crate::vehicle::failsafe::STATE_STALE_S;
+    use crate::vehicle::params::ParamValue;
+    use nalgebra::{Vector2, Vector3};
+
+    fn autopilot() -> Autopilot {
+        Autopilot::new(
+            TrajectoryReference::Helix(Helix::paper(100.0)),
+            Frame::default(),
+            ParamStore::new(),
+        )
+    }
+
+    fn obs(pv: PosVel, sample_time_s: f64) -> Observation {
+        Observation {
+            pv,
+            sample_time_s,
+            finite: true,
+            crashed: false,
+        }
+    }
+
+    fn pv_of(r: &Reference) -> PosVel {
+        PosVel {
+            pos_ned_m: r.pos_ned_m,
+            vel_ned_mps: r.vel_ned_mps,
+        }
+    }
+
+    /// One tick with the aircraft at `pv` (a new sample).
+    fn tick(a: &mut Autopilot, t: f64, pv: PosVel) -> Step {
+        a.observe(t, &obs(pv, t));
+        a.step(t)
+    }
+
+    fn fly(a: &mut Autopilot, t0: f64, t1: f64) -> (Reference, Vec<Event>) {
+        let mut t = t0;
+        let mut events = Vec::new();
+        let mut r = Reference::default();
+        let mut last: Option<Reference> = None;
+        while t < t1 {
+            // The aircraft tracks the reference perfectly in this test.
+            let s = tick(a, t, pv_of(&r));
+            if let Some(l) = last {
+                // Continuity: at 50 m/s, 4 ms steps move 0.2 m; no jumps.
+                assert!(
+                    (s.reference.pos_ned_m - l.pos_ned_m).norm() < 1.0,
+                    "jump at t={t}"
+                );
+            }
+            last = Some(s.reference);
+            r = s.reference;
+            events.extend(s.events);
+            t += 0.004;
+        }
+        (r, events)
+    }
+
+    #[test]
+    fn starts_armed_in_offboard_and_mode_switches_are_continuous() {
+        let mut a = autopilot();
+        let p = *a.nav();
+        assert!(a.armed());
+        assert_eq!(a.mode(), FlightMode::Offboard);
+        fly(&mut a, 0.0, 5.0);
+        let ev = a
+            .apply(VehicleCommand::SetMode(FlightMode::Loiter), 5.0)
+            .unwrap();
+        assert_eq!(ev, vec![Event::ModeChanged(FlightMode::Loiter)]);
+        fly(&mut a, 5.0, 30.0);
+        let ev = a
+            .apply(VehicleCommand::SetMode(FlightMode::Rtl), 30.0)
+            .unwrap();
+        assert_eq!(ev, vec![Event::ModeChanged(FlightMode::Rtl)]);
+        // RTL climbs or descends to RTL_RETURN_ALT above home.
+        let (r2, _) = fly(&mut a, 30.0, 150.0);
+        assert!(
+            (-r2.pos_ned_m.z - p.rtl_return_alt_m).abs() < 2.0,
+            "{}",
+            r2.pos_ned_m.z
+        );
+    }
+
+    /// From the loiter circle after the helix, RTL ends on the NAV_LOITER_RAD circle over home.
+    #[test]
+    fn rtl_from_the_loiter_circle_ends_over_home() {
+        let mut a = autopilot();
+        let p = *a.nav();
+        fly(&mut a, 0.0, 5.0);
+        a.apply(VehicleCommand::SetMode(FlightMode::Loiter), 5.0)
+            .unwrap();
+        fly(&mut a, 5.0, 30.0);
+        a.apply(VehicleCommand::SetMode(FlightMode::Rtl), 30.0)
+            .unwrap();
+        let (r2, _) = fly(&mut a, 30.0, 300.0);
+        let d = r2.pos_ned_m.xy().norm();
+        let want = p.loiter_radius_m(None, p.cruise_speed_mps);
+        assert!((d - want).abs() < 20.0, "{d} m from home, want {want}");
+    }
+
+    #[test]
+    fn refusals_change_nothing() {
+        let mut a = autopilot();
+        let p = *a.nav();
+        assert_eq!(
+            a.apply(VehicleCommand::SetMode(FlightMode::Mission), 0.0),
+            Err(Refusal::NoMission)
+        );
+        assert_eq!(a.mode(), FlightMode::Offboard);
+        // In the air a plain disarm is refused and changes nothing (PX4); forced, it disarms.
+        assert_eq!(
+            a.apply(VehicleCommand::Disarm { forced: false }, 0.0),
+            Err(Refusal::DisarmInAir)
+        );
+        assert!(a.armed());
+        a.apply(VehicleCommand::Disarm { forced: true }, 0.0)
+            .unwrap();
+        // No state yet: arming refused, still disarmed.
+        assert!(matches!(
+            a.apply(VehicleCommand::Arm, 0.0),
+            Err(Refusal::Arm(ArmRefusal::StaleState))
+        ));
+        assert!(!a.armed());
+        a.health_mut().last_state_s = Some(1.0);
+        a.apply(VehicleCommand::Arm, 1.0).unwrap();
+        assert!(a.armed());
+        // The arming resets the laws once.
+        assert!(a.step(1.0).events.contains(&Event::ResetLaws));
+        assert!(!a.step(1.004).events.contains(&Event::ResetLaws));
+        assert!(a
+            .apply(VehicleCommand::ChangeSpeed(Some(500.0)), 1.0)
+            .is_err());
+        assert_eq!(a.airspeed_target_mps(), p.cruise_speed_mps);
+    }
+
+    /// Every refused command leaves the whole core as it was (its debug form is unchanged).
+    #[test]
+    fn a_refused_command_leaves_the_state_unchanged() {
+        let mut a = autopilot();
+        fly(&mut a, 0.0, 2.0);
+        let nan = f64::NAN;
+        let refused = [
+            VehicleCommand::SetMode(FlightMode::Mission),
+            VehicleCommand::MissionStart { first: None },
+            VehicleCommand::Disarm { forced: false },
+            VehicleCommand::ChangeSpeed(Some(500.0)),
+            VehicleCommand::Takeoff {
+                alt_above_home_m: Some(-5.0),
+            },
+            VehicleCommand::LoiterAt {
+                center_ne_m: Some(Vector2::new(100.0, 0.0)),
+                alt_up_m: Some(100.0),
+                radius_m: Some(-1.0),
+            },
+            VehicleCommand::SetHome(Some(Vector3::new(nan, 0.0, 0.0))),
+            VehicleCommand::OffboardPosition(Vector3::new(0.0, nan, 0.0)),
+        ];
+        for c in refused {
+            let before = format!("{a:?}");
+            assert!(a.apply(c.clone(), 2.0).is_err(), "{c:?} accepted");
+            assert_eq!(format!("{a:?}"), before, "{c:?} changed the core");
+        }
+        // Disarmed, an arming refused on a stale state changes nothing either.
+        a.apply(VehicleCommand::Disarm { forced: true }, 2.0)
+            .unwrap();
+        let before = format!("{a:?}");
+        assert!(a.apply(VehicleCommand::Arm, 10.0).is_err());
+        assert_eq!(format!("{a:?}"), before);
+    }
+
+    #[test]
+    fn takeoff_climbs_then_reports_loiter() {
+        let mut a = autopilot();
+        let (r, _) = fly(&mut a, 0.0, 1.0);
+        a.apply(
+            VehicleCommand::Takeoff {
+                alt_above_home_m: Some(-r.pos_ned_m.z + 30.0),
+            },
+            1.0,
+        )
+        .unwrap();
+        assert_eq!(a.mode(), FlightMode::Takeoff);
+        let (_, events) = fly(&mut a, 1.0, 40.0);
+        assert!(
+            events.contains(&Event::ModeChanged(FlightMode::Loiter)),
+            "{events:?}"
+        );
+        assert!(events.contains(&info("Takeoff: altitude reached, loitering")));
+        assert_eq!(a.mode(), FlightMode::Loiter);
+    }
+
+    #[test]
+    fn the_leash_restarts_a_runaway_reference_from_the_aircraft_once_per_holdoff() {
+        let mut a = autopilot();
+        let (r, _) = fly(&mut a, 0.0, 1.0);
+        let pv = pv_of(&r);
+        a.observe(1.0, &obs(pv, 1.0));
+        a.apply(VehicleCommand::SetMode(FlightMode::Loiter), 1.0)
+            .unwrap();
+        tick(&mut a, 1.004, pv);
+        // The aircraft is suddenly 500 m off (e.g. it glided disarmed): re-anchored on it.
+        let far = PosVel {
+            pos_ned_m: r.pos_ned_m + Vector3::new(500.0, 0.0, 0.0),
+            vel_ned_mps: r.vel_ned_mps,
+        };
+        let s = tick(&mut a, 1.008, far);
+        assert!(
+            (s.reference.pos_ned_m - far.pos_ned_m).norm() < 1.0,
+            "{}",
+            s.reference.pos_ned_m
+        );
+        assert!(
+            matches!(&s.events[..], [Event::Text(Severity::Info, t)] if t.contains("re-anchored")),
+            "{:?}",
+            s.events
+        );
+        assert_eq!(a.mode(), FlightMode::Loiter);
+        // Within the hold-off a second excursion is left alone.
+        let s = tick(&mut a, 1.012, pv);
+        assert!(s.events.is_empty(), "{:?}", s.events);
+    }
+
+    #[test]
+    fn link_loss_takes_nav_dll_act_once_and_only_armed() {
+        let mut a = autopilot();
+        a.params_mut()
+            .set("NAV_DLL_ACT", ParamValue::Int32(2))
+            .unwrap();
+        let timeout = a.params().failsafe().datalink_loss_timeout_s;
+        fly(&mut a, 0.0, 1.0);
+        assert!(a.ground_link_silence(timeout - 0.5, 1.0).is_empty());
+        let ev = a.ground_link_silence(timeout + 0.5, 1.0);
+        assert_eq!(
+            ev,
+            vec![
+                Event::Text(Severity::Critical, "Data link lost: AUTO.RTL".into()),
+                Event::ModeChanged(FlightMode::Rtl)
+            ],
+            "{ev:?}"
+        );
+        assert!(a.link_lost());
+        // Still silent: not taken again, whatever the mode now.
+        a.apply(VehicleCommand::SetMode(FlightMode::Loiter), 1.0)
+            .unwrap();
+        assert!(a.ground_link_silence(timeout + 5.0, 1.0).is_empty());
+        assert_eq!(a.mode(), FlightMode::Loiter);
+        // Back: said, the mode stays.
+        assert_eq!(
+            a.ground_link_silence(0.2, 1.0),
+            vec![info("Data link regained")]
+        );
+        assert_eq!(a.mode(), FlightMode::Loiter);
+        // Disarmed: said, no mode change.
+        a.apply(VehicleCommand::Disarm { forced: true }, 1.0)
+            .unwrap();
+        let ev = a.ground_link_silence(timeout + 0.5, 1.0);
+        assert_eq!(
+            ev,
+            vec![Event::Text(Severity::Warning, "Data link lost".into())]
+        );
+        assert_eq!(a.mode(), FlightMode::Loiter);
+    }
+
+    #[test]
+    fn a_stale_state_overrides_with_trim_and_a_new_one_resets_the_laws() {
+        let mut a = autopilot();
+        let pv = PosVel::default();
+        a.observe(0.004, &obs(pv, 0.0));
+        assert_eq!(a.step(0.004).output, Override::None);
+        // The same sample (simulator time not moving) for up to STATE_STALE_S: still the laws.
+        let mut t = 0.004;
+        while t + 0.004 <= 0.004 + STATE_STALE_S {
+            t += 0.004;
+            assert!(a.observe(t, &obs(pv, 0.0)).is_empty(), "t = {t}");
+            assert_eq!(a.step(t).output, Override::None, "t = {t}");
+        }
+        // One more period: the failsafe, said once.
+        t += 0.004;
+        let ev = a.observe(t, &obs(pv, 0.0));
+        assert!(
+            matches!(&ev[..], [Event::Text(Severity::Critical, s)] if s.contains("stale: failsafe")),
+            "{ev:?}"
+        );
+        assert_eq!(a.step(t).output, Override::FailsafeTrim);
+        assert!(a.failsafe_active());
+        t += 0.004;
+        assert!(a.observe(t, &obs(pv, 0.0)).is_empty());
+        assert_eq!(a.step(t).output, Override::FailsafeTrim);
+        // A new sample ends it on that very tick, with the laws reset once.
+        t += 0.004;
+        let ev = a.observe(t, &obs(pv, 1.0));
+        assert_eq!(ev, vec![info("State fresh again: failsafe off")], "{ev:?}");
+        let s = a.step(t);
+        assert_eq!(s.output, Override::None);
+        assert!(s.events.contains(&Event::ResetLaws));
+        // Disarmed, the output is neutral whatever the state.
+        a.apply(VehicleCommand::Disarm { forced: true }, t).unwrap();
+        assert_eq!(a.step(t).output, Override::Neutral);
+    }
+
+    #[test]
+    fn a_non_finite_state_and_a_crash_are_said_once() {
+        let mut a = autopilot();
+        let pv = PosVel::default();
+        let mut o = obs(pv, 0.0);
+        a.observe(0.004, &o);
+        o.finite = false;
+        o.sample_time_s = 0.004;
+        let ev = a.observe(0.008, &o);
+        assert_eq!(ev.len(), 1, "{ev:?}");
+        o.sample_time_s = 0.008;
+        assert!(a.observe(0.012, &o).is_empty());
+        assert_eq!(a.step(0.012).output, Override::FailsafeTrim);
+        o.finite = true;
+        o.crashed = true;
+        o.sample_time_s = 0.012;
+        let ev = a.observe(0.016, &o);
+        assert_eq!(
+            ev,
+            vec![
+                info("State finite again: failsafe off"),
+                Event::Text(
+                    Severity::Emergency,
+                    "Vehicle crashed (ground contact)".into()
+                )
+            ]
+        );
+        assert!(a.health().crashed);
+        assert!(a.observe(0.020, &o).is_empty());
+    }
+
+    #[test]
+    fn set_home_moves_home_in_the_frame_and_says_so() {
+        let mut a = autopilot();
+        let h = Vector3::new(10.0, 20.0, -5.0);
+        assert_eq!(
+            a.apply(VehicleCommand::SetHome(Some(h)), 0.0),
+            Ok(vec![Event::HomeChanged])
+        );
+        assert_eq!(a.frame().home_ned_m, h);
+    }
+}

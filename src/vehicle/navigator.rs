@@ -1,0 +1,493 @@
+//! The navigator (pure): which reference source flies now: the scenario's built-in trajectory
+//! or an offboard setpoint (OFFBOARD), the mission (AUTO.MISSION), a loiter circle
+//! (AUTO.LOITER), RTL (AUTO.RTL), the climb-out (AUTO.TAKEOFF).
+//!
+//! Every switch starts the new generator from the reference flown until then (its position,
+//! velocity and acceleration), so the reference stays continuous and the laws need no reset; a
+//! new arming does reset them (the commander's engage), because while disarmed the aircraft
+//! glided on neutral surfaces and the integrators hold stale values. The one jump: switching
+//! back to the built-in trajectory, which is a function of time (the paper's helix) and is
+//! rejoined where it is now.
+
+use nalgebra::Vector2;
+use nalgebra::Vector3;
+
+use crate::guidance::mission::{MissionEvent, MissionGuidance, NavParams};
+use crate::guidance::path::{Leader, LeaderLimits, PathTarget, PosVel};
+use crate::guidance::rtl::Rtl;
+use crate::guidance::takeoff::Takeoff;
+use crate::guidance::{Reference, ReferenceGenerator, TrajectoryReference};
+use crate::vehicle::commander::Refusal;
+use crate::vehicle::frame::Frame;
+use crate::vehicle::mission::MissionItem;
+use crate::vehicle::modes::FlightMode;
+use crate::vehicle::params::ParamStore;
+
+/// A new generator takes over from the last reference when the aircraft is within this of it
+/// [m] (continuous p_d, nothing for the laws to notice); from the aircraft's own position and
+/// velocity otherwise.
+pub const HANDOVER_M: f64 = 20.0;
+
+/// The leash: when the aircraft is this far from a path generator's reference [m], the
+/// generator is restarted from the aircraft's position and velocity. A virtual leader that runs
+/// away (a turn the airframe cannot follow, a disarmed glide) otherwise leaves the aircraft
+/// chasing a point behind it, where the position loop asks for zero thrust (seen: RTL after a
+/// mission leg, the aircraft 1 km past the reference, stalled into the ground).
+pub const LEASH_M: f64 = 200.0;
+
+/// At most one leash restart per this long [s].
+pub const LEASH_HOLDOFF_S: f64 = 5.0;
+
+/// An offboard setpoint older than this is not used when OFFBOARD is entered [s] (PX4's
+/// COM_OF_LOSS_T default is 1 s; ours is looser because a fixed-wing setpoint is a place to go).
+pub const SETPOINT_FRESH_S: f64 = 2.0;
+
+/// NAV_FW_ALT_RAD: altitude acceptance of a fixed-wing climb [m] (PX4's default, 10 m).
+pub const ALT_ACCEPTANCE_M: f64 = 10.0;
+
+/// The references turn at most at this share of what the cascade can follow: the bank limit
+/// (FW_R_LIM) and, tighter with the default gains, the bank whose lateral acceleration the
+/// position loop can still command, `atan(u_max / g)` (its output saturates at `u_max` per
+/// axis). The rest is the loop's reserve for corrections: with the whole limit any error in a
+/// turn can only grow (seen: 1 km behind after an RTL turn; guidance::mission's NavParams
+/// default reaches the same 20 deg by measurement).
+pub const REFERENCE_BANK_SHARE: f64 = 0.8;
+
+/// The bank limit of the references [rad] ([`REFERENCE_BANK_SHARE`]).
+pub fn reference_bank_rad(c: &crate::flight::CascadeConfig) -> f64 {
+    let u_lat = c
+        .position
+        .u_max
+        .iter()
+        .take(2)
+        .copied()
+        .fold(f64::INFINITY, f64::min);
+    let by_accel = (u_lat / crate::guidance::path::G_MPS2).atan();
+    REFERENCE_BANK_SHARE * by_accel.min(c.limits.max_bank_deg.to_radians())
+}
+
+/// The navigation parameters of the registry's values.
+pub fn nav_params(store: &ParamStore) -> NavParams {
+    let g = store.guidance();
+    let c = store.cascade_config();
+    NavParams {
+        cruise_speed_mps: g.airspeed_trim_mps,
+        speed_min_mps: g.airspeed_min_mps,
+        speed_max_mps: g.airspeed_max_mps,
+        nav_acc_rad_m: g.acceptance_radius_m,
+        nav_loiter_rad_m: g.loiter_radius_m,
+        alt_acc_rad_m: ALT_ACCEPTANCE_M,
+        rtl_return_alt_m: g.rtl_return_alt_m,
+        takeoff_alt_m: g.takeoff_alt_m,
+        limits: LeaderLimits::new(
+            reference_bank_rad(&c),
+            c.limits.max_climb_mps,
+            c.limits.max_descent_mps,
+        ),
+    }
+}
+
+/// The reference source flown now.
+#[allow(clippy::large_enum_variant)]
+#[derive(Clone, Debug)]
+pub enum Source {
+    /// The scenario's trajectory at the loop time.
+    Builtin,
+    /// The leader following one target (loiter, offboard setpoint).
+    Path {
+        leader: Leader,
+        target: PathTarget,
+        alt_up_m: f64,
+    },
+    Mission(MissionGuidance),
+    Rtl(Rtl),
+    Takeoff(Takeoff),
+}
+
+/// What one navigator step produced besides the reference.
+#[derive(Clone, Debug, Default, PartialEq)]
+pub struct NavNotes {
+    /// The leash restarted the generator (the text to say).
+    pub leash: Option<String>,
+    /// Mission progress.
+    pub mission: Vec<MissionEvent>,
+    /// The climb-out reached its altitude on this step.
+    pub climbed: bool,
+}
+
+/// The navigator.
+#[derive(Clone, Debug)]
+pub struct Navigator {
+    builtin: TrajectoryReference,
+    source: Source,
+    last_ref: Option<Reference>,
+    speed_override_mps: Option<f64>,
+    /// The last offboard setpoint NED [m] and when it came [s].
+    setpoint: Option<(Vector3<f64>, f64)>,
+    last_leash_s: Option<f64>,
+}
+
+impl Navigator {
+    /// Flying the scenario's trajectory.
+    pub fn new(builtin: TrajectoryReference) -> Self {
+        Self {
+            builtin,
+            source: Source::Builtin,
+            last_ref: None,
+            speed_override_mps: None,
+            setpoint: None,
+            last_leash_s: None,
+        }
+    }
+
+    /// The source flown.
+    pub fn source(&self) -> &Source {
+        &self.source
+    }
+
+    /// Commanded airspeed [m/s].
+    pub fn speed_cmd_mps(&self, p: &NavParams) -> f64 {
+        match &self.source {
+            Source::Mission(m) => m.speed_cmd_mps(),
+            _ => self.speed_override_mps.unwrap_or(p.cruise_speed_mps),
+        }
+    }
+
+    /// The reference to take over from: the last one flown when the aircraft is near it
+    /// ([`HANDOVER_M`]), else the aircraft's position and velocity.
+    pub fn start_ref(&self, pv: &PosVel) -> Reference {
+        match self.last_ref {
+            Some(r) if (r.pos_ned_m - pv.pos_ned_m).norm() <= HANDOVER_M => r,
+            _ => Reference {
+                pos_ned_m: pv.pos_ned_m,
+                vel_ned_mps: pv.vel_ned_mps,
+                ..Reference::default()
+            },
+        }
+    }
+
+    /// A loiter circle tangent to the course from the reference taken over.
+    pub fn loiter_here(&self, pv: &PosVel, now_s: f64, p: &NavParams) -> Source {
+        let start = self.start_ref(pv);
+        let leader = Leader::from_reference(&start, now_s, &p.limits);
+        let r = p.loiter_radius_m(None, leader.speed_mps.max(self.speed_cmd_mps(p)));
+        let t = leader.tangent();
+        // Tangent to the course, clockwise: the reference turns onto it without a transient.
+        Source::Path {
+            target: PathTarget::Orbit {
+                center_ne_m: leader.pos_ne_m + Vector2::new(-t.y, t.x) * r,
+                radius_m: r,
+                clockwise: true,
+            },
+            alt_up_m: leader.alt_m,
+            leader,
+        }
+    }
+
+    fn orbit_at(
+        &self,
+        center: Vector2<f64>,
+        alt_up_m: f64,
+        radius_m: Option<f64>,
+        pv: &PosVel,
+        now_s: f64,
+        p: &NavParams,
+    ) -> Source {
+        let leader = Leader::from_reference(&self.start_ref(pv), now_s, &p.limits);
+        let r = p.loiter_radius_m(radius_m.map(|r| r as f32), self.speed_cmd_mps(p));
+        Source::Path {
+            leader,
+            target: PathTarget::Orbit {
+                center_ne_m: center,
+                radius_m: r,
+                clockwise: true,
+            },
+            alt_up_m,
+        }
+    }
+
+    /// Starts the source of `mode` (the mission from item `first`). Refused: nothing changed.
+    #[allow(clippy::too_many_arguments)]
+    pub fn enter(
+        &mut self,
+        mode: FlightMode,
+        pv: &PosVel,
+        now_s: f64,
+        p: &NavParams,
+        frame: &Frame,
+        mission: &[MissionItem],
+        first: u16,
+    ) -> Result<(), Refusal> {
+        let start = self.start_ref(pv);
+        self.source = match mode {
+            FlightMode::Offboard => match self.setpoint {
+                Some((sp, t)) if now_s - t <= SETPOINT_FRESH_S => {
+                    self.orbit_at(Vector2::new(sp.x, sp.y), -sp.z, None, pv, now_s, p)
+                }
+                _ => Source::Builtin,
+            },
+            FlightMode::Loiter => self.loiter_here(pv, now_s, p),
+            FlightMode::Rtl => Source::Rtl(Rtl::new(&start, now_s, frame, *p)),
+            FlightMode::Takeoff => Source::Takeoff(Takeoff::new(&start, now_s, frame, *p)),
+            FlightMode::Mission => {
+                if mission.is_empty() {
+                    return Err(Refusal::NoMission);
+                }
+                let first = first.min(mission.len() as u16 - 1);
+                Source::Mission(MissionGuidance::new(
+                    mission, first, *frame, *p, &start, now_s,
+                ))
+            }
+        };
+        Ok(())
+    }
+
+    /// Loiter around `center_ne_m` (None = here) at `alt_up_m` [m] (None = the current one),
+    /// radius `radius_m` [m] (None = NAV_LOITER_RAD). Refused: nothing changed.
+    pub fn loiter_at(
+        &mut self,
+        center_ne_m: Option<Vector2<f64>>,
+        alt_up_m: Option<f64>,
+        radius_m: Option<f64>,
+        pv: &PosVel,
+        now_s: f64,
+        p: &NavParams,
+    ) -> Result<(), Refusal> {
+        let here = self.start_ref(pv);
+        let alt = alt_up_m.unwrap_or(-here.pos_ned_m.z);
+        if !alt.is_finite() || radius_m.is_some_and(|r| !(r.is_finite() && r > 0.0)) {
+            return Err(Refusal::Invalid(
+                "Reposition: bad altitude or radius".into(),
+            ));
+        }
+        self.source = match center_ne_m {
+            Some(c) => self.orbit_at(c, alt, radius_m, pv, now_s, p),
+            None => {
+                let mut s = self.loiter_here(pv, now_s, p);
+                if let Source::Path { alt_up_m, .. } = &mut s {
+                    *alt_up_m = alt;
+                }
+                s
+            }
+        };
+        Ok(())
+    }
+
+    /// DO_CHANGE_SPEED (None = back to FW_AIRSPD_TRIM). Refused: nothing changed.
+    pub fn change_speed(&mut self, v: Option<f64>, p: &NavParams) -> Result<(), Refusal> {
+        if let Some(v) = v {
+            if !(v.is_finite() && (p.speed_min_mps..=p.speed_max_mps).contains(&v)) {
+                return Err(Refusal::Invalid(format!(
+                    "Speed {v:.1} m/s outside [{:.0}, {:.0}] (FW_AIRSPD_MIN/MAX)",
+                    p.speed_min_mps, p.speed_max_mps
+                )));
+            }
+        }
+        self.speed_override_mps = v;
+        Ok(())
+    }
+
+    /// An offboard setpoint NED [m]; flown at once when `in_offboard` and it moved.
+    pub fn offboard(
+        &mut self,
+        sp: Vector3<f64>,
+        in_offboard: bool,
+        pv: &PosVel,
+        now_s: f64,
+        p: &NavParams,
+    ) -> Result<(), Refusal> {
+        if !sp.iter().all(|x| x.is_finite()) {
+            return Err(Refusal::Invalid("Setpoint not finite".into()));
+        }
+        self.setpoint = Some((sp, now_s));
+        if in_offboard {
+            let moved = match &self.source {
+                Source::Path {
+                    target: PathTarget::Orbit { center_ne_m, .. },
+                    alt_up_m,
+                    ..
+                } => {
+                    (center_ne_m - Vector2::new(sp.x, sp.y)).norm() > 0.5
+                        || (alt_up_m + sp.z).abs() > 0.5
+                }
+                _ => true,
+            };
+            if moved {
+                self.source = self.orbit_at(Vector2::new(sp.x, sp.y), -sp.z, None, pv, now_s, p);
+            }
+        }
+        Ok(())
+    }
+
+    /// Loiter here instead of what is flown.
+    pub fn hold(&mut self, pv: &PosVel, now_s: f64, p: &NavParams) {
+        self.source = self.loiter_here(pv, now_s, p);
+    }
+
+    /// MISSION_SET_CURRENT while flying the mission.
+    pub fn mission_set_current(&mut self, seq: u16) {
+        if let Source::Mission(m) = &mut self.source {
+            m.set_current(seq);
+        }
+    }
+
+    /// Restarts the path generator from the aircraft (the leash, [`LEASH_M`]); the mission
+    /// one from the stored `mission`.
+    fn leash(
+        &mut self,
+        t_s: f64,
+        pv: &PosVel,
+        p: &NavParams,
+        frame: &Frame,
+        mission: &[MissionItem],
+    ) -> Option<String> {
+        let last = self.last_ref?;
+        let d = (last.pos_ned_m - pv.pos_ned_m).norm();
+        if d <= LEASH_M || matches!(self.source, Source::Builtin) {
+            return None;
+        }
+        if self
+            .last_leash_s
+            .is_some_and(|t| t_s - t < LEASH_HOLDOFF_S && t_s >= t)
+        {
+            return None;
+        }
+        self.last_leash_s = Some(t_s);
+        self.last_ref = None; // start from the aircraft
+        let start = self.start_ref(pv);
+        self.source = match &self.source {
+            Source::Builtin => return None,
+            Source::Path {
+                target, alt_up_m, ..
+            } => Source::Path {
+                leader: Leader::from_reference(&start, t_s, &p.limits),
+                target: *target,
+                alt_up_m: *alt_up_m,
+            },
+            Source::Mission(m) => {
+                let cur = m.current();
+                Source::Mission(MissionGuidance::new(mission, cur, *frame, *p, &start, t_s))
+            }
+            Source::Rtl(_) => Source::Rtl(Rtl::new(&start, t_s, frame, *p)),
+            Source::Takeoff(_) => Source::Takeoff(Takeoff::new(&start, t_s, frame, *p)),
+        };
+        Some(format!("Guidance: reference re-anchored ({d:.0} m away)"))
+    }
+
+    /// The reference at `t_s` [s] for the vehicle at `pv`, and what happened on the way.
+    pub fn step(
+        &mut self,
+        t_s: f64,
+        pv: &PosVel,
+        p: &NavParams,
+        frame: &Frame,
+        mission: &[MissionItem],
+    ) -> (Reference, NavNotes) {
+        let speed = self.speed_cmd_mps(p);
+        let mut notes = NavNotes {
+            leash: self.leash(t_s, pv, p, frame, mission),
+            ..NavNotes::default()
+        };
+        let r = match &mut self.source {
+            Source::Builtin => self.builtin.sample(t_s),
+            Source::Path {
+                leader,
+                target,
+                alt_up_m,
+            } => {
+                leader.advance(t_s, target, speed, *alt_up_m, &p.limits);
+                leader.reference()
+            }
+            Source::Mission(m) => {
+                let (r, ev) = m.step(t_s, pv);
+                notes.mission = ev;
+                r
+            }
+            Source::Rtl(g) => g.step(t_s, pv).0,
+            Source::Takeoff(g) => {
+                let (r, climbed) = g.step(t_s, pv);
+                notes.climbed = climbed;
+                r
+            }
+        };
+        self.last_ref = Some(r);
+        (r, notes)
+    }
+
+    /// Whether the climb-out is flown and has reached its altitude.
+    pub fn takeoff_climbed(&self) -> bool {
+        matches!(&self.source, Source::Takeoff(g) if g.climbed())
+    }
+
+    /// Whether the mission generator is flying and complete.
+    pub fn mission_complete(&self) -> bool {
+        matches!(&self.source, Source::Mission(m) if m.is_complete())
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::guidance::Helix;
+
+    /// The point mass follows any reference: a 45 deg bank limit and a 350 m loiter radius keep
+    /// the test short.
+    fn params() -> NavParams {
+        NavParams {
+            nav_loiter_rad_m: 350.0,
+            limits: LeaderLimits::new(45f64.to_radians(), 4.0, 6.0),
+            ..NavParams::default()
+        }
+    }
+
+    #[test]
+    fn hold_here_enters_its_circle_without_a_transient() {
+        let p = params();
+        let start = Reference {
+            pos_ned_m: Vector3::new(100.0, 200.0, -120.0),
+            vel_ned_mps: Vector3::new(0.0, 50.0, 0.0),
+            ..Reference::default()
+        };
+        let mut n = Navigator::new(TrajectoryReference::Helix(Helix::paper(100.0)));
+        let pv = PosVel {
+            pos_ned_m: start.pos_ned_m,
+            vel_ned_mps: start.vel_ned_mps,
+        };
+        n.hold(&pv, 10.0, &p);
+        let Source::Path {
+            target:
+                PathTarget::Orbit {
+                    center_ne_m,
+                    radius_m,
+                    ..
+                },
+            ..
+        } = *n.source()
+        else {
+            panic!()
+        };
+        // Flying east, clockwise: the centre is south of us, one radius away.
+        assert!((center_ne_m - Vector2::new(100.0 - radius_m, 200.0)).norm() < 1e-9);
+        let frame = Frame::default();
+        let mut worst = 0.0f64;
+        for k in 1..=20_000 {
+            // The aircraft stays on the reference (no leash restart).
+            let (r, _) = n.step(10.0 + k as f64 * 0.01, &pv_of(&n, &pv), &p, &frame, &[]);
+            worst = worst.max(((r.pos_ned_m.xy() - center_ne_m).norm() - radius_m).abs());
+            assert!((r.pos_ned_m.z + 120.0).abs() < 1e-9);
+        }
+        // Only the bank build-up at the start (<= 30 deg/s) moves it off the circle.
+        assert!(worst < 10.0, "{worst}");
+    }
+
+    /// The aircraft where the last reference was (`pv` before the first step).
+    fn pv_of(n: &Navigator, pv: &PosVel) -> PosVel {
+        match n.last_ref {
+            Some(r) => PosVel {
+                pos_ned_m: r.pos_ned_m,
+                vel_ned_mps: r.vel_ned_mps,
+            },
+            None => *pv,
+        }
+    }
+}

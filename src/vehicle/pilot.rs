@@ -1,0 +1,150 @@
+//! The autopilot and the flight cascade per tick, in one place the daemon's loop and the
+//! headless runs can share: a changed parameter set reconfigures the cascade, the autopilot's
+//! reference is tracked, the laws are reset on engage and at the end of a failsafe, and the
+//! output is replaced when disarmed (neutral) or in the bad-state failsafe (trim).
+
+use anyhow::Context;
+use ndsc_sim::{ActuatorCommand, Airframe};
+
+use crate::flight::{Cascade, CascadeConfig, CascadeInternals, NominalAirframe, VehicleState};
+use crate::guidance::Reference;
+use crate::protocol::Severity;
+use crate::vehicle::autopilot::{Autopilot, Event, Override};
+
+/// Straight and level trim of `airframe` at `airspeed_mps` (sea-level ISA density), as a
+/// normalised command with ailerons and rudder neutral; if trim fails, neutral surfaces and
+/// zero throttle (a glide).
+pub fn failsafe_command(airframe: &Airframe, airspeed_mps: f64) -> ActuatorCommand {
+    let req = ndsc_sim::trim::TrimRequest {
+        airspeed_mps,
+        gamma_rad: 0.0,
+        radius_m: None,
+        // ISA sea level [kg/m^3] (ICAO Doc 7488)
+        rho_kgpm3: 1.225,
+        wings_level: true,
+    };
+    match ndsc_sim::trim::trim(airframe, &req) {
+        Ok(t) => {
+            let c = ndsc_sim::model::command_from_surfaces(airframe, &t.surfaces(), t.throttle);
+            ActuatorCommand {
+                roll: 0.0,
+                yaw: 0.0,
+                ..c
+            }
+            .sanitized()
+        }
+        Err(_) => ActuatorCommand::default(),
+    }
+}
+
+fn build(config: &CascadeConfig, airframe: &Airframe) -> anyhow::Result<Cascade<NominalAirframe>> {
+    let model = NominalAirframe::new(airframe.clone(), &config.limits);
+    Cascade::new(config, model).context("building the cascade")
+}
+
+/// What one pilot tick produced.
+#[derive(Clone, Debug)]
+pub struct PilotStep {
+    /// The command to send (overrides applied).
+    pub cmd: ActuatorCommand,
+    /// The reference flown.
+    pub reference: Reference,
+    /// The cascade's internals of this tick.
+    pub internals: CascadeInternals,
+    /// What to report, in order.
+    pub events: Vec<Event>,
+    /// The parameter set changed since the last tick (the shell saves it).
+    pub params_changed: bool,
+}
+
+/// The autopilot and the cascade flying its reference.
+pub struct Pilot {
+    autopilot: Autopilot,
+    cascade: Cascade<NominalAirframe>,
+    airframe: Airframe,
+    params_generation: u64,
+    failsafe_cmd: ActuatorCommand,
+    /// `eta` of the position and attitude laws, of the parameter set in force.
+    eta: (f64, f64),
+}
+
+impl Pilot {
+    /// Flies `autopilot` with the cascade of its registry's values on `airframe`; the failsafe
+    /// output is the trim at FW_AIRSPD_TRIM.
+    pub fn new(autopilot: Autopilot, airframe: Airframe) -> anyhow::Result<Self> {
+        let config = autopilot.params().cascade_config();
+        let cascade = build(&config, &airframe)?;
+        let trim_mps = autopilot
+            .params()
+            .get("FW_AIRSPD_TRIM")
+            .map_or(50.0, |v| v.as_f64());
+        Ok(Self {
+            failsafe_cmd: failsafe_command(&airframe, trim_mps),
+            params_generation: autopilot.params().generation(),
+            autopilot,
+            cascade,
+            airframe,
+            eta: (config.position.eta, config.attitude.eta),
+        })
+    }
+
+    /// The autopilot.
+    pub fn autopilot(&self) -> &Autopilot {
+        &self.autopilot
+    }
+
+    /// The autopilot (observe, apply).
+    pub fn autopilot_mut(&mut self) -> &mut Autopilot {
+        &mut self.autopilot
+    }
+
+    /// The output while the state is stale or not finite (armed).
+    pub fn failsafe_command(&self) -> ActuatorCommand {
+        self.failsafe_cmd
+    }
+
+    /// `eta` of the position and attitude laws in force.
+    pub fn eta(&self) -> (f64, f64) {
+        self.eta
+    }
+
+    /// The tick at `now_s` [s] on `vs`, `dt_s` [s] after the last (after the autopilot observed
+    /// this tick's state and the ground's commands were applied).
+    pub fn step(&mut self, now_s: f64, vs: &VehicleState, dt_s: f64) -> PilotStep {
+        let mut events = Vec::new();
+        let generation = self.autopilot.params().generation();
+        let params_changed = generation != self.params_generation;
+        if params_changed {
+            self.params_generation = generation;
+            let config = self.autopilot.params().cascade_config();
+            // Reconfigure, not rebuild: the laws keep their integrals and filters, so a new
+            // gain takes effect on this tick without an engage transient.
+            let model = NominalAirframe::new(self.airframe.clone(), &config.limits);
+            match self.cascade.reconfigure(&config, model) {
+                Ok(()) => self.eta = (config.position.eta, config.attitude.eta),
+                Err(e) => events.push(Event::Text(
+                    Severity::Error,
+                    format!("Params: cascade kept: {e}"),
+                )),
+            }
+        }
+        let step = self.autopilot.step(now_s);
+        if step.events.contains(&Event::ResetLaws) {
+            self.cascade.reset();
+        }
+        events.extend(step.events);
+        let (cmd, internals) = self.cascade.step(vs, &step.reference, dt_s);
+        let cmd = match step.output {
+            Override::None => cmd,
+            Override::FailsafeTrim => self.failsafe_cmd,
+            Override::Neutral => ActuatorCommand::default(), // neutral surfaces, zero throttle
+        };
+        PilotStep {
+            cmd,
+            reference: step.reference,
+            internals,
+            events,
+            params_changed,
+        }
+    }
+}
