@@ -379,8 +379,8 @@ struct Flight<'a> {
     banner: Option<String>,
 }
 
-/// The ground session, the links and the vehicle controller, or None when the ground links
-/// are off or the controller is not the cascade.
+/// The autopilot, the ground router, the links and the vehicle controller, or None when the
+/// ground links are off or the controller is not the cascade.
 async fn ground_controller(
     cfg: &DaemonConfig,
     scenario: &Scenario,

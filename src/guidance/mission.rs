@@ -463,7 +463,7 @@ impl MissionGuidance {
                 let from = self.leader.pos_ne_m;
                 let to = match horizontal_e7 {
                     Some((lat, lon)) => {
-                        let n = self.ctx.origin.e7_to_ned(lat, lon, self.ctx.origin.alt_m);
+                        let n = self.ctx.ned_of_e7(lat, lon, self.ctx.origin.alt_m);
                         Vector2::new(n.x, n.y)
                     }
                     None => from + self.leader.tangent() * 10_000.0,

@@ -3,7 +3,7 @@
 //!
 //! - Position, velocity, attitude, rates, wind: the state the tick used (the simulator's,
 //!   decoded by the sim link); latitude/longitude/altitude from the local frame through
-//!   [`GeoOrigin::to_geodetic`](crate::guidance::geo::GeoOrigin::to_geodetic).
+//!   [`Frame::geodetic`](crate::vehicle::frame::Frame::geodetic).
 //! - GPS_RAW_INT: a 3D fix of 12 satellites, HDOP 0.8 (a simulated receiver; MAVSDK needs the
 //!   fix, QGC shows the count).
 //! - SYS_STATUS: gyro, accel, mag, baro, airspeed (differential pressure), GPS and AHRS present,
