@@ -849,6 +849,105 @@ mod tests {
         ));
     }
 
+    /// The navigator's mission progress reaches the ground as MISSION_ITEM_REACHED and
+    /// MISSION_CURRENT (the item of each change, ACTIVE in AUTO.MISSION), and the end as
+    /// COMPLETE with its text (what MAVSDK waits for).
+    #[test]
+    fn mission_progress_becomes_reached_current_and_complete() {
+        use crate::vehicle::mission::item::{CMD_WAYPOINT, FRAME_GLOBAL_RELATIVE_ALT_INT};
+        let mut s = session();
+        let wp = |seq: u16, lat_e7: i32| mproto::MissionItemInt {
+            seq,
+            frame: FRAME_GLOBAL_RELATIVE_ALT_INT,
+            command: CMD_WAYPOINT,
+            current: 0,
+            autocontinue: 1,
+            param1: f32::NAN,
+            param2: f32::NAN,
+            param3: f32::NAN,
+            param4: f32::NAN,
+            x: lat_e7,
+            y: 85_455_940,
+            z: 100.0,
+            mission_type: mproto::MISSION_TYPE_MISSION,
+        };
+        let count = mproto::Incoming::Count(mproto::MissionCount {
+            count: 2,
+            mission_type: mproto::MISSION_TYPE_MISSION,
+        });
+        s.handle(0, GCS, GroundIn::Mission(count), 0.0);
+        s.handle(
+            0,
+            GCS,
+            GroundIn::Mission(mproto::Incoming::Item(wp(0, 473_977_420))),
+            0.0,
+        );
+        s.handle(
+            0,
+            GCS,
+            GroundIn::Mission(mproto::Incoming::Item(wp(1, 473_987_420))),
+            0.0,
+        );
+        assert_eq!(s.vehicle.mission().len(), 2);
+        s.handle(0, GCS, cmd(commands::id::MISSION_START, [0.0; 4]), 0.0);
+        assert_eq!(s.vehicle.mode(), FlightMode::Mission);
+        let mission = |out: &[(Route, Out)]| -> Vec<mproto::Outgoing> {
+            out.iter()
+                .filter_map(|(r, o)| match o {
+                    Out::Mission(m) => {
+                        assert_eq!(*r, Route::All);
+                        Some(m.clone())
+                    }
+                    _ => None,
+                })
+                .collect()
+        };
+        s.vehicle.mission_mut().note_progress(1);
+        let out = s.router.tick(
+            &mut s.vehicle,
+            0.1,
+            vec![
+                Event::Mission(MissionEvent::CurrentChanged(0)),
+                Event::Mission(MissionEvent::ItemReached(0)),
+                Event::Mission(MissionEvent::CurrentChanged(1)),
+            ],
+        );
+        let m = mission(&out);
+        assert!(
+            matches!(m[0], mproto::Outgoing::Current(c) if c.seq == 0),
+            "{m:?}"
+        );
+        assert_eq!(
+            m[1],
+            mproto::Outgoing::ItemReached(mproto::MissionItemReached { seq: 0 })
+        );
+        match m[2] {
+            mproto::Outgoing::Current(c) => {
+                assert_eq!((c.seq, c.mission_state), (1, MissionState::Active as u8))
+            }
+            ref o => panic!("{o:?}"),
+        }
+        let out = s.router.tick(
+            &mut s.vehicle,
+            0.2,
+            vec![
+                Event::Mission(MissionEvent::ItemReached(1)),
+                Event::Text(Severity::Info, "Mission finished, loitering".into()),
+                Event::Mission(MissionEvent::Complete),
+            ],
+        );
+        assert!(out
+            .iter()
+            .any(|(_, o)| matches!(o, Out::Text(t) if t.text == "Mission finished, loitering")));
+        let m = mission(&out);
+        match m[1] {
+            mproto::Outgoing::Current(c) => {
+                assert_eq!((c.seq, c.total, c.mission_state), (1, 2, 5))
+            }
+            ref o => panic!("{o:?}"),
+        }
+    }
+
     #[test]
     fn references_turn_within_what_the_position_loop_can_command() {
         let c = crate::flight::CascadeConfig::default();
