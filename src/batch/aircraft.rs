@@ -1,6 +1,7 @@
-//! `ndscd batch --plant aircraft`: the 6-DOF simulator and the flight cascade in one process,
-//! no sockets. Physics at the simulator's 1 kHz step (the simulator is stepped by the control
-//! period), control at `--rate`, CSV at 50 Hz, and a one-line summary.
+//! `ndscd batch --plant aircraft`: the 6-DOF simulator and the daemon's pilot (the autopilot
+//! core flying the scenario's trajectory in OFFBOARD, armed, and the flight cascade) in one
+//! process, no sockets. Physics at the simulator's 1 kHz step (the simulator is stepped by the
+//! control period), control at `--rate`, CSV at 50 Hz, and a one-line summary.
 
 use std::fs::File;
 use std::io::{BufWriter, Write};
@@ -12,7 +13,10 @@ use ndsc_sim::{Airframe, Scenario, SimState, Simulator};
 
 use crate::control::LawKind;
 use crate::flight::{Cascade, CascadeConfig, CascadeInternals, NominalAirframe, VehicleState};
-use crate::guidance::{ReferenceGenerator, TrajectoryReference};
+use crate::guidance::path::PosVel;
+use crate::guidance::TrajectoryReference;
+use crate::vehicle::params::ParamStore;
+use crate::vehicle::{Autopilot, Frame, Observation, Pilot};
 
 use super::csv::{BaseRow, CsvWriter};
 use super::tick::{NoObserver, Tick, TickObserver};
@@ -128,10 +132,16 @@ pub fn simulate_observed<W: Write>(
     );
     let mut sim = Simulator::new(airframe.clone(), scenario).context("building the simulator")?;
     let nominal = run.nominal_airframe.clone().unwrap_or(airframe);
-    let model = NominalAirframe::new(nominal, &run.config.limits);
-    let mut cascade = Cascade::with_overrides(&run.config, model, run.law, run.tau_s)
+    let model = NominalAirframe::new(nominal.clone(), &run.config.limits);
+    let cascade = Cascade::with_overrides(&run.config, model, run.law, run.tau_s)
         .context("building the cascade")?;
-    let reference = TrajectoryReference::from(&scenario.trajectory);
+    // The daemon's pilot: the scenario's trajectory in OFFBOARD, armed, nobody commanding.
+    let autopilot = Autopilot::new(
+        TrajectoryReference::from(&scenario.trajectory),
+        Frame::default(),
+        ParamStore::from_cascade_config(&run.config).0,
+    );
+    let mut pilot = Pilot::with_cascade(autopilot, cascade, nominal);
     let dt = 1.0 / run.rate_hz;
     let n_ticks = (run.duration_s * run.rate_hz).round() as u64;
     anyhow::ensure!(
@@ -159,7 +169,21 @@ pub fn simulate_observed<W: Write>(
     for k in 0..=n_ticks {
         let t = k as f64 * dt;
         let s = *sim.state();
-        let r = reference.sample(t);
+        let vs = VehicleState::from_sim(&s);
+        pilot.autopilot_mut().observe(
+            t,
+            &Observation {
+                pv: PosVel {
+                    pos_ned_m: s.body.pos_ned_m,
+                    vel_ned_mps: s.vel_ned_mps,
+                },
+                sample_time_s: s.time_s,
+                finite: vs.is_finite(),
+                crashed: s.crashed,
+            },
+        );
+        let tick = pilot.step(t, &vs, dt);
+        let (r, cmd, inn) = (tick.reference, tick.cmd, tick.internals);
         let err = (s.body.pos_ned_m - r.pos_ned_m).norm();
         first_t.get_or_insert(t);
         if err >= CAPTURE_BAND_M {
@@ -189,7 +213,6 @@ pub fn simulate_observed<W: Write>(
             });
         };
         if k == n_ticks || s.crashed {
-            let (cmd, inn) = cascade.step(&VehicleState::from_sim(&s), &r, dt);
             observe(observer, &inn);
             if let Some(w) = csv.as_deref_mut() {
                 if k % log_every == 0 || s.crashed {
@@ -198,7 +221,6 @@ pub fn simulate_observed<W: Write>(
             }
             break;
         }
-        let (cmd, inn) = cascade.step(&VehicleState::from_sim(&s), &r, dt);
         observe(observer, &inn);
         for (c, &sat) in inn.saturated.iter().enumerate() {
             sat_ticks[c] += sat as u64;

@@ -72,20 +72,30 @@ impl Pilot {
     /// Flies `autopilot` with the cascade of its registry's values on `airframe`; the failsafe
     /// output is the trim at FW_AIRSPD_TRIM.
     pub fn new(autopilot: Autopilot, airframe: Airframe) -> anyhow::Result<Self> {
+        let cascade = build(&autopilot.params().cascade_config(), &airframe)?;
+        Ok(Self::with_cascade(autopilot, cascade, airframe))
+    }
+
+    /// Flies `autopilot` with a cascade built elsewhere (the batch's, with its command-line
+    /// overrides); `airframe` is the one a parameter change rebuilds the nominal model of.
+    pub fn with_cascade(
+        autopilot: Autopilot,
+        cascade: Cascade<NominalAirframe>,
+        airframe: Airframe,
+    ) -> Self {
         let config = autopilot.params().cascade_config();
-        let cascade = build(&config, &airframe)?;
         let trim_mps = autopilot
             .params()
             .get("FW_AIRSPD_TRIM")
             .map_or(50.0, |v| v.as_f64());
-        Ok(Self {
+        Self {
             failsafe_cmd: failsafe_command(&airframe, trim_mps),
             params_generation: autopilot.params().generation(),
             autopilot,
             cascade,
             airframe,
             eta: (config.position.eta, config.attitude.eta),
-        })
+        }
     }
 
     /// The autopilot.
