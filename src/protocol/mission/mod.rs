@@ -1,10 +1,14 @@
-//! The MAVLink mission protocol as a pure state machine: upload, download, clear,
-//! set current, MISSION_CURRENT and MISSION_ITEM_REACHED, in the project's own message types.
+//! The MAVLink mission protocol as a pure state machine: upload, download, clear, set current,
+//! MISSION_CURRENT and MISSION_ITEM_REACHED, in the project's own message types. The mission
+//! store it fills and serves is the autopilot's, borrowed for each call.
+//!
+//! Files: [`messages`] (the message mirrors), [`transfer`] (upload, download, clear and their
+//! timeouts), [`progress`] (the run state behind MISSION_CURRENT, set current).
 //!
 //! One transfer at a time, the partner's ids recorded (PX4's `MavlinkMissionManager`). The link
 //! decodes each MISSION_* message into an [`Incoming`] after checking its target with
-//! [`super::targets_us`], calls [`MissionProtocol::handle`] with the sender, and calls
-//! [`MissionProtocol::poll`] every tick for the timeouts. Times are seconds of the daemon's one
+//! [`super::targets_us`]; the router calls [`MissionProtocol::handle`] with the store and the
+//! sender, and [`MissionProtocol::poll`] every tick for the timeouts. Times are seconds of the daemon's one
 //! clock (simulated time in lockstep and batch).
 //!
 //! Behaviours and where they come from:
@@ -36,7 +40,7 @@
 //!   them is ACCEPTED (there is nothing to clear).
 //! - MISSION_CLEAR_ALL -> MISSION_ACK ACCEPTED; MISSION_SET_CURRENT (and the DO_SET_MISSION_CURRENT
 //!   command through [`MissionProtocol::set_current`]) -> MISSION_CURRENT.
-// Untrusted bytes (network, files) must never panic here (DESIGN.md, Bad input and faults).
+// Untrusted bytes (network, files) must never panic here: a bad message is refused, never fatal.
 #![deny(
     clippy::unwrap_used,
     clippy::expect_used,
