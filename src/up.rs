@@ -514,7 +514,7 @@ fn fly(f: Flight) -> anyhow::Result<(StopReason, LoopStats)> {
         trigger: cfg.control_loop.realtime_trigger,
     };
     if cfg.control_loop.rt_priority > 0 {
-        if let Err(e) = ndsc_sim::rt::set_fifo_priority(cfg.control_loop.rt_priority) {
+        if let Err(e) = ndsc_link::rt::set_fifo_priority(cfg.control_loop.rt_priority) {
             eprintln!(
                 "ndscd: SCHED_FIFO priority {} refused ({e}); running with ordinary scheduling",
                 cfg.control_loop.rt_priority
@@ -523,7 +523,7 @@ fn fly(f: Flight) -> anyhow::Result<(StopReason, LoopStats)> {
     }
     if cfg.time.mode == TimeMode::Realtime {
         // 1 us of timer slack instead of 50 us: the timer trigger's deadlines are its jitter.
-        if let Err(e) = ndsc_sim::rt::set_timer_slack_ns(1_000) {
+        if let Err(e) = ndsc_link::rt::set_timer_slack_ns(1_000) {
             tracing::debug!("timer slack: {e}");
         }
     }

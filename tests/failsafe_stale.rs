@@ -15,7 +15,7 @@ use std::time::{Duration, Instant};
 
 use common::sim::{sim_args, spawn_sim};
 use common::{ndscd, root, scratch, stdout_lines, Guard};
-use ndsc_sim::mavudp::{decode_datagram, mav, LinkStats};
+use ndsc_link::{decode_datagram, mav, LinkStats};
 use ndsc_sim::{Airframe, Scenario};
 use ndscd::daemon::vehicle_controller::failsafe_command;
 

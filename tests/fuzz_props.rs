@@ -10,11 +10,11 @@ use std::path::PathBuf;
 
 use mavlink::Message;
 use nalgebra::Vector3;
-use ndsc_sim::mavudp::{decode_datagram, mav, LinkStats};
+use ndsc_link::{decode_datagram, mav, Encoder, LinkStats};
 use ndscd::config::DaemonConfig;
 use ndscd::guidance::geo::GeoOrigin;
 use ndscd::link::sim_link::{Assembler, SimEvent};
-use ndscd::link::translate::{decode, decode_unknown_command, frame_into, Geo, Wire};
+use ndscd::link::translate::{decode, decode_unknown_command, Geo};
 use ndscd::vehicle::mission::{validate_mission, ItemFields, MissionItem, MissionStore};
 use ndscd::vehicle::params::persist::{load_str, parse, to_toml};
 use ndscd::vehicle::params::{ParamStore, PARAMS};
@@ -48,7 +48,7 @@ fn dialect_ids() -> Vec<u32> {
 /// A CRC-valid MAVLink 2 frame of `msg_id` with an arbitrary payload.
 fn raw_frame(msg_id: u32, payload: Vec<u8>, sys: u8, comp: u8) -> Vec<u8> {
     let mut out = Vec::new();
-    frame_into(&Wire::Raw { msg_id, payload }, sys, comp, 7, &mut out);
+    Encoder::new(sys, comp).encode_raw(msg_id, &payload, &mut out);
     out
 }
 
@@ -157,7 +157,7 @@ proptest! {
         prop_assert_eq!(st.bad_crc, 0, "our own framing has a valid CRC");
         prop_assert_eq!(st.datagrams_ok + st.datagrams_dropped, 1);
         for f in &frames {
-            if let Some((from, _msg)) = decode(f, &geo()) {
+            if let Some((from, _msg)) = decode(&f.header, &f.msg, &geo()) {
                 prop_assert_eq!(from.system_id, sys);
                 prop_assert_eq!(from.component_id, comp);
             }
@@ -221,12 +221,12 @@ proptest! {
         let id = ids[pick.index(ids.len())];
         if let Ok(msg) = mav::MavMessage::parse(mavlink::MavlinkVersion::V2, id, &payload) {
             let mut out = Vec::new();
-            frame_into(&Wire::Msg(msg), 255, 190, 0, &mut out);
+            Encoder::new(255, 190).encode(&msg, &mut out);
             let mut frames = Vec::new();
             let mut st = LinkStats::default();
             prop_assert_eq!(decode_datagram(&out, &mut frames, &mut st), None);
             prop_assert_eq!(frames.len(), 1);
-            let _ = decode(&frames[0], &geo());
+            let _ = decode(&frames[0].header, &frames[0].msg, &geo());
             prop_assert_eq!(frames[0].msg.message_id(), id);
         }
     }

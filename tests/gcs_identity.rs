@@ -12,7 +12,7 @@ use std::time::{Duration, Instant};
 
 use common::gcs::{scratch, Gs, WAIT};
 use mav::MavMessage;
-use ndsc_sim::mavudp::mav;
+use ndsc_link::mav;
 
 const NAN: f32 = f32::NAN;
 const OFFBOARD: u32 = 6 << 16;

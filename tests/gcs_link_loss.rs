@@ -10,7 +10,7 @@ use std::time::{Duration, Instant};
 
 use common::gcs::Gs;
 use mav::MavMessage;
-use ndsc_sim::mavudp::mav;
+use ndsc_link::mav;
 use ndscd::protocol::identity::custom_mode;
 use ndscd::vehicle::modes::FlightMode;
 
@@ -41,7 +41,7 @@ fn set_int(gs: &mut Gs, name: &str, v: i32) {
     });
 }
 
-fn is_text(f: &ndsc_sim::mavudp::Frame, needle: &str) -> bool {
+fn is_text(f: &ndsc_link::Frame, needle: &str) -> bool {
     matches!(&f.msg, MavMessage::STATUSTEXT(t)
         if String::from_utf8_lossy(&t.text[..]).contains(needle))
 }

@@ -19,7 +19,7 @@ use std::time::{Duration, Instant};
 
 use common::{ndscd, scratch, stdout_lines, Guard, XorShift};
 use mavlink::Message;
-use ndsc_sim::mavudp::{decode_datagram, mav, DecodeError, Encoder, LinkStats};
+use ndsc_link::{decode_datagram, mav, DecodeError, Encoder, LinkStats};
 
 /// Flood rate [datagrams/s]: bursts of `BURST` every `BURST_PERIOD` (issue 7: 10,000 messages
 /// per second for 10 s).
@@ -95,6 +95,7 @@ fn valid_frames(enc: &mut Encoder) -> [Vec<u8>; 4] {
         mav::MavMessage::MISSION_REQUEST_LIST(mav::MISSION_REQUEST_LIST_DATA {
             target_system: 1,
             target_component: 1,
+            mission_type: mav::MavMissionType::MAV_MISSION_TYPE_MISSION,
         }),
     );
     [hb, prr, cl, mrl]

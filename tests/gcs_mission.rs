@@ -9,7 +9,7 @@ use std::time::{Duration, Instant};
 
 use common::gcs::{payload, Gs};
 use mav::MavMessage;
-use ndsc_sim::mavudp::mav;
+use ndsc_link::mav;
 use ndscd::guidance::geo::GeoOrigin;
 
 #[test]
@@ -23,6 +23,8 @@ fn mission_is_uploaded_flown_in_order_and_completes() {
         count: 3,
         target_system: 1,
         target_component: 1,
+        mission_type: mav::MavMissionType::MAV_MISSION_TYPE_MISSION,
+        opaque_id: 0,
     }));
     let deadline = Instant::now() + Duration::from_secs(20);
     loop {
@@ -47,6 +49,7 @@ fn mission_is_uploaded_flown_in_order_and_completes() {
                     target_system: 1,
                     target_component: 1,
                     frame,
+                    mission_type: mav::MavMissionType::MAV_MISSION_TYPE_MISSION,
                     current: 0,
                     autocontinue: 1,
                 }));

@@ -9,7 +9,7 @@ use std::time::{Duration, Instant};
 
 use common::gcs::Gs;
 use mav::MavMessage;
-use ndsc_sim::mavudp::mav;
+use ndsc_link::mav;
 use ndscd::guidance::geo::GeoOrigin;
 
 #[test]

@@ -14,7 +14,7 @@ use std::time::{Duration, Instant};
 use common::{ndscd, scratch, stdout_lines, Guard};
 use mav::MavMessage;
 use mavlink::{MAVLinkV2MessageRaw, MavHeader, SigningConfig, SigningData};
-use ndsc_sim::mavudp::{decode_datagram, mav, Encoder, Frame, LinkStats};
+use ndsc_link::{decode_datagram, mav, Encoder, Frame, LinkStats};
 
 const KEY: [u8; 32] = [0x5a; 32];
 
@@ -251,6 +251,8 @@ fn unsigned_and_wrongly_signed_writes_are_refused_and_counted_signed_ones_served
         count: 1,
         target_system: 1,
         target_component: 1,
+        mission_type: mav::MavMissionType::MAV_MISSION_TYPE_MISSION,
+        opaque_id: 0,
     });
     g.send(&count, Sig::Wrong);
     let is_request = |f: &Frame| matches!(f.msg, MavMessage::MISSION_REQUEST_INT(_));

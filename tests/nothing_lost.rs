@@ -12,7 +12,7 @@ use std::process::Stdio;
 use std::time::{Duration, Instant};
 
 use common::{ndscd, scratch, stdout_lines, Guard, XorShift};
-use ndsc_sim::mavudp::{mav, Encoder};
+use ndsc_link::{mav, Encoder};
 use ndscd::vehicle::params::persist::parse;
 
 /// Kill rounds.

@@ -6,7 +6,7 @@
 use std::time::Instant;
 
 use libfuzzer_sys::fuzz_target;
-use ndsc_sim::mavudp::{decode_datagram, mav::MavMessage, LinkStats};
+use ndsc_link::{decode_datagram, mav::MavMessage, LinkStats};
 use ndsc_sim::ActuatorCommand;
 use ndscd::link::sim_link::Assembler;
 use ndscd::link::translate::{decode, decode_unknown_command, Geo};
@@ -28,7 +28,7 @@ fuzz_target!(|data: &[u8]| {
     let mut asm = Assembler::default();
     let now = Instant::now();
     for f in &frames {
-        let _ = decode(f, &geo);
+        let _ = decode(&f.header, &f.msg, &geo);
         let _ = asm.handle(&f.msg, now);
         if let MavMessage::HIL_ACTUATOR_CONTROLS(d) = &f.msg {
             let c = ActuatorCommand {

@@ -7,9 +7,9 @@
 use std::time::Instant;
 
 use libfuzzer_sys::fuzz_target;
-use ndsc_sim::mavudp::{decode_datagram, LinkStats};
+use ndsc_link::{decode_datagram, Encoder, LinkStats};
 use ndscd::link::sim_link::Assembler;
-use ndscd::link::translate::{decode, decode_unknown_command, frame_into, Geo, Wire};
+use ndscd::link::translate::{decode, decode_unknown_command, Geo};
 
 fuzz_target!(|data: &[u8]| {
     let [a, b, sys, comp, payload @ ..] = data else {
@@ -24,7 +24,7 @@ fuzz_target!(|data: &[u8]| {
     };
     let mut bytes = Vec::new();
     let payload = payload.get(..255).unwrap_or(payload).to_vec();
-    frame_into(&Wire::Raw { msg_id, payload }, *sys, *comp, 0, &mut bytes);
+    Encoder::new(*sys, *comp).encode_raw(msg_id, &payload, &mut bytes);
     let mut frames = Vec::new();
     let mut st = LinkStats::default();
     let err = decode_datagram(&bytes, &mut frames, &mut st);
@@ -35,7 +35,7 @@ fuzz_target!(|data: &[u8]| {
     };
     let mut asm = Assembler::default();
     for f in &frames {
-        if let Some((from, _)) = decode(f, &geo) {
+        if let Some((from, _)) = decode(&f.header, &f.msg, &geo) {
             assert_eq!((from.system_id, from.component_id), (*sys, *comp));
         }
         let _ = asm.handle(&f.msg, Instant::now());

@@ -6,7 +6,7 @@
 
 use std::path::PathBuf;
 
-use ndsc_sim::mavudp::{decode_datagram, mav, Encoder, LinkStats};
+use ndsc_link::{decode_datagram, mav, Encoder, LinkStats};
 use ndsc_sim::{ActuatorCommand, Airframe, Scenario, Simulator};
 use proptest::prelude::*;
 

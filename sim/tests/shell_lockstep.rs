@@ -6,7 +6,7 @@ use std::path::{Path, PathBuf};
 use std::time::{Duration, Instant};
 
 use mav::MavMessage;
-use ndsc_sim::mavudp::{mav, MavSocket};
+use ndsc_link::{mav, MavSocket};
 
 mod common;
 use common::{heartbeat, root, spawn_sim};
@@ -145,7 +145,7 @@ fn malformed_datagrams_are_counted_and_the_link_keeps_working() {
     // Garbage, a truncated frame and a frame with a flipped byte, from another socket.
     let raw = UdpSocket::bind("127.0.0.1:0").unwrap();
     raw.send_to(b"\xfd\x10garbage", addr).unwrap();
-    let mut enc = ndsc_sim::mavudp::Encoder::new(255, 190);
+    let mut enc = ndsc_link::Encoder::new(255, 190);
     let mut frame = Vec::new();
     enc.encode(&heartbeat(), &mut frame);
     raw.send_to(&frame[..frame.len() - 3], addr).unwrap();

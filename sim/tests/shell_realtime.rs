@@ -7,7 +7,7 @@ use std::net::SocketAddr;
 use std::time::{Duration, Instant};
 
 use mav::MavMessage;
-use ndsc_sim::mavudp::{mav, MavSocket};
+use ndsc_link::{mav, MavSocket};
 
 mod common;
 use common::{heartbeat, spawn_sim};

@@ -380,7 +380,7 @@ pub struct LoopStats {
     /// periods of wall time).
     pub fallback_ticks: u64,
     /// The simulator link's socket counters.
-    pub link: ndsc_sim::mavudp::LinkStats,
+    pub link: ndsc_link::LinkStats,
     /// The simulator link's translation counters.
     pub assembly: crate::link::AssemblyStats,
     /// The simulator reported a crash.

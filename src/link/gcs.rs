@@ -6,7 +6,7 @@
 //! One tokio task owns both sockets, so the control loop never waits on the network: it talks
 //! to the task through two bounded queues ([`GcsHandle::inbound`], [`GcsHandle::outbound`]),
 //! polled without blocking at each tick; when a queue is full the newest item is dropped and
-//! counted. Every datagram is decoded on its own (`decode_datagram`: malformed, bad-CRC and
+//! counted. Every datagram is decoded on its own ([`AsyncMavSocket`]: malformed, bad-CRC and
 //! unknown frames counted and dropped); MAVLink 1 input is accepted, output is always MAVLink 2
 //! from sysid 1, compid 1.
 //!
@@ -14,7 +14,7 @@
 //! loop's clock (1 Hz simulated, and at once on a mode change), the task sends the latest
 //! heartbeat whenever a wall-clock second passed without one, so a slow or stalled loop never
 //! makes QGC (3.5 s) or MAVSDK (3 s) declare the link lost.
-// Untrusted bytes (network, files) must never panic here (DESIGN.md, Bad input and faults).
+// Untrusted bytes (network, files) must never panic here.
 #![deny(
     clippy::unwrap_used,
     clippy::expect_used,
@@ -27,7 +27,8 @@ use std::net::SocketAddr;
 use std::sync::{Arc, Mutex};
 use std::time::{Duration, Instant};
 
-use ndsc_sim::mavudp::{decode_datagram, DecodeError, LinkStats, Peers, MAX_DATAGRAM};
+use mavlink::MessageData;
+use ndsc_link::{mav, AsyncMavSocket, DecodeError, FrameAt, LinkStats};
 use tokio::net::UdpSocket;
 use tokio::sync::mpsc;
 
@@ -155,22 +156,26 @@ async fn bind_or_ephemeral(addr: SocketAddr, what: &str) -> io::Result<UdpSocket
 
 struct Link {
     id: LinkId,
-    sock: UdpSocket,
+    sock: AsyncMavSocket,
     remote: Option<SocketAddr>,
-    peers: Peers,
-    stats: LinkStats,
-    seq: u8,
-    buf: Vec<u8>,
+    /// The frames of the last datagram (reused).
+    frames: Vec<FrameAt>,
 }
 
 impl Link {
     fn destinations(&self) -> Vec<SocketAddr> {
         let mut d: Vec<SocketAddr> = self.remote.into_iter().collect();
-        d.extend(self.peers.all().iter().filter(|a| Some(**a) != self.remote));
+        d.extend(
+            self.sock
+                .peers()
+                .all()
+                .iter()
+                .filter(|a| Some(**a) != self.remote),
+        );
         d
     }
 
-    async fn send_frames(&mut self, wires: &[Wire]) {
+    fn send_frames(&mut self, wires: &[Wire]) {
         if wires.is_empty() {
             return;
         }
@@ -179,41 +184,28 @@ impl Link {
             return;
         }
         let mut dgram = Vec::with_capacity(DATAGRAM_BUDGET + 300);
-        let mut n = 0u64;
-        let mut i = 0;
-        while let Some(wire) = wires.get(i) {
+        let mut n = 0;
+        for wire in wires {
             let before = dgram.len();
-            translate::frame_into(
-                wire,
-                OURS.system_id,
-                OURS.component_id,
-                self.seq,
-                &mut dgram,
-            );
+            wire.encode(&mut self.sock.encoder, &mut dgram);
             if dgram.len() > DATAGRAM_BUDGET && before > 0 {
-                dgram.truncate(before);
-                self.flush(&dests, &dgram, n).await;
-                dgram.clear();
+                // this frame starts the next datagram
+                self.flush(&dests, dgram.get(..before).unwrap_or_default(), n);
+                dgram.drain(..before);
                 n = 0;
-                continue; // re-frame this one into the next datagram (same sequence number)
             }
-            self.seq = self.seq.wrapping_add(1);
             n += 1;
-            i += 1;
         }
-        self.flush(&dests, &dgram, n).await;
+        self.flush(&dests, &dgram, n);
     }
 
-    async fn flush(&mut self, dests: &[SocketAddr], dgram: &[u8], frames: u64) {
+    fn flush(&mut self, dests: &[SocketAddr], dgram: &[u8], frames: usize) {
         if dgram.is_empty() {
             return;
         }
         for d in dests {
-            match self.sock.try_send_to(dgram, *d) {
-                Ok(_) => self.stats.frames_sent += frames,
-                // Nobody listening (ICMP), or the socket buffer full: telemetry is lossy.
-                Err(_) => self.stats.send_errors += 1,
-            }
+            // Nobody listening (ICMP), or the socket buffer full: telemetry is lossy (counted).
+            let _ = self.sock.try_send_encoded(dgram, frames, *d);
         }
     }
 }
@@ -236,12 +228,9 @@ pub async fn start(addrs: GcsAddrs, first: HeartbeatInfo, geo: Geo) -> io::Resul
     };
     let mk = |id, sock, remote| Link {
         id,
-        sock,
+        sock: AsyncMavSocket::from_socket(sock, OURS.system_id, OURS.component_id),
         remote,
-        peers: Peers::default(),
-        stats: LinkStats::default(),
-        seq: 0,
-        buf: vec![0; MAX_DATAGRAM],
+        frames: Vec::new(),
     };
     let links = [
         mk(GCS, gcs, addrs.gcs_remote),
@@ -266,7 +255,6 @@ async fn run(
     let mut last_hb = Instant::now() - Duration::from_secs(2);
     let mut tick = tokio::time::interval(Duration::from_millis(250));
     tick.set_missed_tick_behavior(tokio::time::MissedTickBehavior::Skip);
-    let mut frames = Vec::new();
     let mut inbound_dropped = 0u64;
     let mut wall_heartbeats = 0u64;
     // Wall time of the last ground-station heartbeat (any link), for link-loss timing.
@@ -274,8 +262,8 @@ async fn run(
     loop {
         let [a, b] = &mut links;
         let received = tokio::select! {
-            r = a.sock.recv_from(&mut a.buf) => Some((GCS, r)),
-            r = b.sock.recv_from(&mut b.buf) => Some((API, r)),
+            r = a.sock.recv_into(&mut a.frames) => Some((GCS, r)),
+            r = b.sock.recv_into(&mut b.frames) => Some((API, r)),
             batch = out_rx.recv() => {
                 let Some(batch) = batch else { break };
                 geo = batch.geo;
@@ -299,7 +287,7 @@ async fn run(
                     }
                 }
                 for (l, w) in links.iter_mut().zip(per_link.iter()) {
-                    l.send_frames(w).await;
+                    l.send_frames(w);
                 }
                 None
             }
@@ -316,7 +304,7 @@ async fn run(
                     wall_heartbeats += 1;
                     let w = [Wire::Msg(translate::heartbeat(&hb))];
                     for l in links.iter_mut() {
-                        l.send_frames(&w).await;
+                        l.send_frames(&w);
                     }
                 }
                 None
@@ -325,19 +313,18 @@ async fn run(
         if let Some((l, r)) = received.and_then(|(id, r)| Some((links.get_mut(id as usize)?, r))) {
             let id = l.id;
             match r {
-                Ok((n, from)) => {
-                    frames.clear();
-                    let unknown_before = l.stats.unknown;
-                    let datagram = l.buf.get(..n).unwrap_or_default();
-                    let err = decode_datagram(datagram, &mut frames, &mut l.stats);
+                Ok(info) => {
+                    let datagram = l.sock.datagram();
                     // A command whose MAV_CMD the dialect lacks fails to parse after its CRC
                     // passed: decode it by hand so it gets its UNSUPPORTED. It starts where the
                     // decoded frames end (unless frames of unknown messages were skipped).
                     let mut extra = None;
-                    if let Some(DecodeError::BadPayload { msgid: 75 | 76 }) = err {
-                        if l.stats.unknown == unknown_before {
-                            let off: usize = frames.iter().map(|f| f.raw.len()).sum();
-                            let bytes = l.buf.get(off..n).unwrap_or_default();
+                    if let Some(DecodeError::BadPayload { msgid }) = info.error {
+                        let command_msg = msgid == mav::COMMAND_LONG_DATA::ID
+                            || msgid == mav::COMMAND_INT_DATA::ID;
+                        if command_msg && info.unknown == 0 {
+                            let off = l.frames.last().map_or(0, |f| f.span.end);
+                            let bytes = datagram.get(off..).unwrap_or_default();
                             // a command: needs the signature when signing is on
                             if verifier.as_ref().is_some_and(|v| !v.verify(bytes)) {
                                 unsigned_refused += 1;
@@ -346,19 +333,23 @@ async fn run(
                             }
                         }
                     }
-                    if !frames.is_empty() || extra.is_some() {
-                        l.peers.note(from);
-                    }
-                    let decoded = frames
+                    let extra_peer = extra.is_some();
+                    let decoded = l
+                        .frames
                         .drain(..)
                         .filter(|f| match &verifier {
-                            Some(v) if super::signing::protected(&f.msg) && !v.verify(&f.raw) => {
+                            Some(v)
+                                if super::signing::protected(&f.msg)
+                                    && !v.verify(
+                                        datagram.get(f.span.clone()).unwrap_or_default(),
+                                    ) =>
+                            {
                                 unsigned_refused += 1;
                                 false
                             }
                             _ => true,
                         })
-                        .filter_map(|f| translate::decode(&f, &geo))
+                        .filter_map(|f| translate::decode(&f.header, &f.msg, &geo))
                         .chain(extra);
                     for (from, msg) in decoded {
                         if msg == GroundIn::Heartbeat {
@@ -373,25 +364,29 @@ async fn run(
                             inbound_dropped += 1;
                         }
                     }
+                    if extra_peer {
+                        // the socket remembers senders of decoded frames; this one too
+                        l.sock.note_peer(info.from);
+                    }
                 }
                 Err(e) => {
-                    // ICMP port unreachable from a remote not listening, etc.: count, go on.
-                    l.stats.recv_errors += 1;
+                    // ICMP port unreachable from a remote not listening, etc.: counted by the
+                    // socket, go on.
                     tracing::debug!("ground link {id}: {e}");
                 }
             }
         }
         if let Ok(mut s) = stats.try_lock() {
-            s.gcs = links[0].stats;
-            s.api = links[1].stats;
+            s.gcs = links[0].sock.stats();
+            s.api = links[1].sock.stats();
             s.inbound_dropped = inbound_dropped;
             s.wall_heartbeats = wall_heartbeats;
             s.unsigned_refused = unsigned_refused;
         }
     }
     if let Ok(mut s) = stats.lock() {
-        s.gcs = links[0].stats;
-        s.api = links[1].stats;
+        s.gcs = links[0].sock.stats();
+        s.api = links[1].sock.stats();
         s.inbound_dropped = inbound_dropped;
         s.wall_heartbeats = wall_heartbeats;
         s.unsigned_refused = unsigned_refused;

@@ -1,11 +1,11 @@
-//! Sockets and the rust-mavlink codec, translating to and from the project's own types (the
-//! only place MAVLink types live; the codec itself is `ndsc_sim::mavudp`, shared with the
-//! simulator's shell).
+//! The daemon's links, translating MAVLink to and from the project's own types (the only place
+//! MAVLink types live in the daemon; the codec and sockets are the `ndsc-link` crate, shared
+//! with the simulator's shell).
 //!
 //! - [`sim_link`]: to the simulator (HIL_ACTUATOR_CONTROLS out, state in).
 //! - [`gcs`]: the GCS and API links (one task, two sockets, bounded queues to the loop);
 //! - [`translate`]: MAVLink <-> the ground session's types (`crate::protocol::ground`).
-// Untrusted bytes (network, files) must never panic here (DESIGN.md, Bad input and faults).
+// Untrusted bytes (network, files) must never panic here.
 #![deny(
     clippy::unwrap_used,
     clippy::expect_used,

@@ -20,7 +20,7 @@
 use std::path::Path;
 
 use mavlink::{MAVLinkV2MessageRaw, SigningConfig, SigningData};
-use ndsc_sim::mavudp::mav::MavMessage;
+use ndsc_link::mav::MavMessage;
 
 /// Why a key file was refused.
 #[derive(Debug, thiserror::Error)]
@@ -133,7 +133,7 @@ impl Verifier {
 mod tests {
     use super::*;
     use mavlink::MavHeader;
-    use ndsc_sim::mavudp::mav;
+    use ndsc_link::mav;
 
     fn signed(key: [u8; 32], msg: &MavMessage) -> Vec<u8> {
         let mut raw = MAVLinkV2MessageRaw::new();
@@ -157,7 +157,7 @@ mod tests {
         assert!(v.verify(&good));
         assert!(!v.verify(&good), "a replayed timestamp is refused");
         let mut unsigned = Vec::new();
-        ndsc_sim::mavudp::Encoder::new(255, 190).encode(&msg, &mut unsigned);
+        ndsc_link::Encoder::new(255, 190).encode(&msg, &mut unsigned);
         assert!(!v.verify(&unsigned));
         assert!(!v.verify(&[]));
         assert!(!v.verify(&[0xFD; 400]));

@@ -17,7 +17,7 @@
 //! and dropped rather than mixed.
 //!
 //! [`telemetry`]: ndsc_sim::shell::telemetry
-// Untrusted bytes (network, files) must never panic here (DESIGN.md, Bad input and faults).
+// Untrusted bytes (network, files) must never panic here.
 #![deny(
     clippy::unwrap_used,
     clippy::expect_used,
@@ -31,7 +31,7 @@ use std::time::Instant;
 
 use mav::MavMessage;
 use nalgebra::{Quaternion, UnitQuaternion, Vector3};
-use ndsc_sim::mavudp::{mav, split_frames, AsyncMavSocket, FrameAt, LinkStats};
+use ndsc_link::{mav, split_frames, AsyncMavSocket, FrameAt, LinkStats};
 use ndsc_sim::{ActuatorCommand, RigidBodyState, SimState, SurfaceDeflections};
 
 /// One state from the simulator.
@@ -321,7 +321,7 @@ impl SimLink {
 
     /// Socket counters (malformed, bad CRC, unknown, ...).
     pub fn link_stats(&self) -> LinkStats {
-        self.sock.stats
+        self.sock.stats()
     }
 
     /// Translation counters.
@@ -338,9 +338,10 @@ impl SimLink {
         if r.from != self.sim_addr {
             return Ok(events);
         }
+        let datagram = self.sock.datagram();
         for f in &self.frames {
             if let Some(c) = self.capture.as_mut() {
-                c.push(r.datagram.get(f.span.clone()).unwrap_or_default());
+                c.push(datagram.get(f.span.clone()).unwrap_or_default());
             }
             if let Some(e) = self.assembler.handle(&f.msg, now) {
                 events.push(e);

@@ -1,13 +1,14 @@
 //! MAVLink <-> the ground session's project types (`crate::protocol::ground`): the only place
-//! the ground links' messages meet rust-mavlink (STYLE.md 4).
+//! the ground links' messages meet rust-mavlink.
 //!
-//! The workspace builds rust-mavlink without `mav2-message-extensions`, so its structs lack the
-//! MAVLink 2 extension fields. The messages whose extensions the clients need are framed here
-//! by hand ([`Wire::Raw`], wire order of common.xml: base fields by size, then extensions):
+//! rust-mavlink is built with the MAVLink 2 extension fields, which the clients need:
 //! MISSION_CURRENT (`total`, `mission_state`: MAVSDK ends a mission on COMPLETE), COMMAND_ACK
 //! (`target_system/component`), the mission transfer messages (`mission_type`). Incoming
-//! extension bytes are read from the frame's raw payload ([`ext_u8`]).
-// Untrusted bytes (network, files) must never panic here (DESIGN.md, Bad input and faults).
+//! messages without them (MAVLink 1, or a sender built without extensions) read them as zero.
+//!
+//! Struct defaults to beware: the crate's `Default` of a bitmask field is its first flag, not
+//! the empty set, so every bitmask field is set here by name.
+// Untrusted bytes (network, files) must never panic here.
 #![deny(
     clippy::unwrap_used,
     clippy::expect_used,
@@ -19,9 +20,9 @@
 #![allow(deprecated)]
 
 use mav::MavMessage;
-use mavlink::Message;
+use mavlink::{MavHeader, MavlinkVersion, MessageData};
 use nalgebra::Vector3;
-use ndsc_sim::mavudp::{mav, Frame};
+use ndsc_link::{mav, mav_enum, Encoder};
 
 use crate::guidance::geo::GeoOrigin;
 use crate::protocol::commands::CommandIn;
@@ -37,10 +38,32 @@ use crate::vehicle::modes::FlightMode;
 #[allow(clippy::large_enum_variant)]
 #[derive(Clone, Debug, PartialEq)]
 pub enum Wire {
-    /// A message rust-mavlink frames.
+    /// A message of the dialect.
     Msg(MavMessage),
-    /// A payload we framed (message id, payload in wire order, extensions included).
-    Raw { msg_id: u32, payload: Vec<u8> },
+    /// A COMMAND_ACK for a command outside the dialect, which the crate's `MavCmd` cannot
+    /// hold: the crate's payload with the command's number written over its first field.
+    AckOutsideDialect {
+        /// The crate's payload (its command field a placeholder).
+        ack: mav::COMMAND_ACK_DATA,
+        /// MAV_CMD number.
+        command: u16,
+    },
+}
+
+impl Wire {
+    /// Appends this frame to `out` (MAVLink 2, `enc`'s ids and next sequence number).
+    pub fn encode(&self, enc: &mut Encoder, out: &mut Vec<u8>) -> usize {
+        match self {
+            Wire::Msg(m) => enc.encode(m, out),
+            Wire::AckOutsideDialect { ack, command } => {
+                let mut p = [0u8; mav::COMMAND_ACK_DATA::ENCODED_LEN];
+                ack.ser(MavlinkVersion::V2, &mut p);
+                // wire order: command (uint16_t) is the first field
+                copy_prefix(&mut p, &command.to_le_bytes());
+                enc.encode_raw(mav::COMMAND_ACK_DATA::ID, &p, out)
+            }
+        }
+    }
 }
 
 /// Mission items, commands and STATUSTEXT read the position/altitude context from here.
@@ -52,21 +75,6 @@ pub struct Geo {
     pub home_ned_m: Vector3<f64>,
 }
 
-/// The payload of a frame (MAVLink 1 or 2), with zero-truncated bytes restored as zeros by
-/// [`ext_u8`].
-fn payload(f: &Frame) -> &[u8] {
-    let (hdr, len) = match f.version {
-        mavlink::MavlinkVersion::V2 => (10, f.raw.get(1).copied().unwrap_or(0) as usize),
-        mavlink::MavlinkVersion::V1 => (6, f.raw.get(1).copied().unwrap_or(0) as usize),
-    };
-    f.raw.get(hdr..hdr + len).unwrap_or(&[])
-}
-
-/// The byte at `offset` of the payload (an extension field), 0 when truncated away.
-pub fn ext_u8(f: &Frame, offset: usize) -> u8 {
-    payload(f).get(offset).copied().unwrap_or(0)
-}
-
 fn name16(c: &mavlink::types::CharArray<16>) -> String {
     let b: &[u8] = c.as_ref();
     let text = b.split(|&x| x == 0).next().unwrap_or_default();
@@ -75,10 +83,10 @@ fn name16(c: &mavlink::types::CharArray<16>) -> String {
 
 /// Decodes a frame from a ground link. `None`: not for the session (our own echo, telemetry
 /// of other systems, or a message we do not handle).
-pub fn decode(f: &Frame, geo: &Geo) -> Option<(Endpoint, GroundIn)> {
+pub fn decode(header: &MavHeader, msg: &MavMessage, geo: &Geo) -> Option<(Endpoint, GroundIn)> {
     let from = Endpoint {
-        system_id: f.header.system_id as u8,
-        component_id: f.header.component_id,
+        system_id: header.system_id as u8,
+        component_id: header.component_id,
     };
     if from == crate::protocol::OURS {
         return None; // our own frames looped back
@@ -87,7 +95,7 @@ pub fn decode(f: &Frame, geo: &Geo) -> Option<(Endpoint, GroundIn)> {
     let m = |i: mp::Incoming| Some((from, GroundIn::Mission(i)));
     Some((
         from,
-        match &f.msg {
+        match msg {
             MavMessage::HEARTBEAT(h) => {
                 if h.mavtype != mav::MavType::MAV_TYPE_GCS {
                     return None;
@@ -149,19 +157,19 @@ pub fn decode(f: &Frame, geo: &Geo) -> Option<(Endpoint, GroundIn)> {
             MavMessage::MISSION_COUNT(c) if targets(c.target_system, c.target_component) => {
                 return m(mp::Incoming::Count(mp::MissionCount {
                     count: c.count,
-                    mission_type: ext_u8(f, 4),
+                    mission_type: c.mission_type as u8,
                 }))
             }
             MavMessage::MISSION_REQUEST_INT(r) if targets(r.target_system, r.target_component) => {
                 return m(mp::Incoming::RequestInt(mp::MissionRequestInt {
                     seq: r.seq,
-                    mission_type: ext_u8(f, 4),
+                    mission_type: r.mission_type as u8,
                 }))
             }
             MavMessage::MISSION_REQUEST(r) if targets(r.target_system, r.target_component) => {
                 return m(mp::Incoming::Request(mp::MissionRequestInt {
                     seq: r.seq,
-                    mission_type: ext_u8(f, 4),
+                    mission_type: r.mission_type as u8,
                 }))
             }
             MavMessage::MISSION_ITEM_INT(i) if targets(i.target_system, i.target_component) => {
@@ -178,7 +186,7 @@ pub fn decode(f: &Frame, geo: &Geo) -> Option<(Endpoint, GroundIn)> {
                     x: i.x,
                     y: i.y,
                     z: i.z,
-                    mission_type: ext_u8(f, 37),
+                    mission_type: i.mission_type as u8,
                 }))
             }
             MavMessage::MISSION_ITEM(i) if targets(i.target_system, i.target_component) => {
@@ -192,23 +200,23 @@ pub fn decode(f: &Frame, geo: &Geo) -> Option<(Endpoint, GroundIn)> {
                     i.x,
                     i.y,
                     i.z,
-                    ext_u8(f, 37),
+                    i.mission_type as u8,
                 )))
             }
             MavMessage::MISSION_ACK(a) if targets(a.target_system, a.target_component) => {
                 return m(mp::Incoming::Ack(mp::MissionAck {
                     r#type: a.mavtype as u8,
-                    mission_type: ext_u8(f, 3),
+                    mission_type: a.mission_type as u8,
                 }))
             }
             MavMessage::MISSION_REQUEST_LIST(r) if targets(r.target_system, r.target_component) => {
                 return m(mp::Incoming::RequestList(mp::MissionRequestList {
-                    mission_type: ext_u8(f, 2),
+                    mission_type: r.mission_type as u8,
                 }))
             }
             MavMessage::MISSION_CLEAR_ALL(r) if targets(r.target_system, r.target_component) => {
                 return m(mp::Incoming::ClearAll(mp::MissionClearAll {
-                    mission_type: ext_u8(f, 2),
+                    mission_type: r.mission_type as u8,
                 }))
             }
             MavMessage::MISSION_SET_CURRENT(r) if targets(r.target_system, r.target_component) => {
@@ -416,96 +424,90 @@ pub fn capabilities() -> mav::MavProtocolCapability {
         | C::MAV_PROTOCOL_CAPABILITY_SET_POSITION_TARGET_GLOBAL_INT
 }
 
-fn put16(v: &mut Vec<u8>, x: u16) {
-    v.extend_from_slice(&x.to_le_bytes());
+/// The crate's enum of a number the protocol layer keeps as an integer. Every number reaching
+/// here comes from a store or state machine that only holds values of the dialect; one that
+/// does not fit falls back to the enum's zero-valued default rather than dropping the message.
+fn or_default<T: Default>(v: Option<T>) -> T {
+    v.unwrap_or_default()
 }
-fn put32(v: &mut Vec<u8>, x: u32) {
-    v.extend_from_slice(&x.to_le_bytes());
-}
-fn putf(v: &mut Vec<u8>, x: f32) {
-    v.extend_from_slice(&x.to_le_bytes());
+
+fn mission_type(t: u8) -> mav::MavMissionType {
+    or_default(mav_enum(t))
 }
 
 fn mission_item_int(to: Endpoint, i: &mp::MissionItemInt) -> Wire {
-    let mut p = Vec::with_capacity(38);
-    for x in [i.param1, i.param2, i.param3, i.param4] {
-        putf(&mut p, x);
-    }
-    put32(&mut p, i.x as u32);
-    put32(&mut p, i.y as u32);
-    putf(&mut p, i.z);
-    put16(&mut p, i.seq);
-    put16(&mut p, i.command);
-    p.extend_from_slice(&[
-        to.system_id,
-        to.component_id,
-        i.frame,
-        i.current,
-        i.autocontinue,
-    ]);
-    p.push(i.mission_type);
-    Wire::Raw {
-        msg_id: 73,
-        payload: p,
-    }
+    Wire::Msg(MavMessage::MISSION_ITEM_INT(mav::MISSION_ITEM_INT_DATA {
+        param1: i.param1,
+        param2: i.param2,
+        param3: i.param3,
+        param4: i.param4,
+        x: i.x,
+        y: i.y,
+        z: i.z,
+        seq: i.seq,
+        command: or_default(mav_enum(i.command)),
+        target_system: to.system_id,
+        target_component: to.component_id,
+        frame: or_default(mav_enum(i.frame)),
+        current: i.current,
+        autocontinue: i.autocontinue,
+        mission_type: mission_type(i.mission_type),
+    }))
 }
 
 fn mission_item_float(to: Endpoint, i: &mp::MissionItemInt) -> Wire {
     let (lat, lon) = i.float_lat_lon_deg();
-    let mut p = Vec::with_capacity(38);
-    for x in [i.param1, i.param2, i.param3, i.param4, lat, lon, i.z] {
-        putf(&mut p, x);
-    }
-    put16(&mut p, i.seq);
-    put16(&mut p, i.command);
-    p.extend_from_slice(&[
-        to.system_id,
-        to.component_id,
-        i.frame,
-        i.current,
-        i.autocontinue,
-    ]);
-    p.push(i.mission_type);
-    Wire::Raw {
-        msg_id: 39,
-        payload: p,
-    }
+    Wire::Msg(MavMessage::MISSION_ITEM(mav::MISSION_ITEM_DATA {
+        param1: i.param1,
+        param2: i.param2,
+        param3: i.param3,
+        param4: i.param4,
+        x: lat,
+        y: lon,
+        z: i.z,
+        seq: i.seq,
+        command: or_default(mav_enum(i.command)),
+        target_system: to.system_id,
+        target_component: to.component_id,
+        frame: or_default(mav_enum(i.frame)),
+        current: i.current,
+        autocontinue: i.autocontinue,
+        mission_type: mission_type(i.mission_type),
+    }))
 }
 
-/// MISSION_CURRENT with its extensions (seq, total, mission_state, mission_mode).
+/// MISSION_CURRENT with its extensions (seq, total, mission_state, mission_mode; no mission,
+/// fence or rally ids).
 pub fn mission_current(c: &mp::MissionCurrent) -> Wire {
-    let mut p = Vec::with_capacity(6);
-    put16(&mut p, c.seq);
-    put16(&mut p, c.total);
-    p.push(c.mission_state);
-    p.push(c.mission_mode);
-    Wire::Raw {
-        msg_id: 42,
-        payload: p,
-    }
+    Wire::Msg(MavMessage::MISSION_CURRENT(mav::MISSION_CURRENT_DATA {
+        seq: c.seq,
+        total: c.total,
+        mission_state: or_default(mav_enum(c.mission_state)),
+        mission_mode: c.mission_mode,
+        mission_id: 0,
+        fence_id: 0,
+        rally_points_id: 0,
+    }))
 }
 
 fn mission(o: &mp::Outgoing) -> Option<Wire> {
     use mp::Outgoing as O;
     Some(match o {
-        O::Count { to, msg } => {
-            let mut p = Vec::new();
-            put16(&mut p, msg.count);
-            p.extend_from_slice(&[to.system_id, to.component_id, msg.mission_type]);
-            Wire::Raw {
-                msg_id: 44,
-                payload: p,
-            }
-        }
-        O::RequestInt { to, msg } => {
-            let mut p = Vec::new();
-            put16(&mut p, msg.seq);
-            p.extend_from_slice(&[to.system_id, to.component_id, msg.mission_type]);
-            Wire::Raw {
-                msg_id: 51,
-                payload: p,
-            }
-        }
+        O::Count { to, msg } => Wire::Msg(MavMessage::MISSION_COUNT(mav::MISSION_COUNT_DATA {
+            count: msg.count,
+            target_system: to.system_id,
+            target_component: to.component_id,
+            mission_type: mission_type(msg.mission_type),
+            opaque_id: 0,
+        })),
+        O::RequestInt { to, msg } => Wire::Msg(MavMessage::MISSION_REQUEST_INT(
+            mav::MISSION_REQUEST_INT_DATA {
+                seq: msg.seq,
+                target_system: to.system_id,
+                target_component: to.component_id,
+                mission_type: mission_type(msg.mission_type),
+            },
+        )),
         O::Item { to, msg, int_form } => {
             if *int_form {
                 mission_item_int(*to, msg)
@@ -513,10 +515,13 @@ fn mission(o: &mp::Outgoing) -> Option<Wire> {
                 mission_item_float(*to, msg)
             }
         }
-        O::Ack { to, msg } => Wire::Raw {
-            msg_id: 47,
-            payload: vec![to.system_id, to.component_id, msg.r#type, msg.mission_type],
-        },
+        O::Ack { to, msg } => Wire::Msg(MavMessage::MISSION_ACK(mav::MISSION_ACK_DATA {
+            target_system: to.system_id,
+            target_component: to.component_id,
+            mavtype: or_default(mav_enum(msg.r#type)),
+            mission_type: mission_type(msg.mission_type),
+            opaque_id: 0,
+        })),
         O::Current(c) => mission_current(c),
         O::ItemReached(r) => Wire::Msg(MavMessage::MISSION_ITEM_REACHED(
             mav::MISSION_ITEM_REACHED_DATA { seq: r.seq },
@@ -540,6 +545,8 @@ pub fn statustext(sev: Severity, text: &str) -> MavMessage {
     MavMessage::STATUSTEXT(mav::STATUSTEXT_DATA {
         severity: severity(sev),
         text: b.into(),
+        id: 0, // one chunk
+        chunk_seq: 0,
     })
 }
 
@@ -563,15 +570,23 @@ pub fn encode(o: &Out, t: Option<&Telemetry>, geo: &Geo, mc: &mp::MissionCurrent
             command,
             result,
         } => {
-            let mut p = Vec::new();
-            put16(&mut p, *command);
-            p.push(*result as u8);
-            p.push(0); // progress
-            put32(&mut p, 0); // result_param2
-            p.extend_from_slice(&[to.system_id, to.component_id]);
-            vec![Wire::Raw {
-                msg_id: 77,
-                payload: p,
+            let ack = mav::COMMAND_ACK_DATA {
+                command: mav::MavCmd::DEFAULT,
+                result: or_default(mav_enum(*result as u8)),
+                progress: 0,
+                result_param2: 0,
+                target_system: to.system_id,
+                target_component: to.component_id,
+            };
+            vec![match mav_enum(*command) {
+                Some(command) => Wire::Msg(MavMessage::COMMAND_ACK(mav::COMMAND_ACK_DATA {
+                    command,
+                    ..ack
+                })),
+                None => Wire::AckOutsideDialect {
+                    ack,
+                    command: *command,
+                },
             }]
         }
         Out::Text(s) => vec![Wire::Msg(statustext(s.severity, &s.text))],
@@ -591,6 +606,7 @@ pub fn encode(o: &Out, t: Option<&Telemetry>, geo: &Geo, mc: &mp::MissionCurrent
                     flight_custom_version: custom,
                     middleware_custom_version: [0; 8],
                     os_custom_version: [0; 8],
+                    uid2: [0; 18],
                 },
             ))]
         }
@@ -677,41 +693,6 @@ pub fn encode(o: &Out, t: Option<&Telemetry>, geo: &Geo, mc: &mp::MissionCurrent
     }
 }
 
-/// Frames `w` as MAVLink 2 from `sys`/`comp` with sequence `seq` into `out`.
-pub fn frame_into(w: &Wire, sys: u8, comp: u8, seq: u8, out: &mut Vec<u8>) {
-    match w {
-        Wire::Msg(m) => {
-            let mut raw = mavlink::MAVLinkV2MessageRaw::new();
-            raw.serialize_message(
-                mavlink::MavHeader {
-                    system_id: sys as u32,
-                    component_id: comp,
-                    sequence: seq,
-                },
-                m,
-            );
-            out.extend_from_slice(raw.raw_bytes());
-        }
-        Wire::Raw { msg_id, payload } => {
-            // MAVLink 2 drops trailing zero bytes of the payload (at least one byte stays).
-            let len = payload
-                .iter()
-                .rposition(|&b| b != 0)
-                .map_or(1, |last| last + 1)
-                .min(payload.len())
-                .min(255); // MAVLink 2's largest payload: the length byte cannot say more
-            let kept = payload.get(..len).unwrap_or_default();
-            let start = out.len();
-            let [id0, id1, id2, _] = msg_id.to_le_bytes();
-            out.extend_from_slice(&[0xFD, len as u8, 0, 0, seq, sys, comp, id0, id1, id2]);
-            out.extend_from_slice(kept);
-            let crc_input = out.get(start + 1..).unwrap_or_default();
-            let crc = mavlink::calculate_crc(crc_input, MavMessage::extra_crc(*msg_id));
-            out.extend_from_slice(&crc.to_le_bytes());
-        }
-    }
-}
-
 #[cfg(test)]
 #[allow(
     clippy::unwrap_used,
@@ -721,19 +702,40 @@ pub fn frame_into(w: &Wire, sys: u8, comp: u8, seq: u8, out: &mut Vec<u8>) {
 )]
 mod tests {
     use super::*;
-    use ndsc_sim::mavudp::{decode_datagram, LinkStats};
+    use ndsc_link::{decode_datagram, Frame, LinkStats};
 
     fn roundtrip(w: &Wire) -> Frame {
         let mut buf = Vec::new();
-        frame_into(w, 1, 1, 7, &mut buf);
+        w.encode(&mut Encoder::new(1, 1), &mut buf);
         let mut frames = Vec::new();
         let mut st = LinkStats::default();
         assert_eq!(decode_datagram(&buf, &mut frames, &mut st), None, "{buf:?}");
         frames.remove(0)
     }
 
+    fn geo0() -> Geo {
+        Geo {
+            origin: GeoOrigin::default(),
+            home_ned_m: Vector3::zeros(),
+        }
+    }
+
+    fn mc0() -> mp::MissionCurrent {
+        mp::MissionCurrent {
+            seq: 0,
+            total: 0,
+            mission_state: 1,
+            mission_mode: 0,
+        }
+    }
+
+    /// The payload bytes of a MAVLink 2 frame, as sent (trailing zeros cut).
+    fn payload(f: &Frame) -> &[u8] {
+        &f.raw[10..10 + f.raw[1] as usize]
+    }
+
     #[test]
-    fn hand_framed_mission_current_carries_its_extensions() {
+    fn mission_current_carries_its_extensions() {
         let w = mission_current(&mp::MissionCurrent {
             seq: 3,
             total: 7,
@@ -742,49 +744,56 @@ mod tests {
         });
         let f = roundtrip(&w);
         match &f.msg {
-            MavMessage::MISSION_CURRENT(d) => assert_eq!(d.seq, 3),
+            MavMessage::MISSION_CURRENT(d) => {
+                assert_eq!((d.seq, d.total, d.mission_mode), (3, 7, 1));
+                assert_eq!(d.mission_state, mav::MissionState::MISSION_STATE_COMPLETE);
+            }
             m => panic!("{m:?}"),
         }
-        assert_eq!(u16::from_le_bytes([ext_u8(&f, 2), ext_u8(&f, 3)]), 7);
-        assert_eq!(ext_u8(&f, 4), 5);
-        assert_eq!(ext_u8(&f, 5), 1);
-        assert_eq!(ext_u8(&f, 40), 0);
+        // the bytes the hand-packed frame had: seq, total, state, mode; the ids cut as zeros
+        assert_eq!(payload(&f), &[3, 0, 7, 0, 5, 1]);
     }
 
     #[test]
-    fn hand_framed_ack_and_item_decode_with_the_crate() {
+    fn acks_carry_their_targets_in_and_outside_the_dialect() {
         let to = Endpoint {
             system_id: 255,
             component_id: 190,
         };
-        let f = roundtrip(
-            &encode(
-                &Out::Ack {
-                    to,
-                    command: 512,
-                    result: crate::protocol::commands::CmdResult::Unsupported,
-                },
-                None,
-                &Geo {
-                    origin: GeoOrigin::default(),
-                    home_ned_m: Vector3::zeros(),
-                },
-                &mp::MissionCurrent {
-                    seq: 0,
-                    total: 0,
-                    mission_state: 1,
-                    mission_mode: 0,
-                },
-            )[0],
-        );
+        let ack = |command| Out::Ack {
+            to,
+            command,
+            result: crate::protocol::commands::CmdResult::Unsupported,
+        };
+        let f = roundtrip(&encode(&ack(512), None, &geo0(), &mc0())[0]);
         match &f.msg {
             MavMessage::COMMAND_ACK(a) => {
                 assert_eq!(a.command, mav::MavCmd::MAV_CMD_REQUEST_MESSAGE);
                 assert_eq!(a.result, mav::MavResult::MAV_RESULT_UNSUPPORTED);
+                assert_eq!((a.target_system, a.target_component), (255, 190));
             }
             m => panic!("{m:?}"),
         }
-        assert_eq!((ext_u8(&f, 8), ext_u8(&f, 9)), (255, 190));
+        // command, result, progress, result_param2, targets
+        assert_eq!(payload(&f), &[0, 2, 3, 0, 0, 0, 0, 0, 255, 190]);
+        // MAV_CMD 42428 is not in the dialect: same layout, the crate cannot parse it back
+        let mut buf = Vec::new();
+        encode(&ack(42428), None, &geo0(), &mc0())[0].encode(&mut Encoder::new(1, 1), &mut buf);
+        let mut st = LinkStats::default();
+        let e = decode_datagram(&buf, &mut Vec::new(), &mut st);
+        assert_eq!(e, Some(ndsc_link::DecodeError::BadPayload { msgid: 77 }));
+        assert_eq!(
+            &buf[10..buf.len() - 2],
+            &[0xBC, 0xA5, 3, 0, 0, 0, 0, 0, 255, 190]
+        );
+    }
+
+    #[test]
+    fn mission_items_decode_with_the_crate() {
+        let to = Endpoint {
+            system_id: 255,
+            component_id: 190,
+        };
         let item = mp::MissionItemInt {
             seq: 2,
             frame: 6,
@@ -808,13 +817,56 @@ mod tests {
                     (2, 473_977_420, 85_455_940, 120.0, 25.0)
                 );
                 assert_eq!(d.command, mav::MavCmd::MAV_CMD_NAV_WAYPOINT);
-                #[allow(deprecated)]
                 let fr = mav::MavFrame::MAV_FRAME_GLOBAL_RELATIVE_ALT_INT;
                 assert_eq!(d.frame, fr);
                 assert_eq!((d.target_system, d.target_component), (255, 190));
+                assert_eq!(
+                    d.mission_type,
+                    mav::MavMissionType::MAV_MISSION_TYPE_MISSION
+                );
             }
             m => panic!("{m:?}"),
         }
+        // a fence item keeps its mission_type, the payload's last byte
+        let fence = mp::MissionItemInt {
+            mission_type: 1,
+            ..item
+        };
+        let f = roundtrip(&mission_item_float(to, &fence));
+        assert_eq!(payload(&f).len(), 38);
+        assert_eq!(payload(&f)[37], 1);
+        match &f.msg {
+            MavMessage::MISSION_ITEM(d) => {
+                assert_eq!(d.mission_type, mav::MavMissionType::MAV_MISSION_TYPE_FENCE)
+            }
+            m => panic!("{m:?}"),
+        }
+    }
+
+    #[test]
+    fn incoming_extensions_are_read_and_missing_ones_are_zero() {
+        let mut enc = Encoder::new(255, 190);
+        // MISSION_COUNT for the fence, then the same without its extension bytes (a sender
+        // without extensions): mission_type 0
+        let full = [5, 0, 1, 1, 1];
+        for (payload, want) in [(&full[..], 1u8), (&full[..4], 0)] {
+            let mut buf = Vec::new();
+            enc.encode_raw(44, payload, &mut buf);
+            let mut frames = Vec::new();
+            decode_datagram(&buf, &mut frames, &mut LinkStats::default());
+            let (_, msg) = decode(&frames[0].header, &frames[0].msg, &geo0()).unwrap();
+            let GroundIn::Mission(mp::Incoming::Count(c)) = msg else {
+                panic!("{msg:?}")
+            };
+            assert_eq!((c.count, c.mission_type), (5, want));
+        }
+    }
+
+    #[test]
+    fn autopilot_version_sends_no_uid2() {
+        // base fields only (60 bytes): the 18-byte uid2 extension is zero and cut
+        let f = roundtrip(&encode(&Out::AutopilotVersion, None, &geo0(), &mc0())[0]);
+        assert!(payload(&f).len() <= 60, "{}", payload(&f).len());
     }
 
     #[test]

@@ -18,7 +18,7 @@
 //! - NAMED_VALUE_FLOAT: `s_n`, `s_e`, `s_d` (position-loop hypersurface), `z1_pos` [m],
 //!   `z1_att` [rad], `eps_pos`/`eta_pos`, `eps_att`/`eta_att` (the filter error rate's peak this
 //!   step against the `eta` of Assumption 1).
-// Untrusted bytes (network, files) must never panic here (DESIGN.md, Bad input and faults).
+// Untrusted bytes (network, files) must never panic here.
 #![deny(
     clippy::unwrap_used,
     clippy::expect_used,
@@ -27,7 +27,7 @@
 )]
 
 use mav::MavMessage;
-use ndsc_sim::mavudp::mav;
+use ndsc_link::mav;
 
 use super::translate::{mission_current, Geo, Wire};
 use crate::protocol::mission as mp;
@@ -100,7 +100,16 @@ pub fn stream(s: Stream, t: &Telemetry, geo: &Geo, mc: &mp::MissionCurrent) -> V
                 voltage_battery: u16::MAX, // no battery model: "unknown"
                 current_battery: -1,
                 battery_remaining: -1,
-                ..Default::default()
+                drop_rate_comm: 0,
+                errors_comm: 0,
+                errors_count1: 0,
+                errors_count2: 0,
+                errors_count3: 0,
+                errors_count4: 0,
+                // none of the extended sensors (the crate's default would claim the first)
+                onboard_control_sensors_present_extended: mav::MavSysStatusSensorExtended::empty(),
+                onboard_control_sensors_enabled_extended: mav::MavSysStatusSensorExtended::empty(),
+                onboard_control_sensors_health_extended: mav::MavSysStatusSensorExtended::empty(),
             }))
         }
         Stream::SystemTime => {
@@ -135,6 +144,7 @@ pub fn stream(s: Stream, t: &Telemetry, geo: &Geo, mc: &mp::MissionCurrent) -> V
                 approach_x: 0.0,
                 approach_y: 0.0,
                 approach_z: 0.0,
+                time_usec: 0, // not stamped
             }))
         }
         Stream::GlobalPositionInt => one(MavMessage::GLOBAL_POSITION_INT(
@@ -163,6 +173,13 @@ pub fn stream(s: Stream, t: &Telemetry, geo: &Geo, mc: &mp::MissionCurrent) -> V
                 cog: (deg360(vel.y.atan2(vel.x)) * 100.0).round() as u16 % 36000,
                 fix_type: mav::GpsFixType::GPS_FIX_TYPE_3D_FIX,
                 satellites_visible: 12,
+                // extensions: 0 = not reported (no ellipsoid altitude, accuracies or yaw)
+                alt_ellipsoid: 0,
+                h_acc: 0,
+                v_acc: 0,
+                vel_acc: 0,
+                hdg_acc: 0,
+                yaw: 0,
             }))
         }
         Stream::LocalPositionNed => one(MavMessage::LOCAL_POSITION_NED(
@@ -197,6 +214,7 @@ pub fn stream(s: Stream, t: &Telemetry, geo: &Geo, mc: &mp::MissionCurrent) -> V
                     rollspeed: w.x as f32,
                     pitchspeed: w.y as f32,
                     yawspeed: w.z as f32,
+                    repr_offset_q: [0.0; 4], // not used
                 },
             ))
         }
@@ -302,6 +320,11 @@ pub fn stream(s: Stream, t: &Telemetry, geo: &Geo, mc: &mp::MissionCurrent) -> V
             battery_function: mav::MavBatteryFunction::MAV_BATTERY_FUNCTION_ALL,
             mavtype: mav::MavBatteryType::MAV_BATTERY_TYPE_UNKNOWN,
             battery_remaining: -1,
+            time_remaining: 0, // unknown
+            charge_state: mav::MavBatteryChargeState::MAV_BATTERY_CHARGE_STATE_UNDEFINED,
+            voltages_ext: [0; 4], // no further cells
+            mode: mav::MavBatteryMode::MAV_BATTERY_MODE_UNKNOWN,
+            fault_bitmask: mav::MavBatteryFault::empty(),
         })),
         Stream::WindCov => one(MavMessage::WIND_COV(mav::WIND_COV_DATA {
             time_usec: us(t.t_s),

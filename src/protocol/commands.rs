@@ -2,7 +2,7 @@
 //! (pure). Every command gets one COMMAND_ACK from compid 1 at once; anything not listed here is
 //! MAV_RESULT_UNSUPPORTED (never silence: QGC and MAVSDK retry and wait on silence).
 //!
-//! Conventions of the real clients (DESIGN.md, What the real clients do):
+//! Conventions of the real clients:
 //! - unset parameters arrive as NaN (MAVSDK); a NaN position means "here";
 //! - DO_SET_MODE: param1 base-mode flags (MAVSDK sets SAFETY_ARMED when armed: accepted and
 //!   ignored; CUSTOM_MODE_ENABLED must be set), param2 PX4 main mode, param3 sub mode;
@@ -11,51 +11,63 @@
 //! - the target component may be 0 (pymavlink's default).
 
 use nalgebra::{Vector2, Vector3};
+use ndsc_link::mav;
 
 use super::identity::{mode_of, ModeError};
 use super::{targets_us, Endpoint};
 use crate::guidance::geo::GeoOrigin;
 use crate::vehicle::aggregate::VehicleCommand;
+use crate::vehicle::mission::item::{
+    FRAME_GLOBAL, FRAME_GLOBAL_INT, FRAME_GLOBAL_RELATIVE_ALT, FRAME_GLOBAL_RELATIVE_ALT_INT,
+};
 use crate::vehicle::modes::FlightMode;
 
-/// MAV_CMD values (common.xml).
+/// MAV_CMD values, from the dialect (GET_MESSAGE_INTERVAL and REQUEST_AUTOPILOT_CAPABILITIES are
+/// superseded by REQUEST_MESSAGE there; the clients still send them).
+#[allow(deprecated)]
 pub mod id {
-    pub const NAV_LOITER_UNLIM: u16 = 17;
-    pub const NAV_RETURN_TO_LAUNCH: u16 = 20;
-    pub const NAV_TAKEOFF: u16 = 22;
-    pub const DO_SET_MODE: u16 = 176;
-    pub const DO_CHANGE_SPEED: u16 = 178;
-    pub const DO_SET_HOME: u16 = 179;
-    pub const DO_REPOSITION: u16 = 192;
-    pub const DO_SET_MISSION_CURRENT: u16 = 224;
-    pub const MISSION_START: u16 = 300;
-    pub const COMPONENT_ARM_DISARM: u16 = 400;
-    pub const GET_MESSAGE_INTERVAL: u16 = 510;
-    pub const SET_MESSAGE_INTERVAL: u16 = 511;
-    pub const REQUEST_MESSAGE: u16 = 512;
-    pub const REQUEST_AUTOPILOT_CAPABILITIES: u16 = 520;
+    use ndsc_link::mav::MavCmd as C;
+
+    pub const NAV_LOITER_UNLIM: u16 = C::MAV_CMD_NAV_LOITER_UNLIM as u16;
+    pub const NAV_RETURN_TO_LAUNCH: u16 = C::MAV_CMD_NAV_RETURN_TO_LAUNCH as u16;
+    pub const NAV_TAKEOFF: u16 = C::MAV_CMD_NAV_TAKEOFF as u16;
+    pub const DO_SET_MODE: u16 = C::MAV_CMD_DO_SET_MODE as u16;
+    pub const DO_CHANGE_SPEED: u16 = C::MAV_CMD_DO_CHANGE_SPEED as u16;
+    pub const DO_SET_HOME: u16 = C::MAV_CMD_DO_SET_HOME as u16;
+    pub const DO_REPOSITION: u16 = C::MAV_CMD_DO_REPOSITION as u16;
+    pub const DO_SET_MISSION_CURRENT: u16 = C::MAV_CMD_DO_SET_MISSION_CURRENT as u16;
+    pub const MISSION_START: u16 = C::MAV_CMD_MISSION_START as u16;
+    pub const COMPONENT_ARM_DISARM: u16 = C::MAV_CMD_COMPONENT_ARM_DISARM as u16;
+    pub const GET_MESSAGE_INTERVAL: u16 = C::MAV_CMD_GET_MESSAGE_INTERVAL as u16;
+    pub const SET_MESSAGE_INTERVAL: u16 = C::MAV_CMD_SET_MESSAGE_INTERVAL as u16;
+    pub const REQUEST_MESSAGE: u16 = C::MAV_CMD_REQUEST_MESSAGE as u16;
+    pub const REQUEST_AUTOPILOT_CAPABILITIES: u16 =
+        C::MAV_CMD_REQUEST_AUTOPILOT_CAPABILITIES as u16;
 }
 
 /// MAVLink message ids answered on REQUEST_MESSAGE besides the streams.
 pub mod msg {
-    pub const AUTOPILOT_VERSION: u32 = 148;
-    pub const HOME_POSITION: u32 = 242;
-    pub const AVAILABLE_MODES: u32 = 435;
-    pub const MESSAGE_INTERVAL: u32 = 244;
+    use mavlink::MessageData;
+    use ndsc_link::mav;
+
+    pub const AUTOPILOT_VERSION: u32 = mav::AUTOPILOT_VERSION_DATA::ID;
+    pub const HOME_POSITION: u32 = mav::HOME_POSITION_DATA::ID;
+    pub const AVAILABLE_MODES: u32 = mav::AVAILABLE_MODES_DATA::ID;
+    pub const MESSAGE_INTERVAL: u32 = mav::MESSAGE_INTERVAL_DATA::ID;
 }
 
 /// MAV_MODE_FLAG_CUSTOM_MODE_ENABLED.
-pub const BASE_MODE_CUSTOM_ENABLED: u8 = 1;
+pub const BASE_MODE_CUSTOM_ENABLED: u8 = mav::MavModeFlag::MAV_MODE_FLAG_CUSTOM_MODE_ENABLED.bits();
 
 /// MAV_RESULT.
 #[derive(Clone, Copy, Debug, PartialEq, Eq)]
 #[repr(u8)]
 pub enum CmdResult {
-    Accepted = 0,
-    TemporarilyRejected = 1,
-    Denied = 2,
-    Unsupported = 3,
-    Failed = 4,
+    Accepted = mav::MavResult::MAV_RESULT_ACCEPTED as u8,
+    TemporarilyRejected = mav::MavResult::MAV_RESULT_TEMPORARILY_REJECTED as u8,
+    Denied = mav::MavResult::MAV_RESULT_DENIED as u8,
+    Unsupported = mav::MavResult::MAV_RESULT_UNSUPPORTED as u8,
+    Failed = mav::MavResult::MAV_RESULT_FAILED as u8,
 }
 
 /// A command as received (COMMAND_LONG, or COMMAND_INT with `int_frame` set).
@@ -117,12 +129,6 @@ impl Rejected {
         }
     }
 }
-
-/// MAV_FRAME values whose `z` is relative to home (COMMAND_INT).
-const FRAME_GLOBAL: u8 = 0;
-const FRAME_GLOBAL_RELATIVE_ALT: u8 = 3;
-const FRAME_GLOBAL_INT: u8 = 5;
-const FRAME_GLOBAL_RELATIVE_ALT_INT: u8 = 6;
 
 impl CommandIn {
     /// Whether the command is for us (PX4's target check; compid 0 accepted).

@@ -44,6 +44,10 @@
     clippy::panic
 )]
 
+use ndsc_link::mav;
+use ndsc_link::mav::MavMissionResult as R;
+use ndsc_link::mav::MissionState as S;
+
 use super::{Endpoint, Severity, StatusText};
 use crate::guidance::mission::MissionEvent;
 use crate::vehicle::mission::{ItemError, ItemFields, MissionItem, MissionStore, MAX_ITEMS};
@@ -80,34 +84,34 @@ impl Default for MissionTimeouts {
 }
 
 /// MAV_MISSION_TYPE_MISSION.
-pub const MISSION_TYPE_MISSION: u8 = 0;
+pub const MISSION_TYPE_MISSION: u8 = mav::MavMissionType::MAV_MISSION_TYPE_MISSION as u8;
 /// MAV_MISSION_TYPE_FENCE.
-pub const MISSION_TYPE_FENCE: u8 = 1;
+pub const MISSION_TYPE_FENCE: u8 = mav::MavMissionType::MAV_MISSION_TYPE_FENCE as u8;
 /// MAV_MISSION_TYPE_RALLY.
-pub const MISSION_TYPE_RALLY: u8 = 2;
+pub const MISSION_TYPE_RALLY: u8 = mav::MavMissionType::MAV_MISSION_TYPE_RALLY as u8;
 /// MAV_MISSION_TYPE_ALL (MISSION_CLEAR_ALL only).
-pub const MISSION_TYPE_ALL: u8 = 255;
+pub const MISSION_TYPE_ALL: u8 = mav::MavMissionType::MAV_MISSION_TYPE_ALL as u8;
 
 /// MAV_MISSION_RESULT.
 #[derive(Clone, Copy, Debug, PartialEq, Eq)]
 #[repr(u8)]
 pub enum MissionResult {
-    Accepted = 0,
-    Error = 1,
-    UnsupportedFrame = 2,
-    Unsupported = 3,
-    NoSpace = 4,
-    Invalid = 5,
-    InvalidParam1 = 6,
-    InvalidParam2 = 7,
-    InvalidParam3 = 8,
-    InvalidParam4 = 9,
-    InvalidParam5X = 10,
-    InvalidParam6Y = 11,
-    InvalidParam7 = 12,
-    InvalidSequence = 13,
-    Denied = 14,
-    OperationCancelled = 15,
+    Accepted = R::MAV_MISSION_ACCEPTED as u8,
+    Error = R::MAV_MISSION_ERROR as u8,
+    UnsupportedFrame = R::MAV_MISSION_UNSUPPORTED_FRAME as u8,
+    Unsupported = R::MAV_MISSION_UNSUPPORTED as u8,
+    NoSpace = R::MAV_MISSION_NO_SPACE as u8,
+    Invalid = R::MAV_MISSION_INVALID as u8,
+    InvalidParam1 = R::MAV_MISSION_INVALID_PARAM1 as u8,
+    InvalidParam2 = R::MAV_MISSION_INVALID_PARAM2 as u8,
+    InvalidParam3 = R::MAV_MISSION_INVALID_PARAM3 as u8,
+    InvalidParam4 = R::MAV_MISSION_INVALID_PARAM4 as u8,
+    InvalidParam5X = R::MAV_MISSION_INVALID_PARAM5_X as u8,
+    InvalidParam6Y = R::MAV_MISSION_INVALID_PARAM6_Y as u8,
+    InvalidParam7 = R::MAV_MISSION_INVALID_PARAM7 as u8,
+    InvalidSequence = R::MAV_MISSION_INVALID_SEQUENCE as u8,
+    Denied = R::MAV_MISSION_DENIED as u8,
+    OperationCancelled = R::MAV_MISSION_OPERATION_CANCELLED as u8,
 }
 
 impl From<&ItemError> for MissionResult {
@@ -135,13 +139,13 @@ impl From<&ItemError> for MissionResult {
 #[derive(Clone, Copy, Debug, PartialEq, Eq)]
 #[repr(u8)]
 pub enum MissionState {
-    Unknown = 0,
-    NoMission = 1,
-    NotStarted = 2,
-    Active = 3,
-    Paused = 4,
+    Unknown = S::MISSION_STATE_UNKNOWN as u8,
+    NoMission = S::MISSION_STATE_NO_MISSION as u8,
+    NotStarted = S::MISSION_STATE_NOT_STARTED as u8,
+    Active = S::MISSION_STATE_ACTIVE as u8,
+    Paused = S::MISSION_STATE_PAUSED as u8,
     /// MAVSDK counts a mission as finished only when it sees this.
-    Complete = 5,
+    Complete = S::MISSION_STATE_COMPLETE as u8,
 }
 
 /// MISSION_CURRENT.mission_mode: 0 unknown, 1 in mission mode, 2 suspended (not in mission mode).

@@ -8,7 +8,7 @@ use std::process::Stdio;
 use std::time::{Duration, Instant};
 
 use mav::MavMessage;
-use ndsc_sim::mavudp::{decode_datagram, mav, Encoder, Frame, LinkStats};
+use ndsc_link::{decode_datagram, mav, Encoder, Frame, LinkStats};
 
 use super::{ndscd, stdout_lines, Guard};
 

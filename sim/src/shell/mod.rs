@@ -16,7 +16,7 @@
 //!   goes out; one with an older time (a retransmit after a lost datagram) only gets the last
 //!   state again, so a retry can never step twice. Paced at `--speed` x real time (0 = as fast
 //!   as possible). Latency in lockstep: `round(latency_s / period)` samples of delay.
-//! - Malformed datagrams are counted and dropped ([`crate::mavudp`]); the counts go out as a
+//! - Malformed datagrams are counted and dropped ([`ndsc_link::codec`]); the counts go out as a
 //!   STATUSTEXT (`ndsc-sim: dropped ...`) at most once per wall second when they change, and to
 //!   stderr at exit. A crash is reported once (STATUSTEXT CRITICAL + stderr) and the last state
 //!   keeps being served; nothing from the network can panic the shell.
@@ -42,9 +42,9 @@ use std::time::{Duration, Instant};
 
 use anyhow::Context;
 
-use crate::mavudp::{mav, LinkStats, MavSocket};
 use crate::{ActuatorCommand, Airframe, Scenario, Simulator};
 use mav::MavMessage;
+use ndsc_link::{mav, LinkStats, MavSocket};
 use sensors::SensorModel;
 use telemetry::{Home, Measured};
 
@@ -151,7 +151,7 @@ pub fn run(args: RunArgs) -> anyhow::Result<()> {
     let stop = stop_flag(args.exit_on_stdin_eof);
     let mut shell = Shell::new(sim, sock, &scenario, &args);
     if args.rt_priority > 0 {
-        if let Err(e) = crate::rt::set_fifo_priority(args.rt_priority) {
+        if let Err(e) = ndsc_link::rt::set_fifo_priority(args.rt_priority) {
             eprintln!(
                 "ndsc-sim: SCHED_FIFO priority {} refused ({e}); running with ordinary scheduling",
                 args.rt_priority
@@ -263,7 +263,7 @@ impl Shell {
     }
 
     fn stats(&self) -> LinkStats {
-        self.sock.stats
+        self.sock.stats()
     }
 
     fn summary(&self) -> String {

@@ -2,7 +2,7 @@
 //! physics reaches its time, actuator commands applied from the physics step in which they
 //! arrive.
 //!
-//! The loop waits on the socket with a precise deadline (`ppoll`, crate::rt) for whichever
+//! The loop waits on the socket with a precise deadline (`ppoll`, `ndsc_link::rt`) for whichever
 //! comes first: a command, or the time the next state is due. On a command it first steps the
 //! physics up to the arrival (with the old command), then applies it, so a command acts from
 //! the step whose interval contains its arrival, as before. It used to wake at every physics
@@ -20,7 +20,7 @@ use std::time::{Duration, Instant};
 
 use super::mav::MavMessage;
 use super::Shell;
-use crate::rt;
+use ndsc_link::rt;
 
 /// Most datagrams read per wake-up (a flood cannot hold the physics back).
 const MAX_DRAIN: usize = 256;

@@ -26,8 +26,8 @@
 
 use nalgebra::{UnitQuaternion, Vector3};
 
-use crate::mavudp::mav;
 use mav::MavMessage;
+use ndsc_link::mav;
 
 /// Standard gravity [m/s^2] (CGPM 1901, the value MAVLink's mG units assume).
 pub const G0_MPS2: f64 = 9.80665;
@@ -169,6 +169,7 @@ pub fn state_messages_into(m: &Measured, home: &Home, out: &mut Vec<MavMessage>)
             rollspeed: w.x as f32,
             pitchspeed: w.y as f32,
             yawspeed: w.z as f32,
+            ..Default::default()
         }),
         MavMessage::LOCAL_POSITION_NED(mav::LOCAL_POSITION_NED_DATA {
             time_boot_ms,
@@ -250,6 +251,7 @@ pub fn statustext(severity: mav::MavSeverity, text: &str) -> MavMessage {
     MavMessage::STATUSTEXT(mav::STATUSTEXT_DATA {
         severity,
         text: bytes.into(),
+        ..Default::default()
     })
 }
 

@@ -7,8 +7,8 @@ use std::net::SocketAddr;
 use std::path::{Path, PathBuf};
 use std::process::{Child, Command, Stdio};
 
-use ndsc_sim::mavudp::mav;
-use ndsc_sim::mavudp::mav::MavMessage;
+use ndsc_link::mav;
+use ndsc_link::mav::MavMessage;
 
 /// Kills the child on drop, whatever happens in the test.
 pub struct ChildGuard(Child);

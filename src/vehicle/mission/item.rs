@@ -15,35 +15,39 @@
     clippy::panic
 )]
 
+use ndsc_link::mav;
 use thiserror::Error;
 
 /// MAV_CMD_NAV_WAYPOINT.
-pub const CMD_WAYPOINT: u16 = 16;
+pub const CMD_WAYPOINT: u16 = mav::MavCmd::MAV_CMD_NAV_WAYPOINT as u16;
 /// MAV_CMD_NAV_LOITER_UNLIM.
-pub const CMD_LOITER_UNLIM: u16 = 17;
+pub const CMD_LOITER_UNLIM: u16 = mav::MavCmd::MAV_CMD_NAV_LOITER_UNLIM as u16;
 /// MAV_CMD_NAV_LOITER_TURNS.
-pub const CMD_LOITER_TURNS: u16 = 18;
+pub const CMD_LOITER_TURNS: u16 = mav::MavCmd::MAV_CMD_NAV_LOITER_TURNS as u16;
 /// MAV_CMD_NAV_LOITER_TIME.
-pub const CMD_LOITER_TIME: u16 = 19;
+pub const CMD_LOITER_TIME: u16 = mav::MavCmd::MAV_CMD_NAV_LOITER_TIME as u16;
 /// MAV_CMD_NAV_RETURN_TO_LAUNCH.
-pub const CMD_RETURN_TO_LAUNCH: u16 = 20;
+pub const CMD_RETURN_TO_LAUNCH: u16 = mav::MavCmd::MAV_CMD_NAV_RETURN_TO_LAUNCH as u16;
 /// MAV_CMD_NAV_TAKEOFF.
-pub const CMD_TAKEOFF: u16 = 22;
+pub const CMD_TAKEOFF: u16 = mav::MavCmd::MAV_CMD_NAV_TAKEOFF as u16;
 /// MAV_CMD_DO_JUMP.
-pub const CMD_DO_JUMP: u16 = 177;
+pub const CMD_DO_JUMP: u16 = mav::MavCmd::MAV_CMD_DO_JUMP as u16;
 /// MAV_CMD_DO_CHANGE_SPEED.
-pub const CMD_DO_CHANGE_SPEED: u16 = 178;
+pub const CMD_DO_CHANGE_SPEED: u16 = mav::MavCmd::MAV_CMD_DO_CHANGE_SPEED as u16;
 
 /// MAV_FRAME_GLOBAL: altitude above mean sea level.
-pub const FRAME_GLOBAL: u8 = 0;
+pub const FRAME_GLOBAL: u8 = mav::MavFrame::MAV_FRAME_GLOBAL as u8;
 /// MAV_FRAME_MISSION: no position (DO_ items).
-pub const FRAME_MISSION: u8 = 2;
+pub const FRAME_MISSION: u8 = mav::MavFrame::MAV_FRAME_MISSION as u8;
 /// MAV_FRAME_GLOBAL_RELATIVE_ALT: altitude above home.
-pub const FRAME_GLOBAL_RELATIVE_ALT: u8 = 3;
+pub const FRAME_GLOBAL_RELATIVE_ALT: u8 = mav::MavFrame::MAV_FRAME_GLOBAL_RELATIVE_ALT as u8;
 /// MAV_FRAME_GLOBAL_INT (deprecated alias of GLOBAL for the integer messages).
-pub const FRAME_GLOBAL_INT: u8 = 5;
+#[allow(deprecated)]
+pub const FRAME_GLOBAL_INT: u8 = mav::MavFrame::MAV_FRAME_GLOBAL_INT as u8;
 /// MAV_FRAME_GLOBAL_RELATIVE_ALT_INT (deprecated alias of GLOBAL_RELATIVE_ALT).
-pub const FRAME_GLOBAL_RELATIVE_ALT_INT: u8 = 6;
+#[allow(deprecated)]
+pub const FRAME_GLOBAL_RELATIVE_ALT_INT: u8 =
+    mav::MavFrame::MAV_FRAME_GLOBAL_RELATIVE_ALT_INT as u8;
 
 /// The numbers of one mission item as MISSION_ITEM_INT carries them (without seq and
 /// mission_type, which belong to the transfer). Kept verbatim in [`MissionItem::fields`] so a

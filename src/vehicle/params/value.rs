@@ -10,6 +10,8 @@
 
 use std::fmt;
 
+use ndsc_link::mav;
+
 /// The two parameter types ndscd declares (MAV_PARAM_TYPE_INT32 = 6, MAV_PARAM_TYPE_REAL32 = 9).
 #[derive(Clone, Copy, Debug, PartialEq, Eq, Hash)]
 pub enum ParamType {
@@ -38,19 +40,19 @@ impl ParamType {
 }
 
 /// MAV_PARAM_TYPE_UINT8.
-pub const MAV_PARAM_TYPE_UINT8: u8 = 1;
+pub const MAV_PARAM_TYPE_UINT8: u8 = mav::MavParamType::MAV_PARAM_TYPE_UINT8 as u8;
 /// MAV_PARAM_TYPE_INT8.
-pub const MAV_PARAM_TYPE_INT8: u8 = 2;
+pub const MAV_PARAM_TYPE_INT8: u8 = mav::MavParamType::MAV_PARAM_TYPE_INT8 as u8;
 /// MAV_PARAM_TYPE_UINT16.
-pub const MAV_PARAM_TYPE_UINT16: u8 = 3;
+pub const MAV_PARAM_TYPE_UINT16: u8 = mav::MavParamType::MAV_PARAM_TYPE_UINT16 as u8;
 /// MAV_PARAM_TYPE_INT16.
-pub const MAV_PARAM_TYPE_INT16: u8 = 4;
+pub const MAV_PARAM_TYPE_INT16: u8 = mav::MavParamType::MAV_PARAM_TYPE_INT16 as u8;
 /// MAV_PARAM_TYPE_UINT32.
-pub const MAV_PARAM_TYPE_UINT32: u8 = 5;
+pub const MAV_PARAM_TYPE_UINT32: u8 = mav::MavParamType::MAV_PARAM_TYPE_UINT32 as u8;
 /// MAV_PARAM_TYPE_INT32.
-pub const MAV_PARAM_TYPE_INT32: u8 = 6;
+pub const MAV_PARAM_TYPE_INT32: u8 = mav::MavParamType::MAV_PARAM_TYPE_INT32 as u8;
 /// MAV_PARAM_TYPE_REAL32.
-pub const MAV_PARAM_TYPE_REAL32: u8 = 9;
+pub const MAV_PARAM_TYPE_REAL32: u8 = mav::MavParamType::MAV_PARAM_TYPE_REAL32 as u8;
 
 /// A typed value, as MAVLink carries it.
 #[derive(Clone, Copy, Debug, PartialEq)]

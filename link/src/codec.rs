@@ -1,23 +1,22 @@
-//! MAVLink over UDP, one datagram at a time: the codec shared by the simulator's shell and the
-//! daemon's links.
+//! MAVLink 2 framing, one datagram at a time: the decoder and the encoder both ends use.
 //!
 //! Why not rust-mavlink's own UDP connection: it keeps one byte-stream parser across datagrams
 //! (so a truncated datagram can swallow the start of the next one), retries errors silently, and
 //! hides the peer address. Here every datagram is decoded on its own with the crate's frame
-//! pieces (`calculate_crc`, `Message::extra_crc`, `Message::parse`): each frame is
+//! pieces (`Message::extra_crc`, `Message::parse`) and our checksum: each frame is
 //! length-checked and CRC-checked; at the first framing error (bad magic, truncated frame, bad
 //! CRC, bad payload) the rest of that datagram is dropped and counted, and nothing is carried to
 //! the next datagram. A frame with a message id outside the common dialect is skipped (its length
 //! is known, its CRC cannot be checked) and counted as unknown. Several frames in one datagram
-//! (PX4 packs them that way) are all decoded.
+//! (PX4 packs them that way) are all decoded. A payload shorter than its message (MAVLink 2's
+//! trailing zeros cut, a MAVLink 1 sender without the extension fields) reads as zeros past its
+//! end, as the crate's `parse` does.
 //!
-//! One socket answers several peers: every address that sent at least one valid frame is
-//! remembered (up to [`MAX_PEERS`]) and [`MavSocket::send_to_peers`] serves them all. Outgoing
-//! frames are MAVLink 2 with this end's system/component id and a wrapping sequence counter,
-//! framed here (header, the crate's `Message::ser` payload, our own table-driven checksum in
-//! the private `crc` module) rather than through `MAVLinkV2MessageRaw`, whose bit-at-a-time CRC
-//! dominated the lockstep profile.
-// Untrusted bytes (network, files) must never panic here (DESIGN.md, Bad input and faults).
+//! Outgoing frames are MAVLink 2 with this end's system/component id and a wrapping sequence
+//! counter, framed here (header, the crate's `Message::ser` payload with its extension fields,
+//! our own table-driven checksum in [`crate::crc`]) rather than through `MAVLinkV2MessageRaw`,
+//! whose bit-at-a-time CRC dominated the lockstep profile.
+// Untrusted bytes (network, files) must never panic here.
 #![deny(
     clippy::unwrap_used,
     clippy::expect_used,
@@ -25,20 +24,11 @@
     clippy::panic
 )]
 
-mod crc;
-
-use std::io;
-use std::net::{SocketAddr, ToSocketAddrs, UdpSocket};
-use std::time::Duration;
-
-use mav::MavMessage;
-pub use mavlink::dialects::common as mav;
 use mavlink::{MavHeader, MavlinkVersion, Message};
 
-/// Most peers one socket remembers; later newcomers are served only once a slot is free.
-pub const MAX_PEERS: usize = 16;
-/// Largest datagram read [bytes] (the largest UDP payload).
-pub const MAX_DATAGRAM: usize = 65_507;
+use crate::crc;
+use crate::mav::MavMessage;
+use crate::LinkStats;
 
 const STX_V1: u8 = 0xFE;
 const STX_V2: u8 = 0xFD;
@@ -95,57 +85,6 @@ pub struct FrameAt {
     pub msg: MavMessage,
     /// The frame's bytes in the datagram it was decoded from.
     pub span: std::ops::Range<usize>,
-}
-
-/// Receive and send counters of one socket. Every datagram lands in exactly one of
-/// `datagrams_ok` or `datagrams_dropped` (dropped = at least one frame was thrown away).
-#[derive(Clone, Copy, Debug, Default, PartialEq, Eq)]
-pub struct LinkStats {
-    /// Datagrams read.
-    pub datagrams: u64,
-    /// Datagrams whose every frame decoded.
-    pub datagrams_ok: u64,
-    /// Datagrams with at least one frame dropped.
-    pub datagrams_dropped: u64,
-    /// Frames decoded.
-    pub frames: u64,
-    /// Bad magic, truncated or unsupported frames.
-    pub malformed: u64,
-    /// Frames with a bad checksum.
-    pub bad_crc: u64,
-    /// Frames with a message id outside the dialect (skipped).
-    pub unknown: u64,
-    /// Frames whose payload did not decode.
-    pub bad_payload: u64,
-    /// Socket read errors (logged, counted, never fatal).
-    pub recv_errors: u64,
-    /// Socket send errors.
-    pub send_errors: u64,
-    /// Frames sent.
-    pub frames_sent: u64,
-}
-
-impl LinkStats {
-    /// All frames thrown away for any reason.
-    pub fn rejected(&self) -> u64 {
-        self.malformed + self.bad_crc + self.unknown + self.bad_payload
-    }
-
-    /// A one-line summary, e.g. for STATUSTEXT or stderr.
-    pub fn summary(&self) -> String {
-        format!(
-            "rx dgrams={} frames={} malformed={} bad_crc={} unknown={} bad_payload={} recv_err={} tx frames={} send_err={}",
-            self.datagrams,
-            self.frames,
-            self.malformed,
-            self.bad_crc,
-            self.unknown,
-            self.bad_payload,
-            self.recv_errors,
-            self.frames_sent,
-            self.send_errors
-        )
-    }
 }
 
 /// Decodes every frame of one datagram into `out` (appended), updating `stats`. Returns the
@@ -313,30 +252,66 @@ impl Encoder {
     ///
     /// MAVLink 2 (mavlink.io, Serialization): magic 0xFD, payload length, incompatibility and
     /// compatibility flags (both 0: unsigned, 8-bit system id), sequence, system id, component
-    /// id, message id (3 bytes little-endian), the payload with its trailing zero bytes cut
-    /// (`Message::ser` does that for V2, keeping at least one byte), then the checksum over
-    /// everything after the magic plus the message's CRC_EXTRA, little-endian.
+    /// id, message id (3 bytes little-endian), the payload (base fields, then the extension
+    /// fields) with its trailing zero bytes cut (`Message::ser` does that for V2, keeping at
+    /// least one byte), then the checksum over everything after the magic plus the message's
+    /// CRC_EXTRA, little-endian.
     pub fn encode(&mut self, msg: &MavMessage, out: &mut Vec<u8>) -> usize {
+        self.encode_with(msg.message_id(), out, |payload| {
+            msg.ser(MavlinkVersion::V2, payload)
+        })
+    }
+
+    /// [`Encoder::encode`] of a payload already in wire order (message id `msg_id`, at most
+    /// 255 bytes kept), trailing zero bytes cut the same way: for a payload the dialect's
+    /// types cannot hold (and for tests that need CRC-valid frames of arbitrary bytes).
+    pub fn encode_raw(&mut self, msg_id: u32, payload: &[u8], out: &mut Vec<u8>) -> usize {
+        self.encode_with(msg_id, out, |dst| {
+            let len = payload
+                .iter()
+                .rposition(|&b| b != 0)
+                .map_or(1, |last| last + 1)
+                .min(payload.len())
+                .min(dst.len());
+            for (d, s) in dst.iter_mut().zip(payload.get(..len).unwrap_or_default()) {
+                *d = *s;
+            }
+            len
+        })
+    }
+
+    /// The one framer: room for the largest frame at the end of `out`, the payload written by
+    /// `payload` (which returns its length), then header and checksum; the sequence advances.
+    fn encode_with(
+        &mut self,
+        id: u32,
+        out: &mut Vec<u8>,
+        payload: impl FnOnce(&mut [u8]) -> usize,
+    ) -> usize {
         let start = out.len();
         out.resize(start + V2_HEADER + MAX_PAYLOAD + CRC_LEN, 0);
-        let n = self.frame_into(msg, out.get_mut(start..).unwrap_or_default());
+        let n = self.frame_into(id, payload, out.get_mut(start..).unwrap_or_default());
         out.truncate(start + n);
         self.seq = self.seq.wrapping_add(1);
         n
     }
 
     /// Writes one frame at the start of `buf` (at least a header, the largest payload and a
-    /// checksum long); returns its length, 0 if `buf` is too short (never, from `encode`).
-    fn frame_into(&self, msg: &MavMessage, buf: &mut [u8]) -> usize {
+    /// checksum long); returns its length, 0 if `buf` is too short (never, from `encode_with`).
+    fn frame_into(
+        &self,
+        id: u32,
+        payload: impl FnOnce(&mut [u8]) -> usize,
+        buf: &mut [u8],
+    ) -> usize {
         let Some((header, rest)) = buf.split_at_mut_checked(V2_HEADER) else {
             return 0;
         };
-        let Some(payload) = rest.get_mut(..MAX_PAYLOAD) else {
+        let Some(dst) = rest.get_mut(..MAX_PAYLOAD) else {
             return 0;
         };
         // At most the message's encoded length, itself at most MAX_PAYLOAD.
-        let len = msg.ser(MavlinkVersion::V2, payload).min(MAX_PAYLOAD);
-        let id = msg.message_id();
+        let len = payload(dst).min(MAX_PAYLOAD);
         let [id0, id1, id2, _] = id.to_le_bytes();
         header.copy_from_slice(&[
             STX_V2,
@@ -363,331 +338,6 @@ impl Encoder {
     }
 }
 
-/// Peers that sent at least one valid frame, in order of first contact.
-#[derive(Clone, Debug, Default)]
-pub struct Peers {
-    addrs: Vec<SocketAddr>,
-}
-
-impl Peers {
-    /// Remembers `addr`; returns true if it is new (and was stored).
-    pub fn note(&mut self, addr: SocketAddr) -> bool {
-        if self.addrs.contains(&addr) || self.addrs.len() >= MAX_PEERS {
-            return false;
-        }
-        self.addrs.push(addr);
-        true
-    }
-
-    /// The peers known.
-    pub fn all(&self) -> &[SocketAddr] {
-        &self.addrs
-    }
-}
-
-/// One UDP socket speaking MAVLink (blocking std socket; the simulator's shell uses it, the
-/// daemon wraps the same codec around a tokio socket).
-pub struct MavSocket {
-    sock: UdpSocket,
-    /// Outgoing framing.
-    pub encoder: Encoder,
-    /// Counters.
-    pub stats: LinkStats,
-    /// Known peers.
-    pub peers: Peers,
-    buf: Vec<u8>,
-    out: Vec<u8>,
-    /// The blocking mode and read timeout last set (None = not set yet), to spare two
-    /// syscalls per receive when they do not change.
-    mode: Option<(bool, Option<Duration>)>,
-}
-
-/// What one [`MavSocket::recv`] produced.
-#[derive(Debug)]
-pub struct Received {
-    /// Sender.
-    pub from: SocketAddr,
-    /// The sender had not been seen before (and was remembered).
-    pub new_peer: bool,
-    /// Frames decoded (possibly none when the datagram was garbage).
-    pub frames: Vec<Frame>,
-    /// Why the rest of the datagram was dropped.
-    pub error: Option<DecodeError>,
-}
-
-/// What one `recv_into` produced besides the frames, which went to the caller's vector.
-#[derive(Debug)]
-pub struct RecvInfo<'a> {
-    /// Sender.
-    pub from: SocketAddr,
-    /// The sender had not been seen before (and was remembered).
-    pub new_peer: bool,
-    /// Why the rest of the datagram was dropped.
-    pub error: Option<DecodeError>,
-    /// The datagram, which the frames' `span`s index (the socket's buffer, until its next
-    /// receive).
-    pub datagram: &'a [u8],
-}
-
-impl MavSocket {
-    /// Binds `addr` (e.g. `127.0.0.1:0` for an ephemeral port).
-    pub fn bind<A: ToSocketAddrs>(addr: A, system_id: u8, component_id: u8) -> io::Result<Self> {
-        Ok(Self {
-            sock: UdpSocket::bind(addr)?,
-            encoder: Encoder::new(system_id, component_id),
-            stats: LinkStats::default(),
-            peers: Peers::default(),
-            buf: vec![0; MAX_DATAGRAM],
-            out: Vec::with_capacity(1024),
-            mode: None,
-        })
-    }
-
-    /// The bound address.
-    pub fn local_addr(&self) -> io::Result<SocketAddr> {
-        self.sock.local_addr()
-    }
-
-    fn set_mode(&mut self, timeout: Option<Duration>) -> io::Result<()> {
-        let want = match timeout {
-            Some(t) if t.is_zero() => (true, None),
-            t => (false, t),
-        };
-        if self.mode == Some(want) {
-            return Ok(());
-        }
-        match want {
-            (true, _) => self.sock.set_nonblocking(true)?,
-            (false, t) => {
-                self.sock.set_nonblocking(false)?;
-                self.sock.set_read_timeout(t)?;
-            }
-        }
-        self.mode = Some(want);
-        Ok(())
-    }
-
-    /// Waits up to `timeout` (None = forever, zero = poll) for one datagram and decodes it.
-    /// `Ok(None)` on timeout. Read errors are counted and returned.
-    pub fn recv(&mut self, timeout: Option<Duration>) -> io::Result<Option<Received>> {
-        self.set_mode(timeout)?;
-        match self.sock.recv_from(&mut self.buf) {
-            Ok((n, from)) => {
-                let mut frames = Vec::new();
-                let datagram = self.buf.get(..n).unwrap_or_default();
-                let error = decode_datagram(datagram, &mut frames, &mut self.stats);
-                let new_peer = !frames.is_empty() && self.peers.note(from);
-                Ok(Some(Received {
-                    from,
-                    new_peer,
-                    frames,
-                    error,
-                }))
-            }
-            Err(e)
-                if matches!(
-                    e.kind(),
-                    io::ErrorKind::WouldBlock | io::ErrorKind::TimedOut
-                ) =>
-            {
-                Ok(None)
-            }
-            Err(e) => {
-                self.stats.recv_errors += 1;
-                Err(e)
-            }
-        }
-    }
-
-    /// [`MavSocket::recv`] into the caller's `frames` (cleared first; reused, so a loop
-    /// allocates nothing per datagram), the frames' bytes left in the socket's buffer.
-    pub fn recv_into(
-        &mut self,
-        timeout: Option<Duration>,
-        frames: &mut Vec<FrameAt>,
-    ) -> io::Result<Option<RecvInfo<'_>>> {
-        frames.clear();
-        self.set_mode(timeout)?;
-        match self.sock.recv_from(&mut self.buf) {
-            Ok((n, from)) => {
-                let datagram = self.buf.get(..n).unwrap_or_default();
-                let error = decode_datagram_at(datagram, frames, &mut self.stats);
-                let new_peer = !frames.is_empty() && self.peers.note(from);
-                Ok(Some(RecvInfo {
-                    from,
-                    new_peer,
-                    error,
-                    datagram,
-                }))
-            }
-            Err(e)
-                if matches!(
-                    e.kind(),
-                    io::ErrorKind::WouldBlock | io::ErrorKind::TimedOut
-                ) =>
-            {
-                Ok(None)
-            }
-            Err(e) => {
-                self.stats.recv_errors += 1;
-                Err(e)
-            }
-        }
-    }
-
-    /// Encodes `msgs` as one datagram (several frames) and sends it to `to`.
-    pub fn send_to(&mut self, msgs: &[MavMessage], to: SocketAddr) -> io::Result<()> {
-        self.out.clear();
-        for m in msgs {
-            self.encoder.encode(m, &mut self.out);
-        }
-        self.send_raw_counted(to, msgs.len())
-    }
-
-    /// Encodes `msgs` once and sends the datagram to every known peer.
-    pub fn send_to_peers(&mut self, msgs: &[MavMessage]) -> io::Result<()> {
-        self.out.clear();
-        for m in msgs {
-            self.encoder.encode(m, &mut self.out);
-        }
-        let mut first_err = None;
-        for i in 0..self.peers.addrs.len() {
-            let Some(&to) = self.peers.addrs.get(i) else {
-                break;
-            };
-            if let Err(e) = self.send_raw_counted(to, msgs.len()) {
-                first_err.get_or_insert(e);
-            }
-        }
-        first_err.map_or(Ok(()), Err)
-    }
-
-    /// Sends already-encoded bytes (a datagram built with [`Encoder`]) to `to`.
-    pub fn send_bytes(&mut self, bytes: &[u8], frames: usize, to: SocketAddr) -> io::Result<()> {
-        match self.sock.send_to(bytes, to) {
-            Ok(_) => {
-                self.stats.frames_sent += frames as u64;
-                Ok(())
-            }
-            Err(e) => {
-                self.stats.send_errors += 1;
-                Err(e)
-            }
-        }
-    }
-
-    fn send_raw_counted(&mut self, to: SocketAddr, frames: usize) -> io::Result<()> {
-        match self.sock.send_to(&self.out, to) {
-            Ok(_) => {
-                self.stats.frames_sent += frames as u64;
-                Ok(())
-            }
-            Err(e) => {
-                self.stats.send_errors += 1;
-                Err(e)
-            }
-        }
-    }
-}
-
-/// The same codec around a tokio socket (the daemon's links).
-pub struct AsyncMavSocket {
-    sock: tokio::net::UdpSocket,
-    /// Outgoing framing.
-    pub encoder: Encoder,
-    /// Counters.
-    pub stats: LinkStats,
-    /// Known peers.
-    pub peers: Peers,
-    buf: Vec<u8>,
-    out: Vec<u8>,
-}
-
-impl AsyncMavSocket {
-    /// Binds `addr` (e.g. `127.0.0.1:0`). Needs a tokio runtime with I/O enabled.
-    pub async fn bind(addr: SocketAddr, system_id: u8, component_id: u8) -> io::Result<Self> {
-        Ok(Self {
-            sock: tokio::net::UdpSocket::bind(addr).await?,
-            encoder: Encoder::new(system_id, component_id),
-            stats: LinkStats::default(),
-            peers: Peers::default(),
-            buf: vec![0; MAX_DATAGRAM],
-            out: Vec::with_capacity(1024),
-        })
-    }
-
-    /// The bound address.
-    pub fn local_addr(&self) -> io::Result<SocketAddr> {
-        self.sock.local_addr()
-    }
-
-    /// Waits for one datagram and decodes it (cancel-safe: use it inside `tokio::select!` or
-    /// `tokio::time::timeout`). Read errors are counted and returned.
-    pub async fn recv(&mut self) -> io::Result<Received> {
-        match self.sock.recv_from(&mut self.buf).await {
-            Ok((n, from)) => {
-                let mut frames = Vec::new();
-                let datagram = self.buf.get(..n).unwrap_or_default();
-                let error = decode_datagram(datagram, &mut frames, &mut self.stats);
-                let new_peer = !frames.is_empty() && self.peers.note(from);
-                Ok(Received {
-                    from,
-                    new_peer,
-                    frames,
-                    error,
-                })
-            }
-            Err(e) => {
-                self.stats.recv_errors += 1;
-                Err(e)
-            }
-        }
-    }
-
-    /// [`AsyncMavSocket::recv`] into the caller's `frames` (cleared first; reused, so a loop
-    /// allocates nothing per datagram), the frames' bytes left in the socket's buffer.
-    /// Cancel-safe like `recv` (cancelled, `frames` is left empty).
-    pub async fn recv_into(&mut self, frames: &mut Vec<FrameAt>) -> io::Result<RecvInfo<'_>> {
-        frames.clear();
-        match self.sock.recv_from(&mut self.buf).await {
-            Ok((n, from)) => {
-                let datagram = self.buf.get(..n).unwrap_or_default();
-                let error = decode_datagram_at(datagram, frames, &mut self.stats);
-                let new_peer = !frames.is_empty() && self.peers.note(from);
-                Ok(RecvInfo {
-                    from,
-                    new_peer,
-                    error,
-                    datagram,
-                })
-            }
-            Err(e) => {
-                self.stats.recv_errors += 1;
-                Err(e)
-            }
-        }
-    }
-
-    /// Encodes `msgs` as one datagram and sends it to `to`; returns the bytes sent (the frames,
-    /// back to back, for `.tlog` files).
-    pub async fn send_to(&mut self, msgs: &[MavMessage], to: SocketAddr) -> io::Result<&[u8]> {
-        self.out.clear();
-        for m in msgs {
-            self.encoder.encode(m, &mut self.out);
-        }
-        match self.sock.send_to(&self.out, to).await {
-            Ok(_) => {
-                self.stats.frames_sent += msgs.len() as u64;
-                Ok(&self.out)
-            }
-            Err(e) => {
-                self.stats.send_errors += 1;
-                Err(e)
-            }
-        }
-    }
-}
-
 /// Splits a buffer of frames we encoded ourselves into the individual frames (for `.tlog`).
 pub fn split_frames(mut buf: &[u8]) -> impl Iterator<Item = &[u8]> {
     std::iter::from_fn(move || {
@@ -701,15 +351,6 @@ pub fn split_frames(mut buf: &[u8]) -> impl Iterator<Item = &[u8]> {
         Some(frame)
     })
 }
-
-/// The socket's descriptor, for waiting on it with a precise deadline (`crate::rt`).
-#[cfg(unix)]
-impl std::os::fd::AsRawFd for MavSocket {
-    fn as_raw_fd(&self) -> std::os::fd::RawFd {
-        self.sock.as_raw_fd()
-    }
-}
-
 #[cfg(test)]
 #[allow(
     clippy::unwrap_used,
@@ -719,6 +360,7 @@ impl std::os::fd::AsRawFd for MavSocket {
 )]
 mod tests {
     use super::*;
+    use crate::mav;
 
     fn heartbeat() -> MavMessage {
         MavMessage::HEARTBEAT(mav::HEARTBEAT_DATA {
@@ -893,12 +535,36 @@ mod tests {
             MavMessage::STATUSTEXT(mav::STATUSTEXT_DATA {
                 severity: mav::MavSeverity::MAV_SEVERITY_WARNING,
                 text: text.into(),
+                id: 0,
+                chunk_seq: 0,
             }),
-            // A message with extension fields in the XML (progress, result_param2, targets):
-            // this build of the crate does not emit extensions, so only the base fields go out.
+            MavMessage::STATUSTEXT(mav::STATUSTEXT_DATA {
+                severity: mav::MavSeverity::MAV_SEVERITY_INFO,
+                text: text.into(),
+                id: 513,
+                chunk_seq: 2,
+            }),
+            // Messages with extension fields (MAVLink 2 sends them, trailing zeros cut): all
+            // zero, some set, the last one set.
             MavMessage::COMMAND_ACK(mav::COMMAND_ACK_DATA {
                 command: mav::MavCmd::MAV_CMD_COMPONENT_ARM_DISARM,
                 result: mav::MavResult::MAV_RESULT_ACCEPTED,
+                ..Default::default()
+            }),
+            MavMessage::COMMAND_ACK(mav::COMMAND_ACK_DATA {
+                command: mav::MavCmd::MAV_CMD_REQUEST_MESSAGE,
+                result: mav::MavResult::MAV_RESULT_UNSUPPORTED,
+                progress: 0,
+                result_param2: 0,
+                target_system: 255,
+                target_component: 190,
+            }),
+            MavMessage::MISSION_CURRENT(mav::MISSION_CURRENT_DATA {
+                seq: 3,
+                total: 7,
+                mission_state: mav::MissionState::MISSION_STATE_COMPLETE,
+                mission_mode: 1,
+                ..Default::default()
             }),
             MavMessage::default_message_from_id(0).unwrap(),
         ]
@@ -954,35 +620,6 @@ mod tests {
     }
 
     #[test]
-    fn recv_into_clears_and_reuses_the_callers_vector() {
-        let mut a = MavSocket::bind("127.0.0.1:0", 1, 1).unwrap();
-        let mut b = MavSocket::bind("127.0.0.1:0", 255, 190).unwrap();
-        let a_addr = a.local_addr().unwrap();
-        b.send_to(&[heartbeat(), heartbeat(), heartbeat()], a_addr)
-            .unwrap();
-        b.send_to(&[heartbeat()], a_addr).unwrap();
-        let mut frames = Vec::new();
-        let wait = Some(Duration::from_secs(5));
-        let r = a.recv_into(wait, &mut frames).unwrap().expect("datagram");
-        assert!(r.new_peer);
-        assert_eq!(r.error, None);
-        let first = r.datagram.to_vec();
-        assert_eq!(frames.len(), 3);
-        assert_eq!(
-            &first[frames[2].span.clone()],
-            split_frames(&first).nth(2).unwrap()
-        );
-        let cap = frames.capacity();
-        let r = a.recv_into(wait, &mut frames).unwrap().expect("datagram");
-        assert!(!r.new_peer);
-        assert_eq!(frames.len(), 1);
-        assert_eq!(frames[0].header.sequence, 3);
-        assert_eq!(frames[0].span, 0..r.datagram.len());
-        assert_eq!(frames.capacity(), cap);
-        assert_eq!(a.stats.frames, 4);
-    }
-
-    #[test]
     fn sequence_wraps() {
         let mut enc = Encoder::new(1, 1);
         let mut out = Vec::new();
@@ -991,27 +628,5 @@ mod tests {
             enc.encode(&heartbeat(), &mut out);
         }
         assert_eq!(out[4], 0); // 257th frame: sequence 256 mod 256
-    }
-
-    #[test]
-    fn socket_remembers_peers_and_answers_them() {
-        let mut a = MavSocket::bind("127.0.0.1:0", 1, 1).unwrap();
-        let mut b = MavSocket::bind("127.0.0.1:0", 255, 190).unwrap();
-        let a_addr = a.local_addr().unwrap();
-        b.send_to(&[heartbeat()], a_addr).unwrap();
-        let r = a
-            .recv(Some(Duration::from_secs(5)))
-            .unwrap()
-            .expect("datagram");
-        assert!(r.new_peer);
-        assert_eq!(r.frames[0].header.system_id, 255);
-        assert_eq!(a.peers.all(), &[b.local_addr().unwrap()]);
-        a.send_to_peers(&[heartbeat(), heartbeat()]).unwrap();
-        let r = b
-            .recv(Some(Duration::from_secs(5)))
-            .unwrap()
-            .expect("reply");
-        assert_eq!(r.frames.len(), 2);
-        assert_eq!(a.stats.frames_sent, 2);
     }
 }

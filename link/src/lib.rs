@@ -1,0 +1,32 @@
+//! `ndsc-link`: MAVLink over UDP for both processes, the daemon (`ndscd`) and the simulator's
+//! shell (`ndsc-sim`).
+//!
+//! - [`codec`]: one datagram in, its frames out (no parser state between datagrams); one
+//!   MAVLink 2 encoder;
+//! - [`crc`]: MAVLink's checksum, table-driven;
+//! - [`stats`]: the counters of a link (malformed, bad CRC, unknown, ...);
+//! - [`socket`]: a blocking and a tokio UDP socket around the same receive path;
+//! - [`rt`]: real-time helpers for the loop threads (precise wait on a socket, timer slack,
+//!   SCHED_FIFO).
+//!
+//! The message types are rust-mavlink's common dialect, re-exported as [`mav`], built with the
+//! MAVLink 2 extension fields.
+
+pub mod codec;
+pub mod crc;
+pub mod rt;
+pub mod socket;
+pub mod stats;
+
+pub use codec::{
+    decode_datagram, decode_datagram_at, split_frames, DecodeError, Encoder, Frame, FrameAt,
+};
+pub use mavlink::dialects::common as mav;
+pub use socket::{AsyncMavSocket, MavSocket, Peers, Received, RecvInfo, MAX_DATAGRAM, MAX_PEERS};
+pub use stats::LinkStats;
+
+/// The dialect's enum value of a number kept as an integer elsewhere, e.g.
+/// `mav_enum::<mav::MavCmd>(400u16)`; `None` when the dialect has no such value.
+pub fn mav_enum<T: num_traits::FromPrimitive>(v: impl Into<u64>) -> Option<T> {
+    T::from_u64(v.into())
+}

@@ -1,0 +1,449 @@
+//! MAVLink over UDP: a blocking socket ([`MavSocket`], the simulator's loops) and a tokio one
+//! ([`AsyncMavSocket`], the daemon's links) around the same receive path ([`Rx`]) and the same
+//! encoder.
+//!
+//! One socket answers several peers: every address that sent at least one valid frame is
+//! remembered (up to [`MAX_PEERS`]) and [`MavSocket::send_to_peers`] serves them all.
+// Untrusted bytes (network, files) must never panic here.
+#![deny(
+    clippy::unwrap_used,
+    clippy::expect_used,
+    clippy::indexing_slicing,
+    clippy::panic
+)]
+
+use std::io;
+use std::net::{SocketAddr, ToSocketAddrs, UdpSocket};
+use std::time::Duration;
+
+use crate::codec::{decode_datagram_at, DecodeError, Encoder, Frame, FrameAt};
+use crate::mav::MavMessage;
+use crate::LinkStats;
+
+/// Most peers one socket remembers; later newcomers are served only once a slot is free.
+pub const MAX_PEERS: usize = 16;
+/// Largest datagram read [bytes] (the largest UDP payload).
+pub const MAX_DATAGRAM: usize = 65_507;
+
+/// Peers that sent at least one valid frame, in order of first contact.
+#[derive(Clone, Debug, Default)]
+pub struct Peers {
+    addrs: Vec<SocketAddr>,
+}
+
+impl Peers {
+    /// Remembers `addr`; returns true if it is new (and was stored).
+    pub fn note(&mut self, addr: SocketAddr) -> bool {
+        if self.addrs.contains(&addr) || self.addrs.len() >= MAX_PEERS {
+            return false;
+        }
+        self.addrs.push(addr);
+        true
+    }
+
+    /// The peers known.
+    pub fn all(&self) -> &[SocketAddr] {
+        &self.addrs
+    }
+}
+
+/// What one `recv` produced, the frames with a copy of their bytes.
+#[derive(Debug)]
+pub struct Received {
+    /// Sender.
+    pub from: SocketAddr,
+    /// The sender had not been seen before (and was remembered).
+    pub new_peer: bool,
+    /// Frames decoded (possibly none when the datagram was garbage).
+    pub frames: Vec<Frame>,
+    /// Why the rest of the datagram was dropped.
+    pub error: Option<DecodeError>,
+}
+
+/// What one `recv_into` produced besides the frames, which went to the caller's vector; their
+/// `span`s index the socket's `datagram()` until its next receive.
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub struct RecvInfo {
+    /// Sender.
+    pub from: SocketAddr,
+    /// The sender had not been seen before (and was remembered).
+    pub new_peer: bool,
+    /// Why the rest of the datagram was dropped.
+    pub error: Option<DecodeError>,
+    /// Frames of this datagram skipped as outside the dialect.
+    pub unknown: u64,
+}
+
+/// The receive side both sockets share: buffer, counters, peers, and what a read becomes.
+#[derive(Debug)]
+struct Rx {
+    buf: Vec<u8>,
+    /// Length of the last datagram in `buf` [bytes].
+    len: usize,
+    stats: LinkStats,
+    peers: Peers,
+}
+
+impl Rx {
+    fn new() -> Self {
+        Self {
+            buf: vec![0; MAX_DATAGRAM],
+            len: 0,
+            stats: LinkStats::default(),
+            peers: Peers::default(),
+        }
+    }
+
+    fn datagram(&self) -> &[u8] {
+        self.buf.get(..self.len).unwrap_or_default()
+    }
+
+    /// Decodes the datagram a read left in `buf` (`frames` cleared first), or counts the read
+    /// error.
+    fn take(
+        &mut self,
+        read: io::Result<(usize, SocketAddr)>,
+        frames: &mut Vec<FrameAt>,
+    ) -> io::Result<RecvInfo> {
+        frames.clear();
+        self.len = 0;
+        let (n, from) = read.inspect_err(|_| self.stats.recv_errors += 1)?;
+        self.len = n.min(self.buf.len());
+        let unknown_before = self.stats.unknown;
+        let datagram = self.buf.get(..self.len).unwrap_or_default();
+        let error = decode_datagram_at(datagram, frames, &mut self.stats);
+        let new_peer = !frames.is_empty() && self.peers.note(from);
+        Ok(RecvInfo {
+            from,
+            new_peer,
+            error,
+            unknown: self.stats.unknown - unknown_before,
+        })
+    }
+
+    /// The frames of the last datagram with a copy of their bytes.
+    fn owned(&self, info: RecvInfo, frames: Vec<FrameAt>) -> Received {
+        let datagram = self.datagram();
+        Received {
+            from: info.from,
+            new_peer: info.new_peer,
+            frames: frames
+                .into_iter()
+                .map(|f| Frame {
+                    raw: datagram.get(f.span).unwrap_or_default().to_vec(),
+                    header: f.header,
+                    version: f.version,
+                    msg: f.msg,
+                })
+                .collect(),
+            error: info.error,
+        }
+    }
+}
+
+/// Counts a send's outcome.
+fn count_sent(stats: &mut LinkStats, sent: io::Result<usize>, frames: usize) -> io::Result<()> {
+    match sent {
+        Ok(_) => {
+            stats.frames_sent += frames as u64;
+            Ok(())
+        }
+        Err(e) => {
+            stats.send_errors += 1;
+            Err(e)
+        }
+    }
+}
+
+/// Encodes `msgs` back to back into `out` (cleared first).
+fn encode_all(encoder: &mut Encoder, msgs: &[MavMessage], out: &mut Vec<u8>) {
+    out.clear();
+    for m in msgs {
+        encoder.encode(m, out);
+    }
+}
+
+/// A blocking read that timed out or found nothing (poll) is not an error.
+fn timed_out(e: &io::Error) -> bool {
+    matches!(
+        e.kind(),
+        io::ErrorKind::WouldBlock | io::ErrorKind::TimedOut
+    )
+}
+
+/// One UDP socket speaking MAVLink (blocking std socket; the simulator's shell uses it).
+pub struct MavSocket {
+    sock: UdpSocket,
+    /// Outgoing framing.
+    pub encoder: Encoder,
+    rx: Rx,
+    out: Vec<u8>,
+    /// The blocking mode and read timeout last set (None = not set yet), to spare two
+    /// syscalls per receive when they do not change.
+    mode: Option<(bool, Option<Duration>)>,
+}
+
+impl MavSocket {
+    /// Binds `addr` (e.g. `127.0.0.1:0` for an ephemeral port).
+    pub fn bind<A: ToSocketAddrs>(addr: A, system_id: u8, component_id: u8) -> io::Result<Self> {
+        Ok(Self {
+            sock: UdpSocket::bind(addr)?,
+            encoder: Encoder::new(system_id, component_id),
+            rx: Rx::new(),
+            out: Vec::with_capacity(1024),
+            mode: None,
+        })
+    }
+
+    /// The bound address.
+    pub fn local_addr(&self) -> io::Result<SocketAddr> {
+        self.sock.local_addr()
+    }
+
+    /// Counters.
+    pub fn stats(&self) -> LinkStats {
+        self.rx.stats
+    }
+
+    /// Known peers.
+    pub fn peers(&self) -> &Peers {
+        &self.rx.peers
+    }
+
+    /// The last datagram received (what the frames' `span`s of `recv_into` index).
+    pub fn datagram(&self) -> &[u8] {
+        self.rx.datagram()
+    }
+
+    fn set_mode(&mut self, timeout: Option<Duration>) -> io::Result<()> {
+        let want = match timeout {
+            Some(t) if t.is_zero() => (true, None),
+            t => (false, t),
+        };
+        if self.mode == Some(want) {
+            return Ok(());
+        }
+        match want {
+            (true, _) => self.sock.set_nonblocking(true)?,
+            (false, t) => {
+                self.sock.set_nonblocking(false)?;
+                self.sock.set_read_timeout(t)?;
+            }
+        }
+        self.mode = Some(want);
+        Ok(())
+    }
+
+    /// Waits up to `timeout` (None = forever, zero = poll) for one datagram and decodes it
+    /// into the caller's `frames` (cleared first; reused, so a loop allocates nothing per
+    /// datagram), the frames' bytes left in [`MavSocket::datagram`]. `Ok(None)` on timeout.
+    /// Read errors are counted and returned.
+    pub fn recv_into(
+        &mut self,
+        timeout: Option<Duration>,
+        frames: &mut Vec<FrameAt>,
+    ) -> io::Result<Option<RecvInfo>> {
+        frames.clear();
+        self.set_mode(timeout)?;
+        match self.sock.recv_from(&mut self.rx.buf) {
+            Err(e) if timed_out(&e) => Ok(None),
+            read => self.rx.take(read, frames).map(Some),
+        }
+    }
+
+    /// [`MavSocket::recv_into`] with a copy of each frame's bytes.
+    pub fn recv(&mut self, timeout: Option<Duration>) -> io::Result<Option<Received>> {
+        let mut frames = Vec::new();
+        Ok(self
+            .recv_into(timeout, &mut frames)?
+            .map(|info| self.rx.owned(info, frames)))
+    }
+
+    /// Encodes `msgs` as one datagram (several frames) and sends it to `to`.
+    pub fn send_to(&mut self, msgs: &[MavMessage], to: SocketAddr) -> io::Result<()> {
+        encode_all(&mut self.encoder, msgs, &mut self.out);
+        let sent = self.sock.send_to(&self.out, to);
+        count_sent(&mut self.rx.stats, sent, msgs.len())
+    }
+
+    /// Encodes `msgs` once and sends the datagram to every known peer.
+    pub fn send_to_peers(&mut self, msgs: &[MavMessage]) -> io::Result<()> {
+        encode_all(&mut self.encoder, msgs, &mut self.out);
+        let mut first_err = None;
+        for &to in &self.rx.peers.addrs {
+            let sent = self.sock.send_to(&self.out, to);
+            if let Err(e) = count_sent(&mut self.rx.stats, sent, msgs.len()) {
+                first_err.get_or_insert(e);
+            }
+        }
+        first_err.map_or(Ok(()), Err)
+    }
+}
+
+/// The socket's descriptor, for waiting on it with a precise deadline ([`crate::rt`]).
+#[cfg(unix)]
+impl std::os::fd::AsRawFd for MavSocket {
+    fn as_raw_fd(&self) -> std::os::fd::RawFd {
+        self.sock.as_raw_fd()
+    }
+}
+
+/// The same codec around a tokio socket (the daemon's links).
+pub struct AsyncMavSocket {
+    sock: tokio::net::UdpSocket,
+    /// Outgoing framing.
+    pub encoder: Encoder,
+    rx: Rx,
+    out: Vec<u8>,
+}
+
+impl AsyncMavSocket {
+    /// Binds `addr` (e.g. `127.0.0.1:0`). Needs a tokio runtime with I/O enabled.
+    pub async fn bind(addr: SocketAddr, system_id: u8, component_id: u8) -> io::Result<Self> {
+        let sock = tokio::net::UdpSocket::bind(addr).await?;
+        Ok(Self::from_socket(sock, system_id, component_id))
+    }
+
+    /// Wraps a socket already bound.
+    pub fn from_socket(sock: tokio::net::UdpSocket, system_id: u8, component_id: u8) -> Self {
+        Self {
+            sock,
+            encoder: Encoder::new(system_id, component_id),
+            rx: Rx::new(),
+            out: Vec::with_capacity(1024),
+        }
+    }
+
+    /// The bound address.
+    pub fn local_addr(&self) -> io::Result<SocketAddr> {
+        self.sock.local_addr()
+    }
+
+    /// Counters.
+    pub fn stats(&self) -> LinkStats {
+        self.rx.stats
+    }
+
+    /// Known peers.
+    pub fn peers(&self) -> &Peers {
+        &self.rx.peers
+    }
+
+    /// Remembers a peer the caller found valid by other means; true if new.
+    pub fn note_peer(&mut self, addr: SocketAddr) -> bool {
+        self.rx.peers.note(addr)
+    }
+
+    /// The last datagram received (what the frames' `span`s of `recv_into` index).
+    pub fn datagram(&self) -> &[u8] {
+        self.rx.datagram()
+    }
+
+    /// Waits for one datagram and decodes it into the caller's `frames` (cleared first;
+    /// reused, so a loop allocates nothing per datagram), the frames' bytes left in
+    /// [`AsyncMavSocket::datagram`]. Cancel-safe: use it inside `tokio::select!` or
+    /// `tokio::time::timeout` (cancelled, `frames` is left empty). Read errors are counted
+    /// and returned.
+    pub async fn recv_into(&mut self, frames: &mut Vec<FrameAt>) -> io::Result<RecvInfo> {
+        frames.clear();
+        let read = self.sock.recv_from(&mut self.rx.buf).await;
+        self.rx.take(read, frames)
+    }
+
+    /// Encodes `msgs` as one datagram and sends it to `to`; returns the bytes sent (the frames,
+    /// back to back, for `.tlog` files).
+    pub async fn send_to(&mut self, msgs: &[MavMessage], to: SocketAddr) -> io::Result<&[u8]> {
+        encode_all(&mut self.encoder, msgs, &mut self.out);
+        let sent = self.sock.send_to(&self.out, to).await;
+        count_sent(&mut self.rx.stats, sent, msgs.len())?;
+        Ok(&self.out)
+    }
+
+    /// Sends a datagram of `frames` frames the caller encoded with [`AsyncMavSocket::encoder`]
+    /// to `to` without waiting (a full socket buffer is an error: the caller's traffic is
+    /// lossy). Counted like every send.
+    pub fn try_send_encoded(
+        &mut self,
+        dgram: &[u8],
+        frames: usize,
+        to: SocketAddr,
+    ) -> io::Result<()> {
+        let sent = self.sock.try_send_to(dgram, to);
+        count_sent(&mut self.rx.stats, sent, frames)
+    }
+}
+
+#[cfg(test)]
+#[allow(
+    clippy::unwrap_used,
+    clippy::expect_used,
+    clippy::indexing_slicing,
+    clippy::panic
+)]
+mod tests {
+    use super::*;
+    use crate::codec::split_frames;
+    use crate::mav;
+
+    fn heartbeat() -> MavMessage {
+        MavMessage::HEARTBEAT(mav::HEARTBEAT_DATA {
+            custom_mode: 7,
+            mavtype: mav::MavType::MAV_TYPE_FIXED_WING,
+            autopilot: mav::MavAutopilot::MAV_AUTOPILOT_PX4,
+            base_mode: mav::MavModeFlag::empty(),
+            system_status: mav::MavState::MAV_STATE_ACTIVE,
+            mavlink_version: 3,
+        })
+    }
+
+    #[test]
+    fn recv_into_clears_and_reuses_the_callers_vector() {
+        let mut a = MavSocket::bind("127.0.0.1:0", 1, 1).unwrap();
+        let mut b = MavSocket::bind("127.0.0.1:0", 255, 190).unwrap();
+        let a_addr = a.local_addr().unwrap();
+        b.send_to(&[heartbeat(), heartbeat(), heartbeat()], a_addr)
+            .unwrap();
+        b.send_to(&[heartbeat()], a_addr).unwrap();
+        let mut frames = Vec::new();
+        let wait = Some(Duration::from_secs(5));
+        let r = a.recv_into(wait, &mut frames).unwrap().expect("datagram");
+        assert!(r.new_peer);
+        assert_eq!(r.error, None);
+        let first = a.datagram().to_vec();
+        assert_eq!(frames.len(), 3);
+        assert_eq!(
+            &first[frames[2].span.clone()],
+            split_frames(&first).nth(2).unwrap()
+        );
+        let cap = frames.capacity();
+        let r = a.recv_into(wait, &mut frames).unwrap().expect("datagram");
+        assert!(!r.new_peer);
+        assert_eq!(frames.len(), 1);
+        assert_eq!(frames[0].header.sequence, 3);
+        assert_eq!(frames[0].span, 0..a.datagram().len());
+        assert_eq!(frames.capacity(), cap);
+        assert_eq!(a.stats().frames, 4);
+    }
+
+    #[test]
+    fn socket_remembers_peers_and_answers_them() {
+        let mut a = MavSocket::bind("127.0.0.1:0", 1, 1).unwrap();
+        let mut b = MavSocket::bind("127.0.0.1:0", 255, 190).unwrap();
+        let a_addr = a.local_addr().unwrap();
+        b.send_to(&[heartbeat()], a_addr).unwrap();
+        let r = a
+            .recv(Some(Duration::from_secs(5)))
+            .unwrap()
+            .expect("datagram");
+        assert!(r.new_peer);
+        assert_eq!(r.frames[0].header.system_id, 255);
+        assert_eq!(a.peers().all(), &[b.local_addr().unwrap()]);
+        a.send_to_peers(&[heartbeat(), heartbeat()]).unwrap();
+        let r = b
+            .recv(Some(Duration::from_secs(5)))
+            .unwrap()
+            .expect("reply");
+        assert_eq!(r.frames.len(), 2);
+        assert_eq!(a.stats().frames_sent, 2);
+    }
+}
