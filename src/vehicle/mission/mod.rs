@@ -4,6 +4,7 @@
 //! [`validate_mission`]: any refusal leaves the old mission as it was.
 
 pub mod item;
+pub mod plan_file;
 
 pub use item::{
     validate_mission, AltRef, GlobalPoint, ItemError, ItemFields, ItemKind, LoiterRadius,
