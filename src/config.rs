@@ -86,7 +86,7 @@ pub enum ControllerKind {
 #[derive(Clone, Debug, Deserialize, PartialEq)]
 #[serde(default, deny_unknown_fields)]
 pub struct DaemonConfig {
-    /// Scenario whose trajectory is flown (relative to the working directory).
+    /// Scenario whose trajectory is flown (in a file: relative to that file).
     pub scenario: PathBuf,
     /// Time.
     pub time: TimeConfig,
@@ -291,19 +291,50 @@ impl DaemonConfig {
         Ok(c)
     }
 
-    /// Reads and checks a configuration file.
+    /// Reads and checks a configuration file. Relative paths in it (`scenario`, `[state] dir`,
+    /// `[logs] dir`, `[signing] key_file`) are resolved against the file's directory
+    /// ([`ndsc_sim::paths`]); a field the file leaves out keeps its default, relative to the
+    /// current directory.
     pub fn load(path: &Path) -> Result<Self, ConfigError> {
         let text = std::fs::read_to_string(path).map_err(|source| ConfigError::Io {
             path: path.to_path_buf(),
             source,
         })?;
-        Self::parse(&text).map_err(|e| match e {
+        let mut c = Self::parse(&text).map_err(|e| match e {
             ConfigError::Parse { source, .. } => ConfigError::Parse {
                 path: path.to_path_buf(),
                 source,
             },
             other => other,
-        })
+        })?;
+        c.resolve_paths(path, &text);
+        Ok(c)
+    }
+
+    /// Resolves the paths the file at `path` (text `text`) names against its directory.
+    fn resolve_paths(&mut self, path: &Path, text: &str) {
+        use ndsc_sim::paths::{resolve_input, resolve_output};
+        // Which fields the file itself sets (a default stays relative to the current directory).
+        let named = toml::from_str::<toml::Table>(text).unwrap_or_default();
+        let has = |table: Option<&str>, key: &str| match table {
+            None => named.contains_key(key),
+            Some(t) => named
+                .get(t)
+                .and_then(|v| v.as_table())
+                .is_some_and(|t| t.contains_key(key)),
+        };
+        if has(None, "scenario") {
+            self.scenario = resolve_input(path, &self.scenario);
+        }
+        if has(Some("state"), "dir") {
+            self.state.dir = resolve_output(path, &self.state.dir);
+        }
+        if has(Some("logs"), "dir") {
+            self.logs.dir = resolve_output(path, &self.logs.dir);
+        }
+        if let Some(k) = &self.signing.key_file {
+            self.signing.key_file = Some(resolve_input(path, k));
+        }
     }
 
     /// Range checks.
@@ -386,6 +417,27 @@ mod tests {
             crate::flight::CascadeConfig::default(),
             "configs/ndscd.toml [controller] drifted from src/flight/default_controller.toml"
         );
+    }
+
+    #[test]
+    fn paths_in_the_file_are_relative_to_it() {
+        let root = Path::new(env!("CARGO_MANIFEST_DIR"));
+        let c = DaemonConfig::load(&root.join("configs/ndscd.toml")).unwrap();
+        assert_eq!(c.scenario, root.join("configs/scenarios/helix.toml"));
+        assert!(c.scenario.exists());
+        assert_eq!(c.logs.dir, root.join("logs"));
+        assert_eq!(c.state.dir, root.join("state"));
+        // A field the file leaves out keeps its default, relative to the current directory.
+        let dir = std::env::temp_dir().join(format!("ndscd-config-paths-{}", std::process::id()));
+        std::fs::create_dir_all(&dir).unwrap();
+        let f = dir.join("c.toml");
+        std::fs::write(&f, "[logs]\ndir = \"out\"\n[signing]\nkey_file = \"/k\"\n").unwrap();
+        let c = DaemonConfig::load(&f).unwrap();
+        assert_eq!(c.logs.dir, dir.join("out"));
+        assert_eq!(c.state.dir, PathBuf::from("state"));
+        assert_eq!(c.scenario, DaemonConfig::default().scenario);
+        assert_eq!(c.signing.key_file, Some(PathBuf::from("/k")));
+        std::fs::remove_dir_all(&dir).unwrap();
     }
 
     #[test]

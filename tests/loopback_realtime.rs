@@ -32,10 +32,16 @@ fn fly_realtime(
     state_rate_hz: f64,
 ) -> (ndscd::daemon::LoopStats, Vec<f64>) {
     let helix = std::fs::read_to_string(root().join("configs/scenarios/helix.toml")).unwrap();
-    let text = helix.replace(
-        "state_rate_hz = 250.0",
-        &format!("state_rate_hz = {state_rate_hz:.1}"),
-    );
+    // The copy lives elsewhere: its airframe path (relative to the file) is made absolute.
+    let text = helix
+        .replace(
+            "state_rate_hz = 250.0",
+            &format!("state_rate_hz = {state_rate_hz:.1}"),
+        )
+        .replace(
+            "\"../airframes/",
+            &format!("\"{}/configs/airframes/", root().display()),
+        );
     assert!(text.contains(&format!("state_rate_hz = {state_rate_hz:.1}")));
     let dir = scratch(&format!("realtime-{state_rate_hz}-{trigger:?}"));
     let scenario_path = dir.join("helix.toml");

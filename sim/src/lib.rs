@@ -11,6 +11,7 @@ pub mod atmosphere;
 pub mod integrator;
 pub mod mavudp;
 pub mod model;
+pub mod paths;
 pub mod propulsion;
 pub mod rigid_body;
 pub mod rt;

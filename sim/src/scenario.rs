@@ -39,13 +39,17 @@ pub enum ScenarioError {
 pub struct Scenario {
     /// Human-readable name.
     pub name: String,
-    /// Airframe file, relative to the repository root (or absolute).
+    /// Airframe file. [`Scenario::load`] resolves a relative path against the scenario file's
+    /// directory (see [`crate::paths`]); [`Scenario::parse`] keeps it as written.
     pub airframe: PathBuf,
     /// Run length [s].
     pub duration_s: f64,
     /// Seed for turbulence and sensor noise.
     #[serde(default)]
     pub seed: u64,
+    /// Where local NED (0, 0, 0) sits on the Earth (default PX4 SITL's home).
+    #[serde(default)]
+    pub origin: Origin,
     /// Initial state.
     pub initial: Initial,
     /// Wind and turbulence.
@@ -56,6 +60,30 @@ pub struct Scenario {
     pub sensors: Sensors,
     /// The reference trajectory the daemon flies (OFFBOARD with the built-in trajectory).
     pub trajectory: Trajectory,
+}
+
+/// `[origin]`: the geodetic point of local NED (0, 0, 0). The simulator publishes
+/// GLOBAL_POSITION_INT around it and the daemon's local frame uses it.
+#[derive(Clone, Copy, Debug, Deserialize, PartialEq)]
+#[serde(deny_unknown_fields)]
+pub struct Origin {
+    /// Latitude [deg].
+    pub lat_deg: f64,
+    /// Longitude [deg].
+    pub lon_deg: f64,
+    /// Altitude above mean sea level [m].
+    pub alt_m: f64,
+}
+
+impl Default for Origin {
+    /// PX4 SITL's default home (PX4_HOME_LAT/LON/ALT: 47.397742 N, 8.545594 E, 488 m).
+    fn default() -> Self {
+        Self {
+            lat_deg: 47.397742,
+            lon_deg: 8.545594,
+            alt_m: 488.0,
+        }
+    }
 }
 
 /// Initial state: the simulator trims the aircraft for straight flight at `airspeed_mps` on
@@ -167,19 +195,22 @@ pub enum Trajectory {
 }
 
 impl Scenario {
-    /// Reads and checks a scenario file.
+    /// Reads and checks a scenario file; a relative `airframe` is resolved against the file's
+    /// directory.
     pub fn load(path: &Path) -> Result<Self, ScenarioError> {
         let text = std::fs::read_to_string(path).map_err(|source| ScenarioError::Io {
             path: path.to_path_buf(),
             source,
         })?;
-        Self::parse(&text).map_err(|e| match e {
+        let mut s = Self::parse(&text).map_err(|e| match e {
             ScenarioError::Parse { source, .. } => ScenarioError::Parse {
                 path: path.to_path_buf(),
                 source,
             },
             other => other,
-        })
+        })?;
+        s.airframe = crate::paths::resolve_input(path, &s.airframe);
+        Ok(s)
     }
 
     /// Parses and checks scenario text.
@@ -196,6 +227,19 @@ impl Scenario {
         let bad = |field, rule| Err(ScenarioError::Invalid { field, rule });
         if !(self.duration_s.is_finite() && self.duration_s > 0.0) {
             return bad("duration_s", "must be finite and > 0");
+        }
+        let o = &self.origin;
+        if !(o.lat_deg.is_finite() && (-89.0..=89.0).contains(&o.lat_deg)) {
+            return bad(
+                "origin.lat_deg",
+                "must be in [-89, 89] (the local tangent frame degenerates at the poles)",
+            );
+        }
+        if !(o.lon_deg.is_finite() && (-180.0..=180.0).contains(&o.lon_deg)) {
+            return bad("origin.lon_deg", "must be in [-180, 180]");
+        }
+        if !o.alt_m.is_finite() {
+            return bad("origin.alt_m", "must be finite");
         }
         if !(self.initial.airspeed_mps.is_finite() && self.initial.airspeed_mps > 0.0) {
             return bad("initial.airspeed_mps", "must be finite and > 0");
@@ -248,8 +292,8 @@ impl Scenario {
         Ok(())
     }
 
-    /// Resolves the airframe path against a base directory (the repository root for the
-    /// bundled scenarios).
+    /// The airframe path, a relative one against `base` (after [`Scenario::load`] it is already
+    /// resolved against the scenario file's directory).
     pub fn airframe_path(&self, base: &Path) -> PathBuf {
         if self.airframe.is_absolute() {
             self.airframe.clone()
@@ -286,6 +330,37 @@ mod tests {
         );
         let err = Scenario::parse(&text).unwrap_err().to_string();
         assert!(err.contains("initial.pos_ned_m"), "{err}");
+    }
+
+    #[test]
+    fn origin_defaults_to_px4_sitl_home_and_is_checked() {
+        let s = Scenario::parse(HELIX).unwrap();
+        assert_eq!(s.origin, Origin::default());
+        let table = "[origin]\nlat_deg = 47.397742\nlon_deg = 8.545594\nalt_m = 488.0\n";
+        assert!(HELIX.contains(table));
+        let without = Scenario::parse(&HELIX.replace(table, "")).unwrap();
+        assert_eq!(without.origin, Origin::default());
+        let with = |t: &str| HELIX.replace(table, t);
+        let err = Scenario::parse(&with(
+            "[origin]\nlat_deg = 90.0\nlon_deg = 0.0\nalt_m = 0.0\n",
+        ))
+        .unwrap_err()
+        .to_string();
+        assert!(err.contains("origin.lat_deg"), "{err}");
+        let s = Scenario::parse(&with(
+            "[origin]\nlat_deg = -35.36\nlon_deg = 149.16\nalt_m = 584.0\n",
+        ))
+        .unwrap();
+        assert_eq!(s.origin.lon_deg, 149.16);
+    }
+
+    #[test]
+    fn load_resolves_the_airframe_beside_the_scenario() {
+        let root = Path::new(env!("CARGO_MANIFEST_DIR")).join("..");
+        let s = Scenario::load(&root.join("configs/scenarios/helix.toml")).unwrap();
+        assert!(s.airframe.is_absolute(), "{}", s.airframe.display());
+        assert!(s.airframe.ends_with("configs/airframes/cessna182.toml"));
+        assert!(s.airframe.exists());
     }
 
     #[test]

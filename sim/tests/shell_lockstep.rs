@@ -227,6 +227,11 @@ fn scenario_with_sensors(name: &str, sensors: &str) -> PathBuf {
     let start = text.find("[sensors]").unwrap();
     let end = start + text[start..].find("\n[").unwrap();
     let new = format!("{}[sensors]\n{sensors}\n{}", &text[..start], &text[end..]);
+    // The copy lives elsewhere: its airframe path (relative to the file) is made absolute.
+    let new = new.replace(
+        "\"../airframes/",
+        &format!("\"{}/configs/airframes/", root().display()),
+    );
     let dir = std::env::temp_dir().join(format!("ndsc-sim-test-{}", std::process::id()));
     std::fs::create_dir_all(&dir).unwrap();
     let p = dir.join(format!("{name}.toml"));

@@ -66,7 +66,7 @@ pub struct RunArgs {
     /// Scenario file (initial state, wind, sensors, seed).
     #[arg(long, default_value = "configs/scenarios/helix.toml")]
     pub scenario: PathBuf,
-    /// Airframe file; default: the scenario's, relative to the current directory.
+    /// Airframe file; default: the scenario's (relative to the scenario file).
     #[arg(long)]
     pub airframe: Option<PathBuf>,
     /// UDP address to bind (use 127.0.0.1:0 for an ephemeral port).
@@ -87,15 +87,15 @@ pub struct RunArgs {
     /// Stop after this much simulated time [s] (default: run until stopped).
     #[arg(long)]
     pub duration: Option<f64>,
-    /// Home latitude [deg] (local NED origin).
-    #[arg(long, default_value_t = Home::default().lat_deg)]
-    pub home_lat: f64,
-    /// Home longitude [deg].
-    #[arg(long, default_value_t = Home::default().lon_deg)]
-    pub home_lon: f64,
-    /// Home altitude MSL [m].
-    #[arg(long, default_value_t = Home::default().alt_m)]
-    pub home_alt: f64,
+    /// Home latitude [deg] (local NED origin); default: the scenario's `[origin]`.
+    #[arg(long)]
+    pub home_lat: Option<f64>,
+    /// Home longitude [deg]; default: the scenario's `[origin]`.
+    #[arg(long)]
+    pub home_lon: Option<f64>,
+    /// Home altitude MSL [m]; default: the scenario's `[origin]`.
+    #[arg(long)]
+    pub home_alt: Option<f64>,
     /// MAVLink system id of the simulator.
     #[arg(long, default_value_t = 1)]
     pub sysid: u8,
@@ -244,9 +244,9 @@ impl Shell {
             sock,
             sensors: SensorModel::new(&scenario.sensors, scenario.seed),
             home: Home {
-                lat_deg: args.home_lat,
-                lon_deg: args.home_lon,
-                alt_m: args.home_alt,
+                lat_deg: args.home_lat.unwrap_or(scenario.origin.lat_deg),
+                lon_deg: args.home_lon.unwrap_or(scenario.origin.lon_deg),
+                alt_m: args.home_alt.unwrap_or(scenario.origin.alt_m),
             },
             period_s: 1.0 / args.control_rate_hz,
             speed: args.speed,

@@ -224,10 +224,12 @@ pub fn parse_plan(text: &str) -> Result<Vec<MissionItem>, ParseError> {
         .ok_or_else(|| ParseError::Format("no `mission` object".to_string()))?;
     match mission.get("version").and_then(Value::as_u64) {
         Some(2) => {}
-        _ => return Err(ParseError::Format(format!(
+        _ => {
+            return Err(ParseError::Format(format!(
             "`mission.version` is {} (only version 2, QGroundControl's current format, is read)",
             shown(mission.get("version"))
-        ))),
+        )))
+        }
     }
     // Read (its shape checked) and then ignored: PX4 takes home from the vehicle.
     if let Some(h) = mission.get("plannedHomePosition") {
