@@ -72,6 +72,10 @@ pub struct UpArgs {
     /// A separate simulator binary (e.g. target/release/ndsc-sim) instead of `ndscd sim`.
     #[arg(long)]
     pub sim_bin: Option<PathBuf>,
+    /// Mission file to fly from the start (QGroundControl `.plan` or `QGC WPL 110`), loaded
+    /// and validated before anything starts.
+    #[arg(long, value_name = "FILE")]
+    pub mission: Option<PathBuf>,
     #[command(flatten)]
     pub ground: GroundArgs,
     /// No live status line.
@@ -400,7 +404,7 @@ async fn ground_controller(
     for i in issues {
         eprintln!("ndscd: parameters: {i}");
     }
-    let origin = GeoOrigin::default();
+    let origin = scenario_origin(scenario);
     let ctx = MissionContext {
         origin,
         home_ned_m: nalgebra::Vector3::zeros(),
@@ -436,6 +440,16 @@ async fn ground_controller(
         Some(handle),
         Some(persister),
     )?))
+}
+
+/// The scenario's `[origin]` as the daemon's geodetic origin of local NED (the simulator's
+/// GLOBAL_POSITION_INT uses the same table).
+pub fn scenario_origin(scenario: &Scenario) -> GeoOrigin {
+    GeoOrigin {
+        lat_deg: scenario.origin.lat_deg,
+        lon_deg: scenario.origin.lon_deg,
+        alt_m: scenario.origin.alt_m,
+    }
 }
 
 /// Runs the loop for one flight; returns why it stopped and its figures.
@@ -573,6 +587,7 @@ fn load_config(path: Option<&Path>) -> anyhow::Result<DaemonConfig> {
 
 fn load_scenario(path: &Path) -> anyhow::Result<(Scenario, Airframe)> {
     let scenario = Scenario::load(path).with_context(|| format!("loading {}", path.display()))?;
+    // `load` resolved a relative airframe against the scenario file's directory.
     let af = scenario.airframe_path(Path::new("."));
     let airframe = Airframe::load(&af).with_context(|| format!("loading {}", af.display()))?;
     Ok((scenario, airframe))
@@ -596,6 +611,10 @@ pub fn run(args: UpArgs) -> anyhow::Result<()> {
         duration.is_finite() && duration > 0.0,
         "--duration must be > 0"
     );
+    if let Some(p) = &args.mission {
+        let items = crate::batch::load_mission(p)?;
+        return Err(crate::batch::mission_not_wired(p, &items));
+    }
 
     let mode = match cfg.time.mode {
         TimeMode::Lockstep => "lockstep",

@@ -9,12 +9,13 @@ pub mod tick;
 
 use std::fs::File;
 use std::io::BufWriter;
-use std::path::PathBuf;
+use std::path::{Path, PathBuf};
 
 use anyhow::Context;
 use ndsc_sim::scenario::Scenario;
 
 use crate::control::{DerivativeEstimate, LawKind, LawParams, Switching};
+use crate::vehicle::mission::MissionItem;
 
 /// Which plant a batch runs.
 #[derive(clap::ValueEnum, Clone, Copy, Debug, PartialEq, Eq)]
@@ -28,8 +29,8 @@ pub enum Plant {
 /// Arguments of `ndscd batch`.
 #[derive(clap::Args, Debug, Clone)]
 pub struct BatchArgs {
-    /// Plant to fly.
-    #[arg(long, value_enum, default_value_t = Plant::Nominal)]
+    /// Plant to fly: the 6-DOF aircraft (default) or the paper's eq. (19) double integrator.
+    #[arg(long, value_enum, default_value_t = Plant::Aircraft)]
     pub plant: Plant,
     /// Scenario file (initial state, trajectory, duration).
     #[arg(long, default_value = "configs/scenarios/helix.toml")]
@@ -49,6 +50,9 @@ pub struct BatchArgs {
     /// CSV output file (default batch_<plant>_<controller>.csv).
     #[arg(long)]
     pub out: Option<PathBuf>,
+    /// Mission file to fly (QGroundControl `.plan` or `QGC WPL 110`), loaded and validated.
+    #[arg(long, value_name = "FILE")]
+    pub mission: Option<PathBuf>,
     /// Overrides of the loop parameters and the cascade's config file (boxed: keeps the CLI
     /// enum small).
     #[command(flatten)]
@@ -149,10 +153,34 @@ impl LawOverrides {
     }
 }
 
+/// Loads and validates a `--mission` file (or a sweep's `mission`).
+pub fn load_mission(path: &Path) -> anyhow::Result<Vec<MissionItem>> {
+    Ok(crate::vehicle::mission::plan_file::load(path)?)
+}
+
+/// What a run given a mission does until the vehicle can be given a mission before t = 0: stop,
+/// saying so, rather than fly something else.
+pub fn mission_not_wired(path: &Path, items: &[MissionItem]) -> anyhow::Error {
+    anyhow::anyhow!(
+        "mission {}: {} items read and validated, but flying a mission from a file is not yet \
+         wired (the vehicle cannot yet be given a mission before t = 0); nothing was flown",
+        path.display(),
+        items.len()
+    )
+}
+
 /// Runs `ndscd batch`.
 pub fn run(args: BatchArgs) -> anyhow::Result<()> {
     let scenario = Scenario::load(&args.scenario)
         .with_context(|| format!("loading {}", args.scenario.display()))?;
+    if let Some(p) = &args.mission {
+        anyhow::ensure!(
+            args.plant == Plant::Aircraft,
+            "--mission flies the aircraft plant only"
+        );
+        let items = load_mission(p)?;
+        return Err(mission_not_wired(p, &items));
+    }
     match args.plant {
         Plant::Nominal => run_nominal(&args, &scenario),
         Plant::Aircraft => aircraft::run_cli(&args, &scenario),

@@ -1,6 +1,6 @@
 //! The sweep file (`configs/sweeps/*.toml`) and its expansion into cases.
 
-use std::path::PathBuf;
+use std::path::{Path, PathBuf};
 
 use serde::Deserialize;
 
@@ -17,8 +17,13 @@ pub struct SweepConfig {
     pub name: String,
     /// `nominal` (eq. 19) or `aircraft`.
     pub plant: String,
-    /// Scenario files, relative to the working directory.
+    /// Scenario files; [`SweepConfig::load`] resolves them against the sweep file's directory
+    /// ([`SweepConfig::parse`] keeps them as written).
     pub scenarios: Vec<PathBuf>,
+    /// Mission file flown by every aircraft case (QGroundControl `.plan` or `QGC WPL 110`),
+    /// resolved like `scenarios`.
+    #[serde(default)]
+    pub mission: Option<PathBuf>,
     /// Position-loop (and, on the aircraft, attitude-loop) laws.
     pub controllers: Vec<String>,
     /// Position-loop filter time constants [s]; empty: the default (nominal 0.05 s, aircraft the
@@ -203,6 +208,7 @@ impl SweepConfig {
                 c.mapping.is_empty() && c.turbulence.is_empty() && c.monte_carlo.is_none(),
                 "mapping, turbulence and monte_carlo apply to the aircraft only"
             );
+            anyhow::ensure!(c.mission.is_none(), "mission applies to the aircraft only");
         }
         if let Some(mc) = &c.monte_carlo {
             anyhow::ensure!(mc.samples > 0, "monte_carlo.samples must be > 0");
@@ -223,6 +229,22 @@ impl SweepConfig {
         }
         c.cases()?;
         Ok(c)
+    }
+
+    /// Reads and checks a sweep file; its relative paths (`scenarios`, `mission`) are resolved
+    /// against the file's directory ([`ndsc_sim::paths`]).
+    pub fn load(path: &Path) -> anyhow::Result<(Self, String)> {
+        use anyhow::Context;
+        let text =
+            std::fs::read_to_string(path).with_context(|| format!("reading {}", path.display()))?;
+        let mut c = Self::parse(&text).with_context(|| format!("in {}", path.display()))?;
+        for s in &mut c.scenarios {
+            *s = ndsc_sim::paths::resolve_input(path, s);
+        }
+        if let Some(m) = &c.mission {
+            c.mission = Some(ndsc_sim::paths::resolve_input(path, m));
+        }
+        Ok((c, text))
     }
 
     /// The plant.
@@ -374,6 +396,20 @@ rate_hz = [50, 250]
             .all(|c| c.tau_s.is_none() && c.derivative.is_none() && c.switching.is_none()));
         assert!(cases.iter().enumerate().all(|(i, c)| c.index == i));
         assert_eq!(cases[0].id(), "c0000");
+    }
+
+    #[test]
+    fn load_resolves_paths_beside_the_sweep_file() {
+        let root = Path::new(env!("CARGO_MANIFEST_DIR"));
+        let (c, _) = SweepConfig::load(&root.join("configs/sweeps/smoke.toml")).unwrap();
+        assert_eq!(c.scenarios, vec![root.join("configs/scenarios/helix.toml")]);
+        assert!(c.cases().unwrap()[0].scenario.exists());
+        let e = SweepConfig::parse(
+            "name = \"t\"\nplant = \"nominal\"\nscenarios = [\"a.toml\"]\ncontrollers = [\"bsc\"]\nmission = \"m.plan\"\n",
+        )
+        .unwrap_err()
+        .to_string();
+        assert!(e.contains("mission"), "{e}");
     }
 
     #[test]

@@ -447,9 +447,11 @@ pub fn write_summary(path: &Path, cfg: &SweepConfig, results: &[CaseResult]) -> 
 
 /// Runs `ndscd sweep`.
 pub fn run(args: SweepArgs) -> anyhow::Result<()> {
-    let text = std::fs::read_to_string(&args.config)
-        .with_context(|| format!("reading {}", args.config.display()))?;
-    let cfg = SweepConfig::parse(&text).with_context(|| format!("in {}", args.config.display()))?;
+    let (cfg, text) = SweepConfig::load(&args.config)?;
+    if let Some(p) = &cfg.mission {
+        let items = crate::batch::load_mission(p)?;
+        return Err(crate::batch::mission_not_wired(p, &items));
+    }
     let mut cases = cfg.cases()?;
     if let Some(only) = &args.only {
         cases.retain(|c| only.contains(&c.id()));

@@ -1,0 +1,169 @@
+//! Every command works from any directory: paths inside scenario, sweep and configuration files
+//! are relative to the file that names them. The binary runs here from an empty scratch directory
+//! with absolute file arguments. Also: `batch`'s default plant is the aircraft, and `--mission`
+//! reads and validates a file, then stops (flying it is not wired yet).
+
+mod common;
+
+use std::path::Path;
+use std::process::{Command, Output};
+
+use common::{root, scratch};
+
+/// `ndscd` run from `dir` (not the package root).
+fn ndscd_in(dir: &Path) -> Command {
+    let mut c = Command::new(env!("CARGO_BIN_EXE_ndscd"));
+    c.current_dir(dir);
+    c
+}
+
+fn text(o: &Output) -> (String, String) {
+    (
+        String::from_utf8_lossy(&o.stdout).into_owned(),
+        String::from_utf8_lossy(&o.stderr).into_owned(),
+    )
+}
+
+#[track_caller]
+fn ok(c: &mut Command) -> String {
+    let o = c.output().unwrap();
+    let (out, err) = text(&o);
+    assert!(o.status.success(), "stdout:\n{out}\nstderr:\n{err}");
+    out
+}
+
+#[track_caller]
+fn fails(c: &mut Command) -> String {
+    let o = c.output().unwrap();
+    let (out, err) = text(&o);
+    assert!(!o.status.success(), "succeeded:\n{out}");
+    err
+}
+
+fn helix() -> String {
+    root()
+        .join("configs/scenarios/helix.toml")
+        .display()
+        .to_string()
+}
+
+#[test]
+fn batch_from_another_directory_defaults_to_the_aircraft() {
+    let dir = scratch("paths-batch");
+    let out = ok(ndscd_in(&dir).args([
+        "batch",
+        "--scenario",
+        &helix(),
+        "--duration",
+        "2",
+        "--out",
+        "a.csv",
+    ]));
+    assert!(out.starts_with("aircraft ndsc"), "{out}");
+    assert!(dir.join("a.csv").exists());
+    let out = ok(ndscd_in(&dir).args([
+        "batch",
+        "--plant",
+        "nominal",
+        "--scenario",
+        &helix(),
+        "--duration",
+        "2",
+        "--out",
+        "n.csv",
+    ]));
+    assert!(out.starts_with("nominal ndsc"), "{out}");
+    std::fs::remove_dir_all(&dir).unwrap();
+}
+
+#[test]
+fn sweep_from_another_directory_finds_its_scenarios() {
+    let dir = scratch("paths-sweep");
+    let sweep = root().join("configs/sweeps/smoke.toml");
+    let out = ok(ndscd_in(&dir)
+        .args(["sweep", "--jobs", "1", "--log-rate", "0", "--config"])
+        .arg(&sweep)
+        .args(["--out", "s"]));
+    assert!(out.contains("5 runs"), "{out}");
+    assert!(dir.join("s/summary.csv").exists());
+    std::fs::remove_dir_all(&dir).unwrap();
+}
+
+#[test]
+fn up_from_another_directory_with_the_bundled_config() {
+    let dir = scratch("paths-up");
+    let out = ok(ndscd_in(&dir)
+        .args([
+            "up",
+            "--speed",
+            "0",
+            "--duration",
+            "1",
+            "--quiet",
+            "--no-gcs",
+        ])
+        .args(["--scenario", &helix(), "--config"])
+        .arg(root().join("configs/ndscd.toml"))
+        .args(["--log-dir", "logs", "--state-dir", "state"]));
+    assert!(out.contains("stopped (Duration): ticks=251"), "{out}");
+    assert!(std::fs::read_dir(dir.join("logs")).unwrap().count() >= 1);
+    std::fs::remove_dir_all(&dir).unwrap();
+}
+
+#[test]
+fn mission_flags_load_and_validate_then_say_not_yet_wired() {
+    let dir = scratch("paths-mission");
+    let plan = root().join("configs/missions/square.plan");
+    for sub in ["batch", "up"] {
+        let err = fails(
+            ndscd_in(&dir)
+                .args([sub, "--scenario", &helix(), "--duration", "1", "--mission"])
+                .arg(&plan),
+        );
+        assert!(
+            err.contains("6 items read and validated") && err.contains("not yet wired"),
+            "{sub}: {err}"
+        );
+    }
+    // A bad file: the error names the file and the item; nothing runs.
+    let bad = dir.join("bad.plan");
+    let text = std::fs::read_to_string(&plan)
+        .unwrap()
+        .replace("\"command\": 17,", "\"command\": 21,");
+    std::fs::write(&bad, text).unwrap();
+    let err = fails(
+        ndscd_in(&dir)
+            .args([
+                "batch",
+                "--scenario",
+                &helix(),
+                "--out",
+                "x.csv",
+                "--mission",
+            ])
+            .arg(&bad),
+    );
+    assert!(
+        err.contains("bad.plan") && err.contains("mission.items[5]") && err.contains("21"),
+        "{err}"
+    );
+    assert!(!dir.join("x.csv").exists());
+    // A sweep file's `mission` is relative to the sweep file.
+    std::fs::copy(&plan, dir.join("m.plan")).unwrap();
+    let sweep = dir.join("sw.toml");
+    std::fs::write(
+        &sweep,
+        format!(
+            "name = \"m\"\nplant = \"aircraft\"\nscenarios = [{:?}]\ncontrollers = [\"ndsc\"]\n\
+             mission = \"m.plan\"\n",
+            helix()
+        ),
+    )
+    .unwrap();
+    let err = fails(ndscd_in(&root()).args(["sweep", "--config"]).arg(&sweep));
+    assert!(
+        err.contains("m.plan") && err.contains("not yet wired"),
+        "{err}"
+    );
+    std::fs::remove_dir_all(&dir).unwrap();
+}
