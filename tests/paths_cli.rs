@@ -167,3 +167,84 @@ fn mission_flags_load_and_validate_then_say_not_yet_wired() {
     );
     std::fs::remove_dir_all(&dir).unwrap();
 }
+
+/// The daemon's frame uses the scenario's `[origin]`: the GLOBAL_POSITION_INT it sends the ground
+/// station is around that point, as the simulator's is.
+#[test]
+fn up_reports_positions_around_the_scenario_origin() {
+    use std::io::{BufRead, BufReader};
+    use std::net::UdpSocket;
+    use std::process::Stdio;
+    use std::time::{Duration, Instant};
+
+    use ndsc_sim::mavudp::mav::MavMessage;
+    use ndsc_sim::mavudp::{decode_datagram, LinkStats};
+
+    let dir = scratch("paths-origin");
+    let origin = "[origin]\nlat_deg = 47.397742\nlon_deg = 8.545594\nalt_m = 488.0\n";
+    let text = std::fs::read_to_string(helix()).unwrap();
+    assert!(text.contains(origin));
+    std::fs::create_dir_all(dir.join("airframes")).unwrap();
+    std::fs::copy(
+        root().join("configs/airframes/cessna182.toml"),
+        dir.join("airframes/cessna182.toml"),
+    )
+    .unwrap();
+    std::fs::create_dir_all(dir.join("scenarios")).unwrap();
+    let scenario = dir.join("scenarios/canberra.toml");
+    std::fs::write(
+        &scenario,
+        text.replace(
+            origin,
+            "[origin]\nlat_deg = -35.3632621\nlon_deg = 149.1652374\nalt_m = 584.0\n",
+        ),
+    )
+    .unwrap();
+    let gcs = UdpSocket::bind("127.0.0.1:0").unwrap();
+    gcs.set_read_timeout(Some(Duration::from_millis(200)))
+        .unwrap();
+    let child = ndscd_in(&root())
+        .args(["up", "--speed", "1", "--duration", "20", "--quiet"])
+        .arg("--scenario")
+        .arg(&scenario)
+        .args(["--gcs-bind", "127.0.0.1:0", "--api-bind", "127.0.0.1:0"])
+        .arg("--gcs-remote")
+        .arg(gcs.local_addr().unwrap().to_string())
+        .args(["--api-remote", "127.0.0.1:9"])
+        .arg("--state-dir")
+        .arg(dir.join("state"))
+        .arg("--log-dir")
+        .arg(dir.join("logs"))
+        .stdout(Stdio::piped())
+        .stderr(Stdio::null())
+        .spawn()
+        .unwrap();
+    let mut child = common::Guard(child);
+    // Keep the child's stdout drained.
+    let out = child.0.stdout.take().unwrap();
+    std::thread::spawn(move || for _ in BufReader::new(out).lines() {});
+    let deadline = Instant::now() + Duration::from_secs(15);
+    let mut buf = vec![0u8; 65536];
+    let mut got = None;
+    while got.is_none() && Instant::now() < deadline {
+        let Ok((n, _)) = gcs.recv_from(&mut buf) else {
+            continue;
+        };
+        let mut frames = Vec::new();
+        decode_datagram(&buf[..n], &mut frames, &mut LinkStats::default());
+        for f in frames {
+            if let MavMessage::GLOBAL_POSITION_INT(g) = f.msg {
+                got = Some(g);
+            }
+        }
+    }
+    let g = got.expect("no GLOBAL_POSITION_INT from the daemon within 15 s");
+    // Within a few km of the Canberra origin (the helix is 1 km around it), not Zurich.
+    let (lat, lon) = (g.lat as f64 * 1e-7, g.lon as f64 * 1e-7);
+    assert!((lat + 35.3632621).abs() < 0.02, "lat {lat}");
+    assert!((lon - 149.1652374).abs() < 0.03, "lon {lon}");
+    // 584 m origin + about 75 m up at the start.
+    assert!((g.alt as f64 * 1e-3 - 659.0).abs() < 30.0, "alt {}", g.alt);
+    drop(child);
+    std::fs::remove_dir_all(&dir).unwrap();
+}
