@@ -177,8 +177,8 @@ fn up_reports_positions_around_the_scenario_origin() {
     use std::process::Stdio;
     use std::time::{Duration, Instant};
 
-    use ndsc_sim::mavudp::mav::MavMessage;
-    use ndsc_sim::mavudp::{decode_datagram, LinkStats};
+    use ndsc_link::mav::MavMessage;
+    use ndsc_link::{decode_datagram, LinkStats};
 
     let dir = scratch("paths-origin");
     let origin = "[origin]\nlat_deg = 47.397742\nlon_deg = 8.545594\nalt_m = 488.0\n";

@@ -4,7 +4,7 @@
 use std::time::{Duration, Instant};
 
 use nalgebra::Vector3;
-use ndsc_sim::mavudp::{mav::MavMessage, MavSocket};
+use ndsc_link::{mav::MavMessage, MavSocket};
 use ndsc_sim::shell::telemetry::Home;
 
 mod common;
