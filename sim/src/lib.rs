@@ -10,6 +10,7 @@ pub mod airframe;
 pub mod atmosphere;
 pub mod integrator;
 pub mod model;
+pub mod paths;
 pub mod propulsion;
 pub mod rigid_body;
 pub mod scenario;
