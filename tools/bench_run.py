@@ -4,10 +4,12 @@ tools/bench.sh, which builds the binaries and provides the JSBSim venv; it expec
 as the working directory and the release binaries built. Standard library only (JSBSim runs in
 its own process through tools/jsbsim_bench.py).
 """
+
 import argparse
 import csv
 import glob
 import json
+import math
 import os
 import re
 import resource
@@ -49,8 +51,13 @@ def machine():
         for line in f:
             if line.startswith("MemTotal"):
                 mem_kib = int(line.split()[1])
-    return {"nproc": os.cpu_count(), "cpu": model, "mem_gib": round(mem_kib / 2**20, 1),
-            "kernel": os.uname().release, "loadavg": open("/proc/loadavg").read().split()[:3]}
+    return {
+        "nproc": os.cpu_count(),
+        "cpu": model,
+        "mem_gib": round(mem_kib / 2**20, 1),
+        "kernel": os.uname().release,
+        "loadavg": open("/proc/loadavg").read().split()[:3],
+    }
 
 
 def proc_sample(pid):
@@ -90,7 +97,7 @@ def quantiles(xs, qs=(0.5, 0.99)):
 
 
 def stop_line(text):
-    m = re.search(r"^stopped \(.*$", text, re.M)
+    m = re.search(r"^stopped \(.*$", text, re.MULTILINE)
     return m.group(0) if m else ""
 
 
@@ -99,32 +106,64 @@ def bench_batch(repeats):
     for _ in range(repeats):
         with tempfile.TemporaryDirectory() as d:
             t0 = time.perf_counter()
-            subprocess.run([NDSCD, "batch", "--plant", "aircraft", "--duration", "300",
-                            "--out", f"{d}/b.csv"], check=True, stdout=subprocess.DEVNULL)
+            subprocess.run(
+                [NDSCD, "batch", "--plant", "aircraft", "--duration", "300", "--out", f"{d}/b.csv"],
+                check=True,
+                stdout=subprocess.DEVNULL,
+            )
             wall = time.perf_counter() - t0
         best = wall if best is None else min(best, wall)
-    return {"sim_s": 300.0, "wall_s": best, "sim_s_per_wall_s": 300.0 / best,
-            "physics_steps_per_s": 300.0 * 1000.0 / best}
+    return {
+        "sim_s": 300.0,
+        "wall_s": best,
+        "sim_s_per_wall_s": 300.0 / best,
+        "physics_steps_per_s": 300.0 * 1000.0 / best,
+    }
 
 
 def bench_jsbsim(python, seconds):
-    r = subprocess.run([python, "tools/jsbsim_bench.py", "--seconds", str(seconds)],
-                       check=True, capture_output=True, text=True)
+    r = subprocess.run(
+        [python, "tools/jsbsim_bench.py", "--seconds", str(seconds)],
+        check=True,
+        capture_output=True,
+        text=True,
+    )
     return json.loads(r.stdout.strip().splitlines()[-1])
 
 
 def bench_lockstep(logs, prefix=()):
-    r = subprocess.run([*prefix, NDSCD, "up", "--speed", "0", "--duration", "300", "--no-gcs",
-                        "--quiet", "--log-dir", logs, "--state-dir", f"{logs}/state"],
-                       check=True, capture_output=True, text=True)
+    r = subprocess.run(
+        [
+            *prefix,
+            NDSCD,
+            "up",
+            "--speed",
+            "0",
+            "--duration",
+            "300",
+            "--no-gcs",
+            "--quiet",
+            "--log-dir",
+            logs,
+            "--state-dir",
+            f"{logs}/state",
+        ],
+        check=True,
+        capture_output=True,
+        text=True,
+    )
     line = stop_line(r.stdout)
     m = re.search(r"wall=([\d.]+)s \((\d+) ticks/s\)", line)
     return {"ticks_per_s": float(m.group(2)), "wall_s": float(m.group(1)), "stop_line": line}
 
 
 def bench_pingpong(seconds, up, down, prefix=()):
-    r = subprocess.run([*prefix, PINGPONG, "--seconds", str(seconds), "--up", str(up), "--down",
-                        str(down)], check=True, capture_output=True, text=True)
+    r = subprocess.run(
+        [*prefix, PINGPONG, "--seconds", str(seconds), "--up", str(up), "--down", str(down)],
+        check=True,
+        capture_output=True,
+        text=True,
+    )
     return json.loads(r.stdout)
 
 
@@ -150,15 +189,41 @@ def bench_realtime(tmp, seconds, flood, prefix=(), trigger="state", rt_priority=
     cfg = realtime_config(tmp, trigger, rt_priority)
     logs = tempfile.mkdtemp(dir=tmp, prefix="rt")
     port = free_port()
-    cmd = [*prefix, NDSCD, "up", "--config", cfg, "--duration", str(seconds), "--quiet", "--log-dir",
-           logs, "--state-dir", f"{logs}/state", "--gcs-bind", f"127.0.0.1:{port}",
-           "--api-bind", "127.0.0.1:0"]
+    cmd = [
+        *prefix,
+        NDSCD,
+        "up",
+        "--config",
+        cfg,
+        "--duration",
+        str(seconds),
+        "--quiet",
+        "--log-dir",
+        logs,
+        "--state-dir",
+        f"{logs}/state",
+        "--gcs-bind",
+        f"127.0.0.1:{port}",
+        "--api-bind",
+        "127.0.0.1:0",
+    ]
     p = subprocess.Popen(cmd, stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True)
     flooder = None
     if flood:
-        flooder = subprocess.Popen([sys.executable, "tools/flood.py", "--target",
-                                    f"127.0.0.1:{port}", "--rate", "10000", "--seconds",
-                                    str(seconds + 2)], stdout=subprocess.PIPE, text=True)
+        flooder = subprocess.Popen(
+            [
+                sys.executable,
+                "tools/flood.py",
+                "--target",
+                f"127.0.0.1:{port}",
+                "--rate",
+                "10000",
+                "--seconds",
+                str(seconds + 2),
+            ],
+            stdout=subprocess.PIPE,
+            text=True,
+        )
     first = {}
     last = {}
     sim_pid = None
@@ -182,19 +247,21 @@ def bench_realtime(tmp, seconds, flood, prefix=(), trigger="state", rt_priority=
     if flooder is not None:
         fo, _ = flooder.communicate(timeout=30)
         fl = json.loads(fo.strip().splitlines()[-1])
-    gcs = re.search(r"^gcs link: .*?(?= \| api link|$)", out, re.M)
+    gcs = re.search(r"^gcs link: .*?(?= \| api link|$)", out, re.MULTILINE)
     res = {"stop_line": stop_line(out), "flood": fl, "gcs_line": gcs.group(0) if gcs else ""}
     for role in ("daemon", "sim"):
         if role in last:
             (t0, (_, c0)), (t1, (hwm, c1)) = first[role], last[role]
-            res[role] = {"vmhwm_mib": hwm / 1024.0,
-                         "cpu_pct": 100.0 * (c1 - c0) / max(t1 - t0, 1e-9)}
+            res[role] = {
+                "vmhwm_mib": hwm / 1024.0,
+                "cpu_pct": 100.0 * (c1 - c0) / max(t1 - t0, 1e-9),
+            }
     period, age = [], []
     with open(glob.glob(f"{logs}/*.csv")[0]) as f:
         rows = csv.DictReader(f)
         for r in rows:
             w, a = float(r["period_ms"]), float(r["state_age_ms"])
-            if w == w:
+            if not math.isnan(w):
                 period.append(w)
             age.append(a)
     nominal = 4.0
@@ -210,8 +277,20 @@ def bench_realtime(tmp, seconds, flood, prefix=(), trigger="state", rt_priority=
 def bench_sweep(tmp):
     r0 = resource.getrusage(resource.RUSAGE_CHILDREN)
     t0 = time.perf_counter()
-    subprocess.run([NDSCD, "sweep", "--config", "configs/sweeps/bench10.toml", "--out",
-                    f"{tmp}/sweep", "--jobs", "2"], check=True, capture_output=True)
+    subprocess.run(
+        [
+            NDSCD,
+            "sweep",
+            "--config",
+            "configs/sweeps/bench10.toml",
+            "--out",
+            f"{tmp}/sweep",
+            "--jobs",
+            "2",
+        ],
+        check=True,
+        capture_output=True,
+    )
     wall = time.perf_counter() - t0
     r1 = resource.getrusage(resource.RUSAGE_CHILDREN)
     cpu = (r1.ru_utime + r1.ru_stime) - (r0.ru_utime + r0.ru_stime)
@@ -221,7 +300,7 @@ def bench_sweep(tmp):
 
 
 def fmt3(xs):
-    return " / ".join("nan" if x != x else f"{x:.0f}" for x in xs)
+    return " / ".join("nan" if math.isnan(x) else f"{x:.0f}" for x in xs)
 
 
 def main():
@@ -234,8 +313,10 @@ def main():
     ok = {}
 
     m = machine()
-    say(f"machine: {m['nproc']} x {m['cpu']}, {m['mem_gib']} GiB, Linux {m['kernel']}, "
-        f"load average at start {' '.join(m['loadavg'])}")
+    say(
+        f"machine: {m['nproc']} x {m['cpu']}, {m['mem_gib']} GiB, Linux {m['kernel']}, "
+        f"load average at start {' '.join(m['loadavg'])}"
+    )
 
     say("\n1. criterion medians (--quick)")
     med = criterion_medians()
@@ -247,17 +328,24 @@ def main():
     j = bench_jsbsim(args.jsbsim_python, 300.0)
     ratio = b["physics_steps_per_s"] / j["steps_per_s"]
     ok["batch steps/s ratio >= 5"] = ratio >= 5
-    say(f"   ndscd batch : {b['sim_s_per_wall_s']:8.0f} sim s/wall s, "
-        f"{b['physics_steps_per_s']:10.0f} physics steps/s ({b['wall_s']:.3f} s wall)")
-    say(f"   JSBSim c172p: {j['sim_s_per_wall_s']:8.0f} sim s/wall s, {j['steps_per_s']:10.0f} "
-        f"steps/s at dt={j['dt_s']:.6f} s (jsbsim {j['jsbsim_version']}, best of 3)")
+    say(
+        f"   ndscd batch : {b['sim_s_per_wall_s']:8.0f} sim s/wall s, "
+        f"{b['physics_steps_per_s']:10.0f} physics steps/s ({b['wall_s']:.3f} s wall)"
+    )
+    say(
+        f"   JSBSim c172p: {j['sim_s_per_wall_s']:8.0f} sim s/wall s, {j['steps_per_s']:10.0f} "
+        f"steps/s at dt={j['dt_s']:.6f} s (jsbsim {j['jsbsim_version']}, best of 3)"
+    )
     say(f"   ratio of steps/s: {ratio:.2f} (target >= 5)")
 
     say("\n3. lockstep over UDP (ndscd up --speed 0 --duration 300 --no-gcs) vs bare ping-pong")
     # Placement matters on a VM: a wake-up on the other (halted) vCPU costs tens of us, so the
     # two processes are measured both where the scheduler puts them and both on CPU 0.
     placements = [("scheduler's placement", ())]
-    if subprocess.run(["taskset", "-c", "0", "true"], capture_output=True).returncode == 0:
+    if (
+        subprocess.run(["taskset", "-c", "0", "true"], capture_output=True, check=False).returncode
+        == 0
+    ):
         placements.append(("both on CPU 0 (taskset -c 0)", ("taskset", "-c", "0")))
     lockstep = {}
     for label, prefix in placements:
@@ -267,59 +355,92 @@ def main():
         lockstep[label] = {"lockstep": ls, "pingpong": pp, "ratio": r3}
         ok[f"lockstep/ping-pong >= 0.5, {label}"] = r3 >= 0.5
         say(f"   {label}:")
-        say(f"   lockstep : {ls['ticks_per_s']:8.0f} control periods/s ({ls['wall_s']:.2f} s "
-            f"wall for 75000)")
-        say(f"   ping-pong: {pp['round_trips_per_s']:8.0f} round trips/s ({pp['up_bytes']} B / "
+        say(
+            f"   lockstep : {ls['ticks_per_s']:8.0f} control periods/s ({ls['wall_s']:.2f} s "
+            f"wall for 75000)"
+        )
+        say(
+            f"   ping-pong: {pp['round_trips_per_s']:8.0f} round trips/s ({pp['up_bytes']} B / "
             f"{pp['down_bytes']} B, rtt p50 {pp['rtt_p50_us']:.1f} us p99 "
-            f"{pp['rtt_p99_us']:.1f} us)")
+            f"{pp['rtt_p99_us']:.1f} us)"
+        )
         say(f"   ratio: {r3:.2f} (target >= 0.5)")
 
     say("\n4. the machine's limit: a bare 250 Hz timer loop, 5 s each (examples/timer_jitter.rs)")
     timers = []
     for prefix in ((), ("chrt", "-f", "10")):
-        if prefix and subprocess.run([*prefix, "true"], capture_output=True).returncode != 0:
+        if (
+            prefix
+            and subprocess.run([*prefix, "true"], capture_output=True, check=False).returncode != 0
+        ):
             continue
-        r = subprocess.run([*prefix, TIMER, "--seconds", "5", "--rate", "250"], check=True,
-                           capture_output=True, text=True)
+        r = subprocess.run(
+            [*prefix, TIMER, "--seconds", "5", "--rate", "250"],
+            check=True,
+            capture_output=True,
+            text=True,
+        )
         for line in r.stdout.strip().splitlines():
             t = json.loads(line)
             t["sched"] = "SCHED_FIFO" if prefix else "default"
             timers.append(t)
-            say(f"   {t['timer']:22s} ({t['sched']:10s}) |period - 4 ms| p50/p99/max: "
-                f"{t['jitter_p50_us']:.0f} / {t['jitter_p99_us']:.0f} / {t['jitter_max_us']:.0f} us")
+            say(
+                f"   {t['timer']:22s} ({t['sched']:10s}) |period - 4 ms| p50/p99/max: "
+                f"{t['jitter_p50_us']:.0f} / {t['jitter_p99_us']:.0f} / {t['jitter_max_us']:.0f} us"
+            )
 
     rt = {}
     # (label, flooded, trigger, rt_priority): the default configuration (the targets), the
     # timer trigger for comparison, and SCHED_FIFO where this user may set it.
-    runs = [("idle", False, "state", 0), ("flooded", True, "state", 0),
-            ("idle, timer trigger", False, "timer", 0)]
-    fifo = subprocess.run(["chrt", "-f", "10", "true"], capture_output=True).returncode == 0
+    runs = [
+        ("idle", False, "state", 0),
+        ("flooded", True, "state", 0),
+        ("idle, timer trigger", False, "timer", 0),
+    ]
+    fifo = (
+        subprocess.run(["chrt", "-f", "10", "true"], capture_output=True, check=False).returncode
+        == 0
+    )
     if fifo:
-        runs += [("idle, SCHED_FIFO", False, "state", 10),
-                 ("flooded, SCHED_FIFO", True, "state", 10)]
+        runs += [
+            ("idle, SCHED_FIFO", False, "state", 10),
+            ("flooded, SCHED_FIFO", True, "state", 10),
+        ]
     for key, flood, trigger, prio in runs:
-        say(f"\n4/5. real time 250 Hz, {args.realtime_s:.0f} s, {key} "
-            f"(realtime_trigger = \"{trigger}\", rt_priority = {prio})")
+        say(
+            f"\n4/5. real time 250 Hz, {args.realtime_s:.0f} s, {key} "
+            f'(realtime_trigger = "{trigger}", rt_priority = {prio})'
+        )
         r = bench_realtime(tmp, args.realtime_s, flood, (), trigger, prio)
         rt[key] = r
-        say(f"   ticks {r['ticks']}; jitter |period - 4 ms| p50/p99/max: "
-            f"{fmt3(r['jitter_us'])} us (target p99 <= 100)")
-        say(f"   state age (datagram in -> command out) p50/p99/max: "
-            f"{fmt3(r['state_age_us'])} us (target p99 <= 200)")
+        say(
+            f"   ticks {r['ticks']}; jitter |period - 4 ms| p50/p99/max: "
+            f"{fmt3(r['jitter_us'])} us (target p99 <= 100)"
+        )
+        say(
+            f"   state age (datagram in -> command out) p50/p99/max: "
+            f"{fmt3(r['state_age_us'])} us (target p99 <= 200)"
+        )
         if r["tick_latency_us"]:
-            say(f"   tick latency (tick start -> command out) p50/p99/max: "
-                f"{fmt3(r['tick_latency_us'])} us")
+            say(
+                f"   tick latency (tick start -> command out) p50/p99/max: "
+                f"{fmt3(r['tick_latency_us'])} us"
+            )
         st = re.search(r"stale=(\d+) fallback=(\d+)", r["stop_line"])
         if st:
             say(f"   stale ticks {st.group(1)}, fallback ticks {st.group(2)}")
         for role in ("daemon", "sim"):
             if role in r:
-                say(f"   {role:6s}: peak RSS {r[role]['vmhwm_mib']:.1f} MiB, CPU "
-                    f"{r[role]['cpu_pct']:.1f} % of a core")
+                say(
+                    f"   {role:6s}: peak RSS {r[role]['vmhwm_mib']:.1f} MiB, CPU "
+                    f"{r[role]['cpu_pct']:.1f} % of a core"
+                )
         if r["flood"]:
             fl = r["flood"]
-            say(f"   flood: {fl['sent']} datagrams at {fl['rate_per_s']:.0f}/s "
-                f"({fl['valid']} valid, {fl['invalid']} invalid), {fl['replies']} datagrams back")
+            say(
+                f"   flood: {fl['sent']} datagrams at {fl['rate_per_s']:.0f}/s "
+                f"({fl['valid']} valid, {fl['invalid']} invalid), {fl['replies']} datagrams back"
+            )
             say(f"   daemon's {r['gcs_line']}")
         if trigger != "state":
             continue
@@ -334,18 +455,34 @@ def main():
     say("\n6. sweep of ten 300 s helix runs (configs/sweeps/bench10.toml, --jobs 2)")
     sw = bench_sweep(tmp)
     ok["sweep of ten <= 2 s"] = sw["wall_s"] <= 2.0
-    say(f"   wall {sw['wall_s']:.2f} s (target <= 2 s); CPU {sw['cpu_s']:.2f} s, i.e. "
-        f"{sw['wall_on_2_free_cores_s']:.2f} s on 2 free cores")
+    say(
+        f"   wall {sw['wall_s']:.2f} s (target <= 2 s); CPU {sw['cpu_s']:.2f} s, i.e. "
+        f"{sw['wall_on_2_free_cores_s']:.2f} s on 2 free cores"
+    )
 
-    say(f"\nload average at end {' '.join(open('/proc/loadavg').read().split()[:3])}")
+    with open("/proc/loadavg") as f:
+        load = " ".join(f.read().split()[:3])
+    say(f"\nload average at end {load}")
     say("targets:")
     for k, v in ok.items():
         say(f"   {'met   ' if v else 'MISSED'} {k}")
     if args.json:
         with open(args.json, "w") as f:
-            json.dump({"machine": m, "criterion_ns": med, "batch": b, "jsbsim": j,
-                       "lockstep": lockstep, "timers": timers, "realtime": rt, "sweep": sw,
-                       "targets": ok}, f, indent=1)
+            json.dump(
+                {
+                    "machine": m,
+                    "criterion_ns": med,
+                    "batch": b,
+                    "jsbsim": j,
+                    "lockstep": lockstep,
+                    "timers": timers,
+                    "realtime": rt,
+                    "sweep": sw,
+                    "targets": ok,
+                },
+                f,
+                indent=1,
+            )
 
 
 if __name__ == "__main__":

@@ -11,6 +11,7 @@ with a bad CRC, a truncated frame, a MAVLink 1 frame of an unknown id, an empty 
 frame claiming a longer payload than it has). Paced in bursts every millisecond. Replies from
 the daemon are drained and counted. Standard library only. Prints one JSON object at the end.
 """
+
 import argparse
 import json
 import os
@@ -29,11 +30,22 @@ def x25(data: bytes, crc: int = 0xFFFF) -> int:
     return crc
 
 
-def v2_frame(seq: int, msgid: int, payload: bytes, crc_extra: int, sysid: int = 255,
-             compid: int = 190) -> bytes:
+def v2_frame(
+    seq: int, msgid: int, payload: bytes, crc_extra: int, sysid: int = 255, compid: int = 190
+) -> bytes:
     """A MAVLink 2 frame (unsigned). crc_extra from the common dialect's XML."""
-    hdr = struct.pack("<BBBBBBBHB", 0xFD, len(payload), 0, 0, seq & 0xFF, sysid, compid,
-                      msgid & 0xFFFF, msgid >> 16)
+    hdr = struct.pack(
+        "<BBBBBBBHB",
+        0xFD,
+        len(payload),
+        0,
+        0,
+        seq & 0xFF,
+        sysid,
+        compid,
+        msgid & 0xFFFF,
+        msgid >> 16,
+    )
     crc = x25(hdr[1:] + payload)
     crc = x25(bytes([crc_extra]), crc)
     return hdr + payload + struct.pack("<H", crc)
@@ -49,8 +61,12 @@ def valid_frames(seq: int) -> list:
     # PARAM_REQUEST_LIST is avoided (it starts a long answer); MISSION_REQUEST_LIST (id 43,
     # CRC_EXTRA 132) targets 1/1, type mission.
     mrl = struct.pack("<BBB", 1, 1, 0)
-    return [v2_frame(seq, 0, hb, 50), v2_frame(seq + 1, 20, prr, 214),
-            v2_frame(seq + 2, 76, cl, 152), v2_frame(seq + 3, 43, mrl, 132)]
+    return [
+        v2_frame(seq, 0, hb, 50),
+        v2_frame(seq + 1, 20, prr, 214),
+        v2_frame(seq + 2, 76, cl, 152),
+        v2_frame(seq + 3, 43, mrl, 132),
+    ]
 
 
 def invalid_frames(seq: int, rng: random.Random) -> list:
@@ -77,9 +93,8 @@ def main() -> None:
     sock.bind(("127.0.0.1", 0))
     sock.setblocking(False)
     sent = valid = invalid = replies = errors = 0
-    seq = 0
     burst_period = 0.001
-    per_burst = max(1, int(round(args.rate * burst_period)))
+    per_burst = max(1, round(args.rate * burst_period))
     t0 = time.monotonic()
     next_t = t0
     end = t0 + min(args.seconds, 3600.0)
@@ -117,9 +132,21 @@ def main() -> None:
                 errors += 1
                 break
     wall = time.monotonic() - t0
-    print(json.dumps({"target": args.target, "sent": sent, "valid": valid, "invalid": invalid,
-                      "send_errors": errors, "replies": replies, "wall_s": round(wall, 3),
-                      "rate_per_s": round(sent / wall, 1), "pid": os.getpid()}))
+    print(
+        json.dumps(
+            {
+                "target": args.target,
+                "sent": sent,
+                "valid": valid,
+                "invalid": invalid,
+                "send_errors": errors,
+                "replies": replies,
+                "wall_s": round(wall, 3),
+                "rate_per_s": round(sent / wall, 1),
+                "pid": os.getpid(),
+            }
+        )
+    )
 
 
 if __name__ == "__main__":

@@ -11,6 +11,7 @@ then FGFDMExec::Run() is called in a loop; the timing covers only that loop. Eac
 Python adds the binding's overhead (well under a microsecond; JSBSim's step costs tens), as
 any Python user of the package pays it. Prints one JSON object.
 """
+
 import argparse
 import json
 import time
@@ -22,8 +23,12 @@ def main() -> None:
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     ap.add_argument("--seconds", type=float, default=600.0, help="simulated time to run [s]")
     ap.add_argument("--repeats", type=int, default=3, help="timed runs; the best is reported")
-    ap.add_argument("--ours-ns", type=float, default=None,
-                    help="ndsc-sim physics step [ns] from the criterion bench, to print the ratio")
+    ap.add_argument(
+        "--ours-ns",
+        type=float,
+        default=None,
+        help="ndsc-sim physics step [ns] from the criterion bench, to print the ratio",
+    )
     args = ap.parse_args()
 
     best = None
@@ -43,9 +48,9 @@ def main() -> None:
         fdm["fcs/throttle-cmd-norm"] = 0.8
         try:
             fdm["simulation/do_simple_trim"] = 1  # steady level flight
-        except Exception:  # trim failure is not what we measure
+        except Exception:  # noqa: BLE001, S110 (whatever the trim raises is not what we measure)
             pass
-        n = int(round(args.seconds / dt))
+        n = round(args.seconds / dt)
         run = fdm.run
         t0 = time.perf_counter()
         for _ in range(n):

@@ -22,7 +22,7 @@ import argparse
 import asyncio
 import math
 import sys
-from typing import AsyncIterator, Callable, Iterable, List, Optional, Tuple
+from collections.abc import AsyncIterator, Callable, Iterable
 
 from mavsdk.asyncio import ComponentType, Configuration, Mavsdk
 from mavsdk.asyncio.plugins.action import ActionAsync
@@ -77,7 +77,7 @@ async def wait_healthy(drone: Drone, timeout_s: float = 15.0):
     )
 
 
-async def fix(drone: Drone, timeout_s: float = 5.0) -> Tuple[float, float, float, float]:
+async def fix(drone: Drone, timeout_s: float = 5.0) -> tuple[float, float, float, float]:
     """(lat_deg, lon_deg, rel_alt_m, course_rad) of the aircraft now."""
     pos = await first(drone.telemetry.subscribe_position(), lambda p: True, timeout_s)
     vel = await first(drone.telemetry.subscribe_velocity_ned(), lambda v: True, timeout_s)
@@ -91,13 +91,18 @@ def offset(lat_deg: float, lon_deg: float, north_m: float, east_m: float):
     return lat_deg + dlat, lon_deg + dlon
 
 
-def plan_ahead(lat: float, lon: float, course_rad: float, rel_alt_m: float,
-               legs_m: Iterable[float] = (800.0, 700.0, 700.0),
-               turn_rad: float = math.radians(40.0),
-               speed_mps: Optional[float] = 45.0) -> MissionPlan:
+def plan_ahead(
+    lat: float,
+    lon: float,
+    course_rad: float,
+    rel_alt_m: float,
+    legs_m: Iterable[float] = (800.0, 700.0, 700.0),
+    turn_rad: float = math.radians(40.0),
+    speed_mps: float | None = 45.0,
+) -> MissionPlan:
     """Waypoints ahead of the aircraft, each leg turned `turn_rad` to the right of the last;
     the first item carries `speed_mps` (MAVSDK adds a DO_CHANGE_SPEED for it)."""
-    items: List[MissionItem] = []
+    items: list[MissionItem] = []
     course = course_rad
     for k, leg in enumerate(legs_m):
         if k > 0:
@@ -124,9 +129,10 @@ async def run(args) -> int:
         drone = await connect(sdk, args.url, args.timeout)
         await wait_healthy(drone, args.timeout)
         print("global position and home ok; mode", (await drone.telemetry.flight_mode()).name)
-        lat, lon, alt, course = await fix(drone)
-        plan = plan_ahead(lat, lon, course, args.alt, args.legs, math.radians(args.turn),
-                          args.speed)
+        lat, lon, _alt, course = await fix(drone)
+        plan = plan_ahead(
+            lat, lon, course, args.alt, args.legs, math.radians(args.turn), args.speed
+        )
         await drone.mission.set_return_to_launch_after_mission(False)
         await drone.mission.upload_mission(plan)
         print(f"uploaded {len(plan.mission_items)} waypoints")
@@ -143,24 +149,35 @@ async def run(args) -> int:
         await asyncio.wait_for(progress(), args.mission_timeout)
         print("mission finished:", await drone.mission.is_mission_finished())
         await drone.action.return_to_launch()
-        mode = await first(drone.telemetry.subscribe_flight_mode(),
-                           lambda m: m == FlightMode.RETURN_TO_LAUNCH, args.timeout)
+        mode = await first(
+            drone.telemetry.subscribe_flight_mode(),
+            lambda m: m == FlightMode.RETURN_TO_LAUNCH,
+            args.timeout,
+        )
         print("mode", mode.name)
     return 0
 
 
 def main(argv=None) -> int:
     ap = argparse.ArgumentParser(description=__doc__.split("\n\n")[0])
-    ap.add_argument("--url", default="udpin://0.0.0.0:14540",
-                    help="MAVSDK connection URL (default: %(default)s, ndscd's API link)")
+    ap.add_argument(
+        "--url",
+        default="udpin://0.0.0.0:14540",
+        help="MAVSDK connection URL (default: %(default)s, ndscd's API link)",
+    )
     ap.add_argument("--alt", type=float, default=120.0, help="altitude above home [m]")
-    ap.add_argument("--legs", type=float, nargs="+", default=[800.0, 700.0, 700.0],
-                    help="leg lengths [m]")
+    ap.add_argument(
+        "--legs", type=float, nargs="+", default=[800.0, 700.0, 700.0], help="leg lengths [m]"
+    )
     ap.add_argument("--turn", type=float, default=40.0, help="turn between legs [deg]")
     ap.add_argument("--speed", type=float, default=45.0, help="mission airspeed [m/s]")
     ap.add_argument("--timeout", type=float, default=20.0, help="connect/health timeout [s]")
-    ap.add_argument("--mission-timeout", type=float, default=600.0,
-                    help="wall seconds allowed for the mission (at --speed 1 it takes ~60 s)")
+    ap.add_argument(
+        "--mission-timeout",
+        type=float,
+        default=600.0,
+        help="wall seconds allowed for the mission (at --speed 1 it takes ~60 s)",
+    )
     args = ap.parse_args(argv)
     return asyncio.run(run(args))
 

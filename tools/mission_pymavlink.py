@@ -27,6 +27,7 @@ import sys
 import ndsc_mav
 from ndsc_mav import Item, mavlink
 
+
 def mission_result_name(code) -> str:
     for n in dir(mavlink):
         if n.startswith("MAV_MISSION_") and getattr(mavlink, n) == code and "TYPE" not in n:
@@ -45,20 +46,30 @@ def load_wpl(path: str):
             if not line.strip():
                 continue
             c = line.split()
-            items.append(Item(
-                command=int(c[3]), frame=int(c[2]),
-                params=(float(c[4]), float(c[5]), float(c[6]), float(c[7])),
-                x=int(round(float(c[8]) * 1e7)), y=int(round(float(c[9]) * 1e7)),
-                z=float(c[10]), autocontinue=int(c[11]),
-            ))
+            items.append(
+                Item(
+                    command=int(c[3]),
+                    frame=int(c[2]),
+                    params=(float(c[4]), float(c[5]), float(c[6]), float(c[7])),
+                    x=round(float(c[8]) * 1e7),
+                    y=round(float(c[9]) * 1e7),
+                    z=float(c[10]),
+                    autocontinue=int(c[11]),
+                )
+            )
     return items
 
 
 def describe(k: int, it: Item) -> str:
-    name = mavlink.enums["MAV_CMD"][it.command].name if it.command in mavlink.enums["MAV_CMD"] \
+    name = (
+        mavlink.enums["MAV_CMD"][it.command].name
+        if it.command in mavlink.enums["MAV_CMD"]
         else str(it.command)
-    return (f"{k:3d} {name:28s} frame {it.frame} lat {it.x / 1e7:.7f} lon {it.y / 1e7:.7f} "
-            f"alt {it.z:.1f} p1..4 {', '.join(f'{p:g}' for p in it.params)}")
+    )
+    return (
+        f"{k:3d} {name:28s} frame {it.frame} lat {it.x / 1e7:.7f} lon {it.y / 1e7:.7f} "
+        f"alt {it.z:.1f} p1..4 {', '.join(f'{p:g}' for p in it.params)}"
+    )
 
 
 def generated(v: ndsc_mav.Vehicle, args):
@@ -66,8 +77,9 @@ def generated(v: ndsc_mav.Vehicle, args):
     if gp is None:
         raise SystemExit("no GLOBAL_POSITION_INT from the vehicle")
     course = math.atan2(gp.vy, gp.vx)
-    return ndsc_mav.mission_ahead(gp.lat / 1e7, gp.lon / 1e7, course, args.alt, args.legs,
-                                  math.radians(args.turn), args.speed)
+    return ndsc_mav.mission_ahead(
+        gp.lat / 1e7, gp.lon / 1e7, course, args.alt, args.legs, math.radians(args.turn), args.speed
+    )
 
 
 def upload(v, items) -> bool:
@@ -131,8 +143,9 @@ def rtl(v, budget_s: float) -> bool:
 
 def main(argv=None) -> int:
     ap = argparse.ArgumentParser(description=__doc__.split("\n\n")[0])
-    ap.add_argument("--url", default="udpin:0.0.0.0:14550",
-                    help="pymavlink connection (default: %(default)s)")
+    ap.add_argument(
+        "--url", default="udpin:0.0.0.0:14550", help="pymavlink connection (default: %(default)s)"
+    )
     ap.add_argument("--timeout", type=float, default=10.0, help="heartbeat wait [s]")
     sub = ap.add_subparsers(dest="cmd", required=True)
     for name in ("upload", "fly"):
@@ -143,8 +156,12 @@ def main(argv=None) -> int:
         p.add_argument("--turn", type=float, default=40.0, help="turn between legs [deg]")
         p.add_argument("--speed", type=float, default=45.0, help="DO_CHANGE_SPEED airspeed")
         if name == "fly":
-            p.add_argument("--budget", type=float, default=600.0,
-                           help="vehicle seconds allowed for the mission")
+            p.add_argument(
+                "--budget",
+                type=float,
+                default=600.0,
+                help="vehicle seconds allowed for the mission",
+            )
             p.add_argument("--rtl", action="store_true", help="return home afterwards")
     sub.add_parser("download")
     p = sub.add_parser("rtl")

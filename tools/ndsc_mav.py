@@ -21,14 +21,14 @@ import math
 import os
 import struct
 import time
+from collections.abc import Callable, Iterable
 from dataclasses import dataclass, field
-from typing import Callable, Dict, Iterable, List, Optional, Tuple
 
 # MAVLink 2 on the way out too (MISSION_ITEM_INT's mission_type and other extensions need it);
 # must be set before pymavlink is imported.
 os.environ.setdefault("MAVLINK20", "1")
 
-from pymavlink import mavutil  # noqa: E402
+from pymavlink import mavutil
 
 mavlink = mavutil.mavlink
 
@@ -54,7 +54,7 @@ def px4_custom_mode(main: int, sub: int = 0) -> int:
     return (main << 16) | (sub << 24)
 
 
-def px4_main_sub(custom_mode: int) -> Tuple[int, int]:
+def px4_main_sub(custom_mode: int) -> tuple[int, int]:
     """(main, sub) of a PX4 custom_mode."""
     return (custom_mode >> 16) & 0xFF, (custom_mode >> 24) & 0xFF
 
@@ -124,14 +124,14 @@ class Vehicle:
         self.m = mavutil.mavlink_connection(
             url, source_system=source_system, source_component=source_component, dialect="common"
         )
-        self.sim_ms: Optional[int] = None  # latest time_boot_ms seen
-        self.last: Dict[str, object] = {}
-        self.statustexts: List[Tuple[int, str]] = []  # (severity, text), in arrival order
+        self.sim_ms: int | None = None  # latest time_boot_ms seen
+        self.last: dict[str, object] = {}
+        self.statustexts: list[tuple[int, str]] = []  # (severity, text), in arrival order
         self.heartbeats = 0
         # Every MISSION_ITEM_REACHED seen, whichever wait received it: (time_boot_ms, seq,
         # the last GLOBAL_POSITION_INT before it).
-        self.reached: List[Tuple[Optional[int], int, object]] = []
-        self.modes: List[str] = []  # mode of every vehicle heartbeat, in order
+        self.reached: list[tuple[int | None, int, object]] = []
+        self.modes: list[str] = []  # mode of every vehicle heartbeat, in order
 
     # -- receiving -----------------------------------------------------------------------------
 
@@ -177,7 +177,7 @@ class Vehicle:
         self,
         match: Callable[[object], bool],
         wall_s: float,
-        sim_s: Optional[float] = None,
+        sim_s: float | None = None,
         silence_s: float = 10.0,
     ):
         """The first message for which match(msg) is true, or None when `sim_s` of vehicle time
@@ -204,7 +204,7 @@ class Vehicle:
                     return None
         return None
 
-    def wait_type(self, types, wall_s: float, sim_s: Optional[float] = None, cond=None):
+    def wait_type(self, types, wall_s: float, sim_s: float | None = None, cond=None):
         if isinstance(types, str):
             types = (types,)
         return self.wait(
@@ -221,7 +221,7 @@ class Vehicle:
             self.m.target_component = hb.get_srcComponent()
         return hb
 
-    def sim_time_s(self) -> Optional[float]:
+    def sim_time_s(self) -> float | None:
         return None if self.sim_ms is None else self.sim_ms / 1000.0
 
     def wait_sim_time(self, wall_s: float = 10.0) -> float:
@@ -233,7 +233,7 @@ class Vehicle:
             raise TimeoutError("no time_boot_ms from the vehicle")
         return self.sim_ms / 1000.0
 
-    def mode(self) -> Optional[str]:
+    def mode(self) -> str | None:
         """The vehicle's mode as pymavlink names it (from the last heartbeat)."""
         hb = self.last.get("HEARTBEAT")
         return None if hb is None else mavutil.mode_string_v10(hb)
@@ -244,15 +244,14 @@ class Vehicle:
 
     # -- commands ------------------------------------------------------------------------------
 
-    def command_long(self, command: int, params=(0, 0, 0, 0, 0, 0, 0), target_component=0,
-                     wall_s: float = 3.0):
+    def command_long(
+        self, command: int, params=(0, 0, 0, 0, 0, 0, 0), target_component=0, wall_s: float = 3.0
+    ):
         """Sends COMMAND_LONG (to component 0 by default, like pymavlink) and returns the
         COMMAND_ACK for it, or None."""
         p = list(params) + [0] * (7 - len(params))
         self.m.mav.command_long_send(VEHICLE_SYSID, target_component, command, 0, *p)
-        return self.wait_type(
-            "COMMAND_ACK", wall_s, cond=lambda a: a.command == command
-        )
+        return self.wait_type("COMMAND_ACK", wall_s, cond=lambda a: a.command == command)
 
     def set_mode_px4(self, main: int, sub: int = 0, wall_s: float = 3.0):
         """MAV_CMD_DO_SET_MODE with PX4's encoding (param1 base mode flags, param2 main, param3
@@ -267,8 +266,9 @@ class Vehicle:
         return self.wait_type(
             "HEARTBEAT",
             wall_s,
-            cond=lambda m: m.get_srcComponent() == VEHICLE_COMPID
-            and mavutil.mode_string_v10(m) == name,
+            cond=lambda m: (
+                m.get_srcComponent() == VEHICLE_COMPID and mavutil.mode_string_v10(m) == name
+            ),
         )
 
     def arm(self, wall_s: float = 3.0):
@@ -282,14 +282,23 @@ class Vehicle:
         if "HOME_POSITION" in self.last:
             return self.last["HOME_POSITION"]
         self.m.mav.command_long_send(
-            VEHICLE_SYSID, 0, mavlink.MAV_CMD_REQUEST_MESSAGE, 0,
-            mavlink.MAVLINK_MSG_ID_HOME_POSITION, 0, 0, 0, 0, 0, 0,
+            VEHICLE_SYSID,
+            0,
+            mavlink.MAV_CMD_REQUEST_MESSAGE,
+            0,
+            mavlink.MAVLINK_MSG_ID_HOME_POSITION,
+            0,
+            0,
+            0,
+            0,
+            0,
+            0,
         )
         return self.wait_type("HOME_POSITION", wall_s)
 
     # -- parameters ----------------------------------------------------------------------------
 
-    def download_params(self, wall_s: float = 30.0, rerequest: bool = True) -> "ParamDownload":
+    def download_params(self, wall_s: float = 30.0, rerequest: bool = True) -> ParamDownload:
         """PARAM_REQUEST_LIST, then (if `rerequest`) PARAM_REQUEST_READ by index for whatever is
         still missing after a quiet gap, like QGroundControl."""
         dl = ParamDownload()
@@ -333,7 +342,7 @@ class Vehicle:
 
     # -- missions ------------------------------------------------------------------------------
 
-    def upload_mission(self, items: List["Item"], wall_s: float = 10.0) -> "UploadResult":
+    def upload_mission(self, items: list[Item], wall_s: float = 10.0) -> UploadResult:
         """MISSION_COUNT, then one MISSION_ITEM_INT per request, until MISSION_ACK."""
         res = UploadResult()
         self.m.mav.mission_count_send(VEHICLE_SYSID, VEHICLE_COMPID, len(items), 0)
@@ -354,7 +363,7 @@ class Vehicle:
                 return res
         return res
 
-    def download_mission(self, wall_s: float = 10.0) -> Optional[List["Item"]]:
+    def download_mission(self, wall_s: float = 10.0) -> list[Item] | None:
         """MISSION_REQUEST_LIST, then MISSION_REQUEST_INT for each item; None on a timeout."""
         self.m.mav.mission_request_list_send(VEHICLE_SYSID, VEHICLE_COMPID, 0)
         cnt = self.wait_type(
@@ -362,15 +371,13 @@ class Vehicle:
         )
         if cnt is None:
             return None
-        out: List[Item] = []
+        out: list[Item] = []
         end = time.monotonic() + wall_s
         for seq in range(cnt.count):
             got = None
             while got is None and time.monotonic() < end:
                 self.m.mav.mission_request_int_send(VEHICLE_SYSID, VEHICLE_COMPID, seq, 0)
-                got = self.wait_type(
-                    "MISSION_ITEM_INT", 0.5, cond=lambda m, s=seq: m.seq == s
-                )
+                got = self.wait_type("MISSION_ITEM_INT", 0.5, cond=lambda m, s=seq: m.seq == s)
             if got is None:
                 return None
             out.append(Item.from_msg(got))
@@ -380,12 +387,12 @@ class Vehicle:
 
 @dataclass
 class ParamDownload:
-    count: Optional[int] = None
-    by_index: Dict[int, Tuple[str, float, int]] = field(default_factory=dict)  # name, value, type
+    count: int | None = None
+    by_index: dict[int, tuple[str, float, int]] = field(default_factory=dict)  # name, value, type
     messages: int = 0
     counts_seen: set = field(default_factory=set)
-    duplicates: List[int] = field(default_factory=list)
-    bad_index: List[int] = field(default_factory=list)
+    duplicates: list[int] = field(default_factory=list)
+    bad_index: list[int] = field(default_factory=list)
     rerequested: int = 0
 
     def add(self, msg) -> None:
@@ -405,7 +412,7 @@ class ParamDownload:
             msg.param_type,
         )
 
-    def missing(self) -> List[int]:
+    def missing(self) -> list[int]:
         if self.count is None:
             return []
         return [i for i in range(self.count) if i not in self.by_index]
@@ -413,14 +420,14 @@ class ParamDownload:
     def complete(self) -> bool:
         return self.count is not None and len(self.by_index) == self.count
 
-    def values(self) -> Dict[str, Tuple[float, int]]:
+    def values(self) -> dict[str, tuple[float, int]]:
         return {n: (v, t) for (n, v, t) in self.by_index.values()}
 
 
 @dataclass
 class UploadResult:
-    ack: Optional[int] = None  # MAV_MISSION_RESULT
-    requests: List[Tuple[str, int]] = field(default_factory=list)  # (message type, seq)
+    ack: int | None = None  # MAV_MISSION_RESULT
+    requests: list[tuple[str, int]] = field(default_factory=list)  # (message type, seq)
 
 
 @dataclass
@@ -429,7 +436,7 @@ class Item:
 
     command: int
     frame: int = mavlink.MAV_FRAME_GLOBAL_RELATIVE_ALT_INT
-    params: Tuple[float, float, float, float] = (0.0, 0.0, 0.0, 0.0)
+    params: tuple[float, float, float, float] = (0.0, 0.0, 0.0, 0.0)
     x: int = 0  # lat * 1e7
     y: int = 0  # lon * 1e7
     z: float = 0.0
@@ -440,8 +447,8 @@ class Item:
         return Item(
             mavlink.MAV_CMD_NAV_WAYPOINT,
             params=(0.0, acc_radius_m, 0.0, float("nan")),
-            x=int(round(lat_deg * 1e7)),
-            y=int(round(lon_deg * 1e7)),
+            x=round(lat_deg * 1e7),
+            y=round(lon_deg * 1e7),
             z=rel_alt_m,
         )
 
@@ -460,12 +467,22 @@ class Item:
 
     def send(self, m, seq: int) -> None:
         m.mav.mission_item_int_send(
-            VEHICLE_SYSID, VEHICLE_COMPID, seq, self.frame, self.command,
-            0, self.autocontinue, *self.params, self.x, self.y, self.z, 0,
+            VEHICLE_SYSID,
+            VEHICLE_COMPID,
+            seq,
+            self.frame,
+            self.command,
+            0,
+            self.autocontinue,
+            *self.params,
+            self.x,
+            self.y,
+            self.z,
+            0,
         )
 
     @staticmethod
-    def from_msg(msg) -> "Item":
+    def from_msg(msg) -> Item:
         return Item(
             msg.command,
             msg.frame,
@@ -476,7 +493,7 @@ class Item:
             msg.autocontinue,
         )
 
-    def same_as(self, other: "Item") -> bool:
+    def same_as(self, other: Item) -> bool:
         """Equal as they travel (float32 fields; NaN equals NaN)."""
 
         def eq(a, b):
@@ -489,7 +506,7 @@ class Item:
             and self.x == other.x
             and self.y == other.y
             and eq(self.z, other.z)
-            and all(eq(a, b) for a, b in zip(self.params, other.params))
+            and all(eq(a, b) for a, b in zip(self.params, other.params, strict=True))
             and bool(self.autocontinue) == bool(other.autocontinue)
         )
 
@@ -499,7 +516,7 @@ class Item:
 EARTH_R_M = 6371008.8  # mean Earth radius (IUGG), enough for offsets of a few km
 
 
-def offset(lat_deg: float, lon_deg: float, north_m: float, east_m: float) -> Tuple[float, float]:
+def offset(lat_deg: float, lon_deg: float, north_m: float, east_m: float) -> tuple[float, float]:
     """The point `north_m`, `east_m` from (lat, lon) on a sphere (local tangent plane)."""
     dlat = math.degrees(north_m / EARTH_R_M)
     dlon = math.degrees(east_m / (EARTH_R_M * math.cos(math.radians(lat_deg))))
@@ -522,13 +539,13 @@ def mission_ahead(
     rel_alt_m: float,
     legs_m: Iterable[float] = (800.0, 700.0, 700.0),
     turn_rad: float = math.radians(40.0),
-    change_speed_mps: Optional[float] = 45.0,
-) -> List[Item]:
+    change_speed_mps: float | None = 45.0,
+) -> list[Item]:
     """Waypoints ahead of an aircraft at (lat, lon) flying `course_rad` (from north, clockwise):
     the first leg straight on, each following one turned by `turn_rad` to the right, with a
     DO_CHANGE_SPEED after the first waypoint (if `change_speed_mps`). Gentle turns and legs
     longer than a turn radius keep every waypoint reachable for a fast fixed-wing."""
-    items: List[Item] = []
+    items: list[Item] = []
     lat, lon, course = lat_deg, lon_deg, course_rad
     for k, leg in enumerate(legs_m):
         if k > 0:

@@ -43,8 +43,9 @@ def fmt(value, ptype) -> str:
 
 def main(argv=None) -> int:
     ap = argparse.ArgumentParser(description=__doc__.split("\n\n")[0])
-    ap.add_argument("--url", default="udpin:0.0.0.0:14550",
-                    help="pymavlink connection (default: %(default)s)")
+    ap.add_argument(
+        "--url", default="udpin:0.0.0.0:14550", help="pymavlink connection (default: %(default)s)"
+    )
     ap.add_argument("--timeout", type=float, default=10.0, help="heartbeat wait [s]")
     sub = ap.add_subparsers(dest="cmd", required=True)
     p = sub.add_parser("list", help="download every parameter")
@@ -72,8 +73,7 @@ def main(argv=None) -> int:
         rows = sorted(dl.values().items())
         if args.cmd == "save":
             with open(args.file, "w") as f:
-                for name, (value, ptype) in rows:
-                    f.write(f"{name}\t{fmt(value, ptype)}\n")
+                f.writelines(f"{name}\t{fmt(value, ptype)}\n" for name, (value, ptype) in rows)
             print(f"saved {len(rows)} parameters to {args.file}")
             return 0
         for name, (value, ptype) in rows:

@@ -23,13 +23,21 @@ import sys
 import matplotlib
 
 matplotlib.use("Agg")
-import matplotlib.pyplot as plt  # noqa: E402
-import numpy as np  # noqa: E402
+import matplotlib.pyplot as plt
+import numpy as np
 
 AXES = ("n", "e", "d")
 AXIS_NAMES = ("north", "east", "down")
 COLORS = {"ndsc": "tab:blue", "dsc": "tab:red", "bsc": "tab:green", "ref": "k"}
-TAU_COLORS = ["tab:blue", "tab:orange", "tab:green", "tab:red", "tab:purple", "tab:brown", "tab:pink"]
+TAU_COLORS = [
+    "tab:blue",
+    "tab:orange",
+    "tab:green",
+    "tab:red",
+    "tab:purple",
+    "tab:brown",
+    "tab:pink",
+]
 
 
 def read_summary(sweep):
@@ -101,11 +109,15 @@ def fig1(plant, runs, out):
 def fig2(plant, runs, out):
     fig, axs = plt.subplots(3, 1, figsize=(9, 7.5), sharex=True)
     ref = next(iter(runs.values()))[1]
-    for i, (a, name) in enumerate(zip(AXES, ("north [m]", "east [m]", "altitude [m]"))):
+    for i, (a, name) in enumerate(
+        zip(AXES, ("north [m]", "east [m]", "altitude [m]"), strict=True)
+    ):
         sgn = -1.0 if a == "d" else 1.0
         axs[i].plot(ref["t"], sgn * ref[f"p{a}_ref"], "k--", lw=1.2, label="reference")
         for r, d in runs.values():
-            axs[i].plot(d["t"], sgn * d[f"p{a}"], color=COLORS[r["controller"]], lw=1, label=label(r))
+            axs[i].plot(
+                d["t"], sgn * d[f"p{a}"], color=COLORS[r["controller"]], lw=1, label=label(r)
+            )
         axs[i].set_ylabel(name)
         axs[i].grid(alpha=0.3)
     axs[0].legend(fontsize=8, loc="upper right")
@@ -117,7 +129,7 @@ def fig2(plant, runs, out):
 
 def fig3(plant, runs, out):
     fig, axs = plt.subplots(3, 2, figsize=(11, 7.5), sharex=True)
-    for i, (a, name) in enumerate(zip(AXES, AXIS_NAMES)):
+    for i, (a, name) in enumerate(zip(AXES, AXIS_NAMES, strict=True)):
         for r, d in runs.values():
             c = COLORS[r["controller"]]
             axs[i, 0].plot(d["t"], d[f"p{a}"] - d[f"p{a}_ref"], color=c, lw=1, label=label(r))
@@ -125,7 +137,7 @@ def fig3(plant, runs, out):
         axs[i, 0].set_ylabel(f"e_p {name} [m]")
         axs[i, 1].set_ylabel(f"e_v {name} [m/s]")
         for j in range(2):
-            axs[i, j].set_yscale("symlog", linthresh=0.01 if j == 0 else 0.01)
+            axs[i, j].set_yscale("symlog", linthresh=0.01)
             axs[i, j].grid(alpha=0.3)
     axs[0, 0].legend(fontsize=8)
     axs[0, 0].set_title(f"Fig. 3 ({plant}): position error (symlog, linear below 1 cm)")
@@ -138,14 +150,16 @@ def fig3(plant, runs, out):
 
 def fig4(plant, runs, out):
     fig, axs = plt.subplots(3, 1, figsize=(9, 7.5), sharex=True)
-    for i, (a, name) in enumerate(zip(AXES, AXIS_NAMES)):
+    for i, (a, name) in enumerate(zip(AXES, AXIS_NAMES, strict=True)):
         for r, d in runs.values():
             axs[i].plot(d["t"], d[f"un_{a}"], color=COLORS[r["controller"]], lw=0.8, label=label(r))
         axs[i].set_ylabel(f"u_n {name} [m/s^2]")
         axs[i].grid(alpha=0.3)
     axs[0].legend(fontsize=8, loc="upper right")
     axs[-1].set_xlabel("t [s]")
-    axs[0].set_title(f"Fig. 4 ({plant}): nominal command u_n (50 Hz samples of the control-rate command)")
+    axs[0].set_title(
+        f"Fig. 4 ({plant}): nominal command u_n (50 Hz samples of the control-rate command)"
+    )
     fig.tight_layout()
     return save(fig, out, f"fig4_{plant}_un.png")
 
@@ -198,7 +212,12 @@ def plot_sweep(sweep, out, switching):
             runs[c] = (r, read_run(sweep, r))
     if "ndsc" not in runs or "dsc" not in runs:
         raise SystemExit(f"{sweep}: needs NDSC and DSC runs at tau {tau} ({switching})")
-    written = [fig1(plant, runs, out), fig2(plant, runs, out), fig3(plant, runs, out), fig4(plant, runs, out)]
+    written = [
+        fig1(plant, runs, out),
+        fig2(plant, runs, out),
+        fig3(plant, runs, out),
+        fig4(plant, runs, out),
+    ]
     for kind in ("pos", "vel"):
         p = fig_tau(plant, sweep, rows, out, kind)
         if p:
@@ -207,8 +226,12 @@ def plot_sweep(sweep, out, switching):
 
 
 def main(argv=None):
-    ap = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
-    ap.add_argument("--sweep", action="append", required=True, help="a sweep output directory (repeatable)")
+    ap = argparse.ArgumentParser(
+        description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter
+    )
+    ap.add_argument(
+        "--sweep", action="append", required=True, help="a sweep output directory (repeatable)"
+    )
     ap.add_argument("--out", required=True, help="directory for the PNGs")
     ap.add_argument("--switching", default="sat", help="NDSC switching of Figs. 1-4 (default sat)")
     a = ap.parse_args(argv)

@@ -18,8 +18,8 @@ import sys
 import matplotlib
 
 matplotlib.use("Agg")
-import matplotlib.pyplot as plt  # noqa: E402
-import numpy as np  # noqa: E402
+import matplotlib.pyplot as plt
+import numpy as np
 
 ORDER = ("ndsc", "dsc", "bsc")
 
@@ -34,12 +34,17 @@ def groups(rows):
     for r in rows:
         out.setdefault((r["turbulence"], r["controller"]), []).append(r)
     turb_order = {"none": 0, "light": 1, "moderate": 2}
-    return dict(sorted(out.items(), key=lambda kv: (turb_order.get(kv[0][0], 9), ORDER.index(kv[0][1]))))
+    return dict(
+        sorted(out.items(), key=lambda kv: (turb_order.get(kv[0][0], 9), ORDER.index(kv[0][1])))
+    )
 
 
 def worst(rs):
     def key(r):
-        return (int(r["crashed"]), float(r["max3_m"]) if math.isfinite(float(r["max3_m"])) else math.inf)
+        return (
+            int(r["crashed"]),
+            float(r["max3_m"]) if math.isfinite(float(r["max3_m"])) else math.inf,
+        )
 
     return max(rs, key=key)
 
@@ -56,10 +61,10 @@ def table(rows):
         mx = [float(r["max3_m"]) for r in rs]
         st = [float(r["settle_s"]) for r in rs]
         w = worst(rs)
+        fate = "crashed" if w["crashed"] == "1" else f"max {float(w['max3_m']):.2f} m"
         wdesc = (
             f"{w['case']} (draw {w['mc_sample']}: mass x{float(w['mass_f']):.2f}, "
-            f"wind ({float(w['wind_n']):.1f}, {float(w['wind_e']):.1f}) m/s; "
-            f"{'crashed' if w['crashed'] == '1' else 'max %.2f m' % float(w['max3_m'])})"
+            f"wind ({float(w['wind_n']):.1f}, {float(w['wind_e']):.1f}) m/s; {fate})"
         )
         lines.append(
             f"| {turb} | {law.upper()} | {len(rs)} | {100.0 * ok / len(rs):.0f} % | {crashed} | "
@@ -74,15 +79,25 @@ def figure(rows, out):
     fig, ax = plt.subplots(figsize=(9, 5))
     data, labels = [], []
     for (turb, law), rs in g.items():
-        data.append([max(float(r["rms3_m"]), 1e-4) for r in rs if math.isfinite(float(r["rms3_m"]))])
+        data.append(
+            [max(float(r["rms3_m"]), 1e-4) for r in rs if math.isfinite(float(r["rms3_m"]))]
+        )
         labels.append(f"{law.upper()}\n{turb}")
     ax.boxplot(data, whis=(0, 100))
     ax.set_xticks(range(1, len(labels) + 1), labels)
     for i, d in enumerate(data):
-        ax.plot(np.full(len(d), i + 1) + np.random.default_rng(i).uniform(-0.15, 0.15, len(d)), d, ".", ms=3, alpha=0.5)
+        ax.plot(
+            np.full(len(d), i + 1) + np.random.default_rng(i).uniform(-0.15, 0.15, len(d)),
+            d,
+            ".",
+            ms=3,
+            alpha=0.5,
+        )
     ax.set_yscale("log")
     ax.set_ylabel("3-D RMS error from 60 s [m] (log)")
-    ax.set_title("Fig. 7: Monte Carlo (mass, inertia, aero +-20 % in the simulator; wind <= 10 m/s; Dryden)")
+    ax.set_title(
+        "Fig. 7: Monte Carlo (mass, inertia, aero +-20 % in the simulator; wind <= 10 m/s; Dryden)"
+    )
     ax.grid(alpha=0.3, axis="y")
     fig.tight_layout()
     path = os.path.join(out, "fig7_montecarlo_rms.png")
@@ -92,7 +107,9 @@ def figure(rows, out):
 
 
 def main(argv=None):
-    ap = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
+    ap = argparse.ArgumentParser(
+        description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter
+    )
     ap.add_argument("--sweep", required=True)
     ap.add_argument("--out", help="directory for fig7 (omit: table only)")
     a = ap.parse_args(argv)

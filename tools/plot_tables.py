@@ -27,7 +27,9 @@ def fmt(v):
 
 
 def main(argv=None):
-    ap = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
+    ap = argparse.ArgumentParser(
+        description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter
+    )
     ap.add_argument("sweep")
     ap.add_argument("--cols", default=DEFAULT)
     ap.add_argument("--where", action="append", default=[], help="column=value (repeatable)")

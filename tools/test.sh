@@ -2,7 +2,8 @@
 # The one test command (README): installs what the tests need, builds, and runs every suite.
 #   1. a Python venv in .venv with the pinned packages of tools/requirements.txt
 #      (pymavlink, mavsdk 4.x, MAVProxy, matplotlib, pytest);
-#   2. formatting and lints (cargo fmt --check, cargo clippy -D warnings);
+#   2. formatting and lints (cargo fmt --check, cargo clippy -D warnings; ruff check and
+#      ruff format --check on the Python files, configured in pyproject.toml);
 #   3. the Rust suites (unit, property, integration over loopback UDP), release profile so the
 #      closed-loop flights run at full speed;
 #   4. the Python end-to-end suites (tests/e2e) against the real binaries, and the plot
@@ -31,6 +32,11 @@ fi
 if [ "$lint" = 1 ]; then
   step "cargo fmt --check"
   cargo fmt --all -- --check
+  if [ "$python_suite" = 1 ]; then
+    step "ruff check, ruff format --check (pyproject.toml)"
+    .venv/bin/ruff check .
+    .venv/bin/ruff format --check .
+  fi
   step "cargo clippy -D warnings"
   cargo clippy --workspace --all-targets --release -- -D warnings
 fi

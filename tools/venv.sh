@@ -15,3 +15,4 @@ if [ ! -f "$stamp" ] || [ "$(cat "$stamp")" != "$want" ]; then
   echo "$want" > "$stamp"
 fi
 .venv/bin/python -c "import pymavlink, mavsdk, MAVProxy, matplotlib, pytest; print('venv ok')"
+.venv/bin/ruff --version

@@ -9,6 +9,8 @@ and stderr go to files in the test's tmp dir; their tails are printed when a tes
 
 from __future__ import annotations
 
+import contextlib
+import ctypes
 import os
 import re
 import signal
@@ -18,7 +20,6 @@ import sys
 import threading
 import time
 from pathlib import Path
-from typing import List, Optional
 
 import pytest
 
@@ -34,15 +35,23 @@ STOP_WALL_S = 5.0  # SIGTERM, then SIGKILL after this
 DURATION_S = 2000.0
 
 
+def _load_prctl():
+    """libc's prctl, loaded in the test process (not in the forked child), or None."""
+    try:
+        return ctypes.CDLL("libc.so.6", use_errno=True).prctl
+    except (OSError, AttributeError):
+        return None
+
+
+_PRCTL = _load_prctl() if sys.platform.startswith("linux") else None
+
+
 def _die_with_parent():
     """In the child before exec: SIGTERM when the test process dies (Linux prctl
-    PR_SET_PDEATHSIG), so a killed pytest cannot leave a daemon behind."""
-    try:
-        import ctypes
-
-        ctypes.CDLL("libc.so.6", use_errno=True).prctl(1, signal.SIGTERM)  # PR_SET_PDEATHSIG = 1
-    except Exception:
-        pass
+    PR_SET_PDEATHSIG), so a killed pytest cannot leave a daemon behind. Only this one libc call
+    runs between fork and exec (no import, nothing that could wait on a lock another thread of
+    the test process held at the fork)."""
+    _PRCTL(1, signal.SIGTERM)  # PR_SET_PDEATHSIG = 1
 
 
 def ndscd_bin() -> Path:
@@ -66,14 +75,14 @@ def _parse_addr(a: str):
 
 
 class Daemon:
-    def __init__(self, proc: subprocess.Popen, out_path: Path, err_path: Path, argv: List[str]):
+    def __init__(self, proc: subprocess.Popen, out_path: Path, err_path: Path, argv: list[str]):
         self.proc = proc
         self.out_path = out_path
         self.err_path = err_path
         self.argv = argv
         self.gcs = None  # (host, port) the daemon's GCS link bound
         self.api = None
-        self._lines: List[str] = []
+        self._lines: list[str] = []
         self._found = threading.Event()
         self._threads = []
 
@@ -112,7 +121,7 @@ class Daemon:
     def alive(self) -> bool:
         return self.proc.poll() is None
 
-    def stop(self) -> Optional[int]:
+    def stop(self) -> int | None:
         """SIGTERM, bounded wait, SIGKILL; always reaps."""
         if self.proc.poll() is None:
             try:
@@ -140,11 +149,16 @@ class Daemon:
 def ndscd_factory(tmp_path, request):
     """Returns start(gcs_remote_port, api_remote_port=None, speed=20, state_dir=None, extra=())
     -> Daemon. Every daemon started is stopped and reaped at teardown."""
-    started: List[Daemon] = []
+    started: list[Daemon] = []
     counter = [0]
 
-    def start(gcs_remote_port: int, api_remote_port: Optional[int] = None, speed: float = 20.0,
-              state_dir: Optional[Path] = None, extra=()) -> Daemon:
+    def start(
+        gcs_remote_port: int,
+        api_remote_port: int | None = None,
+        speed: float = 20.0,
+        state_dir: Path | None = None,
+        extra=(),
+    ) -> Daemon:
         binary = ndscd_bin()
         if not binary.exists():
             pytest.fail(f"{binary} does not exist: cargo build --release (or set NDSCD_BIN)")
@@ -157,15 +171,24 @@ def ndscd_factory(tmp_path, request):
         if api_remote_port is None:
             api_remote_port = free_udp_port()
         argv = [
-            str(binary), "up",
-            "--speed", str(speed),
-            "--scenario", str(SCENARIO),
-            "--duration", str(DURATION_S),
-            "--gcs-bind", "127.0.0.1:0",
-            "--gcs-remote", f"127.0.0.1:{gcs_remote_port}",
-            "--api-remote", f"127.0.0.1:{api_remote_port}",
-            "--state-dir", str(state),
-            "--log-dir", str(run_dir / "logs"),
+            str(binary),
+            "up",
+            "--speed",
+            str(speed),
+            "--scenario",
+            str(SCENARIO),
+            "--duration",
+            str(DURATION_S),
+            "--gcs-bind",
+            "127.0.0.1:0",
+            "--gcs-remote",
+            f"127.0.0.1:{gcs_remote_port}",
+            "--api-remote",
+            f"127.0.0.1:{api_remote_port}",
+            "--state-dir",
+            str(state),
+            "--log-dir",
+            str(run_dir / "logs"),
             "--quiet",
         ]
         argv += ["--api-bind", "127.0.0.1:0"]
@@ -178,7 +201,7 @@ def ndscd_factory(tmp_path, request):
             stderr=subprocess.PIPE,
             text=True,
             bufsize=1,
-            preexec_fn=_die_with_parent if sys.platform.startswith("linux") else None,
+            preexec_fn=_die_with_parent if _PRCTL is not None else None,  # noqa: PLW1509 (one libc call)
         )
         d = Daemon(proc, run_dir / "stdout.txt", run_dir / "stderr.txt", argv)
         started.append(d)
@@ -216,10 +239,8 @@ def vehicle_factory():
 
     yield connect
     for v in made:
-        try:
+        with contextlib.suppress(OSError):
             v.m.close()
-        except Exception:
-            pass
 
 
 @pytest.fixture

@@ -31,9 +31,17 @@ class MavProxy:
         master, slave = pty.openpty()
         env = dict(os.environ, TERM="dumb", PYTHONUNBUFFERED="1")
         self.proc = subprocess.Popen(
-            [str(MAVPROXY), f"--master=udpin:127.0.0.1:{port}", f"--state-basedir={workdir}",
-             "--aircraft=e2e"],
-            stdin=slave, stdout=slave, stderr=slave, cwd=str(workdir), env=env,
+            [
+                str(MAVPROXY),
+                f"--master=udpin:127.0.0.1:{port}",
+                f"--state-basedir={workdir}",
+                "--aircraft=e2e",
+            ],
+            stdin=slave,
+            stdout=slave,
+            stderr=slave,
+            cwd=str(workdir),
+            env=env,
             start_new_session=True,
         )
         os.close(slave)
@@ -57,7 +65,7 @@ class MavProxy:
 
     def expect(self, pattern: str, wall_s: float, start: int = 0):
         """The first match of `pattern` in the output from `start` on (bounded wait)."""
-        rx = re.compile(pattern, re.M)
+        rx = re.compile(pattern, re.MULTILINE)
         end = time.monotonic() + wall_s
         while True:
             m = rx.search(self.out, start)
@@ -135,7 +143,7 @@ def test_mavproxy_params_mission_mode(ndscd_factory, mavproxy_factory, tmp_path)
         m = mp.expect(r"Received (\d+) parameters", 30.0)
         assert m is not None, "MAVProxy did not finish the parameter download"
         n_params = int(m.group(1))
-        assert "(ftp)" not in mp.out[m.start():m.end() + 8]
+        assert "(ftp)" not in mp.out[m.start() : m.end() + 8]
         assert n_params > 50, n_params
         # MAVProxy prints this after ten 1 s retries of an unanswered MAVFTP open
         # (MAVProxy/modules/mavproxy_ftp.py, idle_task); a NAK ends the attempt at once.
@@ -144,7 +152,7 @@ def test_mavproxy_params_mission_mode(ndscd_factory, mavproxy_factory, tmp_path)
         mark = mp.send("param show NDSC_*")
         assert mp.expect(r"(?:^|> )NDSC_\w+\s", 10.0, mark) is not None, mp.out[mark:]
         mp.pump(1.0)  # the rest of the listing (MAVProxy prints it in one go)
-        shown = re.findall(r"(?:^|> )(NDSC_\w+)\s+[-0-9.e+]+", mp.out[mark:], re.M)
+        shown = re.findall(r"(?:^|> )(NDSC_\w+)\s+[-0-9.e+]+", mp.out[mark:], re.MULTILINE)
         assert len(set(shown)) >= 16, shown  # position and attitude NDSC_ gains
         mark = mp.send("param show MAV_SYS_ID")
         assert mp.expect(r"(?:^|> )MAV_SYS_ID\s+1(\.0+)?\s", 10.0, mark) is not None, mp.out[mark:]
@@ -170,7 +178,9 @@ def test_mavproxy_params_mission_mode(ndscd_factory, mavproxy_factory, tmp_path)
         mark = mp.send("wp list")
         assert mp.expect(r"Requesting 3 waypoints", 10.0, mark) is not None, mp.out[mark:]
         assert mp.expect(r"Saved 3 waypoints", 15.0, mark) is not None, mp.out[mark:]
-        listed = re.findall(r"(?:^|> )16 3 (-?[0-9.]+) (-?[0-9.]+) ([0-9.]+) ", mp.out[mark:], re.M)
+        listed = re.findall(
+            r"(?:^|> )16 3 (-?[0-9.]+) (-?[0-9.]+) ([0-9.]+) ", mp.out[mark:], re.MULTILINE
+        )
         assert len(listed) == 3, mp.out[mark:]
         for k, (lat, lon, alt) in enumerate(listed):
             assert abs(float(lat) - (HOME[0] + 0.005 * (k + 1))) < 1e-6

@@ -10,15 +10,14 @@ import asyncio
 import math
 
 import pytest
-
-import mission_mavsdk as mm
-from conftest import free_udp_port
-
 from mavsdk.asyncio import Autopilot, ComponentType, Configuration, Mavsdk, Vehicle
 from mavsdk.asyncio.plugins.mission import MissionError
 from mavsdk.asyncio.plugins.offboard import PositionNedYaw
 from mavsdk.asyncio.plugins.param import ParamError
 from mavsdk.asyncio.plugins.telemetry import FlightMode
+
+import mission_mavsdk as mm
+from conftest import free_udp_port
 
 SPEED = 10.0
 
@@ -26,8 +25,10 @@ SPEED = 10.0
 def dist_m(lat1, lon1, lat2, lon2):
     """Horizontal distance on the mean sphere (haversine) [m]."""
     p1, p2 = math.radians(lat1), math.radians(lat2)
-    a = (math.sin((p2 - p1) / 2) ** 2
-         + math.cos(p1) * math.cos(p2) * math.sin(math.radians(lon2 - lon1) / 2) ** 2)
+    a = (
+        math.sin((p2 - p1) / 2) ** 2
+        + math.cos(p1) * math.cos(p2) * math.sin(math.radians(lon2 - lon1) / 2) ** 2
+    )
     return 2 * mm.EARTH_R_M * math.asin(min(1.0, math.sqrt(a)))
 
 
@@ -91,7 +92,8 @@ async def flow(ndscd_factory, log):
             assert math.isfinite(p.latitude_deg) and math.isfinite(p.longitude_deg), vars(p)
             assert 20.0 < p.relative_altitude_m < 1000.0, vars(p)
         assert (pos[0].latitude_deg, pos[0].longitude_deg) != (
-            pos[-1].latitude_deg, pos[-1].longitude_deg
+            pos[-1].latitude_deg,
+            pos[-1].longitude_deg,
         ), "position not changing while flying"
         att = await take(d.telemetry.subscribe_attitude_euler(), 5, 10.0)
         assert all(math.isfinite(a.roll_deg) and math.isfinite(a.yaw_deg) for a in att)
@@ -127,7 +129,7 @@ async def flow(ndscd_factory, log):
         await d.mission.upload_mission(plan)
         got = await d.mission.download_mission()
         assert len(got.mission_items) == total
-        for a, b in zip(plan.mission_items, got.mission_items):
+        for a, b in zip(plan.mission_items, got.mission_items, strict=True):
             assert abs(a.latitude_deg - b.latitude_deg) < 1e-6
             assert abs(a.longitude_deg - b.longitude_deg) < 1e-6
             assert abs(a.relative_altitude_m - b.relative_altitude_m) < 0.01
@@ -166,8 +168,11 @@ async def flow(ndscd_factory, log):
         loiter_r = await d.param.get_param_float("NAV_LOITER_RAD")
         p = await mm.first(d.telemetry.subscribe_position(), lambda x: True, 5.0)
         here_n = math.radians(p.latitude_deg - home.latitude_deg) * mm.EARTH_R_M
-        here_e = (math.radians(p.longitude_deg - home.longitude_deg) * mm.EARTH_R_M
-                  * math.cos(math.radians(home.latitude_deg)))
+        here_e = (
+            math.radians(p.longitude_deg - home.longitude_deg)
+            * mm.EARTH_R_M
+            * math.cos(math.radians(home.latitude_deg))
+        )
         tn = here_n + 2500.0 * math.cos(course + 2.0)
         te = here_e + 2500.0 * math.sin(course + 2.0)
         tlat, tlon = mm.offset(home.latitude_deg, home.longitude_deg, tn, te)
@@ -185,8 +190,10 @@ async def flow(ndscd_factory, log):
             await mm.first(d.telemetry.subscribe_position(), near, wall_for(200.0))
         except asyncio.TimeoutError:
             p = await mm.first(d.telemetry.subscribe_position(), lambda x: True, 5.0)
-            pytest.fail("offboard setpoint not reached: "
-                        f"{dist_m(p.latitude_deg, p.longitude_deg, tlat, tlon):.0f} m away")
+            pytest.fail(
+                "offboard setpoint not reached: "
+                f"{dist_m(p.latitude_deg, p.longitude_deg, tlat, tlon):.0f} m away"
+            )
         assert await d.telemetry.flight_mode() == FlightMode.OFFBOARD
         await d.offboard.stop()  # MAVSDK switches to HOLD
 

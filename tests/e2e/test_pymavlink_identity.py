@@ -5,6 +5,7 @@ Each test starts its own daemon (fixture `flying`, --speed 20); waits that conce
 are bounded in the vehicle's simulated time (time_boot_ms), with a wall-clock safety net.
 """
 
+import itertools
 import time
 
 import pytest
@@ -12,7 +13,6 @@ import pytest
 import ndsc_mav
 from helpers import wall_for
 from ndsc_mav import mavlink, mavutil
-
 
 
 @pytest.mark.timeout(60)
@@ -64,10 +64,23 @@ def test_heartbeat_and_identity(flying):
 
 # DESIGN.md's streams (STATUSTEXT aside: it is sent when there is something to say).
 STREAMS = [
-    "SYS_STATUS", "EXTENDED_SYS_STATE", "HOME_POSITION", "GLOBAL_POSITION_INT", "GPS_RAW_INT",
-    "LOCAL_POSITION_NED", "ATTITUDE", "ATTITUDE_QUATERNION", "VFR_HUD", "NAV_CONTROLLER_OUTPUT",
-    "ATTITUDE_TARGET", "POSITION_TARGET_GLOBAL_INT", "SERVO_OUTPUT_RAW", "MISSION_CURRENT",
-    "BATTERY_STATUS", "WIND_COV", "ALTITUDE",
+    "SYS_STATUS",
+    "EXTENDED_SYS_STATE",
+    "HOME_POSITION",
+    "GLOBAL_POSITION_INT",
+    "GPS_RAW_INT",
+    "LOCAL_POSITION_NED",
+    "ATTITUDE",
+    "ATTITUDE_QUATERNION",
+    "VFR_HUD",
+    "NAV_CONTROLLER_OUTPUT",
+    "ATTITUDE_TARGET",
+    "POSITION_TARGET_GLOBAL_INT",
+    "SERVO_OUTPUT_RAW",
+    "MISSION_CURRENT",
+    "BATTERY_STATUS",
+    "WIND_COV",
+    "ALTITUDE",
 ]
 
 
@@ -75,10 +88,6 @@ STREAMS = [
 def test_sys_status_and_streams(flying):
     v = flying
     seen = {}
-
-    def on(m):
-        seen[m.get_type()] = seen.get(m.get_type(), 0) + 1
-        return False
 
     v1 = []
 
@@ -114,8 +123,9 @@ def test_sys_status_and_streams(flying):
     )
 
     # SET_MESSAGE_INTERVAL in the vehicle's time: ATTITUDE at 2 Hz gives 20 +- 1 in 10 s.
-    ack = v.command_long(mavlink.MAV_CMD_SET_MESSAGE_INTERVAL,
-                         (mavlink.MAVLINK_MSG_ID_ATTITUDE, 500000))
+    ack = v.command_long(
+        mavlink.MAV_CMD_SET_MESSAGE_INTERVAL, (mavlink.MAVLINK_MSG_ID_ATTITUDE, 500000)
+    )
     assert ack is not None and ack.result == mavlink.MAV_RESULT_ACCEPTED, ack
     # Let one interval pass so the old rate is flushed out, then count.
     v.wait(lambda m: False, wall_s=wall_for(1.0), sim_s=1.0)
@@ -145,8 +155,9 @@ def test_qgc_connect_requests_are_answered(flying):
         (mavlink.MAVLINK_MSG_ID_HOME_POSITION, 0),
     ]
     for msg_id, p2 in asks:
-        ack = v.command_long(mavlink.MAV_CMD_REQUEST_MESSAGE, (msg_id, p2), target_component=1,
-                             wall_s=1.0)
+        ack = v.command_long(
+            mavlink.MAV_CMD_REQUEST_MESSAGE, (msg_id, p2), target_component=1, wall_s=1.0
+        )
         assert ack is not None, f"no COMMAND_ACK within 1 s for REQUEST_MESSAGE({msg_id})"
         assert ack.get_srcComponent() == 1, ack
     for msg_id in (mavlink.MAVLINK_MSG_ID_SYSTEM_TIME, mavlink.MAVLINK_MSG_ID_HOME_POSITION):
@@ -154,8 +165,14 @@ def test_qgc_connect_requests_are_answered(flying):
         assert ack.result == mavlink.MAV_RESULT_ACCEPTED, (msg_id, ack)
 
     # The PX4 parameters QGC's setup pages read, with honest values for a simulated aircraft.
-    need = {"SYS_AUTOSTART", "SYS_AUTOCONFIG", "CAL_GYRO0_ID", "CAL_ACC0_ID", "SYS_HAS_MAG",
-            "COM_RC_IN_MODE"} | {f"COM_FLTMODE{i}" for i in range(1, 7)}
+    need = {
+        "SYS_AUTOSTART",
+        "SYS_AUTOCONFIG",
+        "CAL_GYRO0_ID",
+        "CAL_ACC0_ID",
+        "SYS_HAS_MAG",
+        "COM_RC_IN_MODE",
+    } | {f"COM_FLTMODE{i}" for i in range(1, 7)}
     vals = {n: v.read_param(n) for n in sorted(need)}
     missing = [n for n, x in vals.items() if x is None]
     assert not missing, f"QGC would say 'Parameters are missing': {missing}"
@@ -170,12 +187,17 @@ def test_qgc_connect_requests_are_answered(flying):
     # Fence and rally downloads are asked for only if the capability bits say so; if they do,
     # they must be answered.
     av = v.last["AUTOPILOT_VERSION"]
-    for bit, mtype in ((mavlink.MAV_PROTOCOL_CAPABILITY_MISSION_FENCE, 1),
-                       (mavlink.MAV_PROTOCOL_CAPABILITY_MISSION_RALLY, 2)):
+    for bit, mtype in (
+        (mavlink.MAV_PROTOCOL_CAPABILITY_MISSION_FENCE, 1),
+        (mavlink.MAV_PROTOCOL_CAPABILITY_MISSION_RALLY, 2),
+    ):
         if av.capabilities & bit:
             v.m.mav.mission_request_list_send(1, 1, mtype)
-            got = v.wait_type(("MISSION_COUNT", "MISSION_ACK"), 1.5,
-                              cond=lambda m, t=mtype: getattr(m, "mission_type", 0) == t)
+            got = v.wait_type(
+                ("MISSION_COUNT", "MISSION_ACK"),
+                1.5,
+                cond=lambda m, t=mtype: getattr(m, "mission_type", 0) == t,
+            )
             assert got is not None, f"mission_type {mtype} advertised but not answered"
 
     # PING is answered (to us).
@@ -185,8 +207,9 @@ def test_qgc_connect_requests_are_answered(flying):
 
     # A command for another system is not ours: no ACK.
     v.m.mav.command_long_send(42, 1, mavlink.MAV_CMD_COMPONENT_ARM_DISARM, 0, 1, 0, 0, 0, 0, 0, 0)
-    stray = v.wait_type("COMMAND_ACK", 1.0,
-                        cond=lambda a: a.command == mavlink.MAV_CMD_COMPONENT_ARM_DISARM)
+    stray = v.wait_type(
+        "COMMAND_ACK", 1.0, cond=lambda a: a.command == mavlink.MAV_CMD_COMPONENT_ARM_DISARM
+    )
     assert stray is None, stray
 
 
@@ -205,7 +228,7 @@ def test_heartbeat_on_the_wall_clock_at_low_speed(ndscd_factory, vehicle_factory
         hb = v.wait_type("HEARTBEAT", 1.0, cond=lambda m: m.get_srcComponent() == 1)
         if hb is not None:
             stamps.append(time.monotonic())
-    gaps = [b - a for a, b in zip(stamps, stamps[1:])]
+    gaps = [b - a for a, b in itertools.pairwise(stamps)]
     assert len(stamps) >= 4 and max(gaps) < 2.0, (len(stamps), [round(g, 2) for g in gaps])
 
 

@@ -10,7 +10,6 @@ from helpers import current_fix, sample_mission, wall_for
 from ndsc_mav import Item, mavlink, mavutil
 
 
-
 @pytest.mark.timeout(60)
 def test_mission_upload_download_and_refusal(flying):
     v = flying
@@ -29,7 +28,7 @@ def test_mission_upload_download_and_refusal(flying):
     got = v.download_mission()
     assert got is not None, "mission download timed out"
     assert len(got) == len(items)
-    for k, (a, b) in enumerate(zip(items, got)):
+    for k, (a, b) in enumerate(zip(items, got, strict=True)):
         assert a.same_as(b), f"item {k}: uploaded {a}, downloaded {b}"
 
     # MISSION_ITEM (float degrees) answers a MISSION_REQUEST_INT too (older tools send it).
@@ -44,12 +43,13 @@ def test_mission_upload_download_and_refusal(flying):
             ack = msg
             break
         it = fl[msg.seq]
-        v.m.mav.mission_item_send(1, 1, msg.seq, it.frame, it.command, 0, 1, *it.params,
-                                  it.x / 1e7, it.y / 1e7, it.z, 0)
+        v.m.mav.mission_item_send(
+            1, 1, msg.seq, it.frame, it.command, 0, 1, *it.params, it.x / 1e7, it.y / 1e7, it.z, 0
+        )
     assert ack is not None and ack.type == mavlink.MAV_MISSION_ACCEPTED, ack
     got = v.download_mission()
     assert got is not None and len(got) == len(fl)
-    for a, b in zip(fl, got):
+    for a, b in zip(fl, got, strict=True):
         # MISSION_ITEM carries float32 degrees (about 4e-6 deg resolution at 47 deg).
         ex = round(ndsc_mav.f32(a.x / 1e7) * 1e7)
         ey = round(ndsc_mav.f32(a.y / 1e7) * 1e7)
@@ -61,13 +61,17 @@ def test_mission_upload_download_and_refusal(flying):
     # An unsupported item (NAV_LAND: no landing for this aircraft) is refused at upload with a
     # clear error, and the mission held before stays.
     lat, lon, _, _ = current_fix(v)
-    bad = [Item.waypoint(*ndsc_mav.offset(lat, lon, 900, 0), 120.0),
-           Item(mavlink.MAV_CMD_NAV_LAND, x=int(lat * 1e7), y=int(lon * 1e7), z=0.0)]
+    bad = [
+        Item.waypoint(*ndsc_mav.offset(lat, lon, 900, 0), 120.0),
+        Item(mavlink.MAV_CMD_NAV_LAND, x=int(lat * 1e7), y=int(lon * 1e7), z=0.0),
+    ]
     up = v.upload_mission(bad)
     assert up.ack == mavlink.MAV_MISSION_UNSUPPORTED, up
     got = v.download_mission()
     assert got is not None and len(got) == len(items), got
-    assert all(a.same_as(b) for a, b in zip(items, got)), "the refused upload changed the mission"
+    assert all(a.same_as(b) for a, b in zip(items, got, strict=True)), (
+        "the refused upload changed the mission"
+    )
 
 
 @pytest.mark.timeout(120)
@@ -130,8 +134,11 @@ def test_mission_flown_in_order(flying):
     n_modes = len(v.modes)
 
     budget_s = 240.0  # simulated; the mission is ~2.3 km at 45-50 m/s (about 60 s)
-    done = v.wait(lambda m: set(wps) <= {s for (_, s, _) in v.reached},
-                  wall_s=wall_for(budget_s), sim_s=budget_s)
+    done = v.wait(
+        lambda m: set(wps) <= {s for (_, s, _) in v.reached},
+        wall_s=wall_for(budget_s),
+        sim_s=budget_s,
+    )
     reached = [s for (_, s, _) in v.reached]
     t1 = v.sim_time_s()
     assert done is not None or set(wps) <= set(reached), (
@@ -141,7 +148,7 @@ def test_mission_flown_in_order(flying):
     assert reached == sorted(reached) and len(set(reached)) == len(reached), reached
     assert [s for s in reached if s in wps] == wps, reached
     far = []
-    for (_, seq, gp) in v.reached:
+    for _, seq, gp in v.reached:
         it = items[seq] if 0 <= seq < len(items) else None
         if it is not None and it.is_nav and gp is not None:
             d = ndsc_mav.distance_m(gp.lat / 1e7, gp.lon / 1e7, it.x / 1e7, it.y / 1e7)
@@ -153,7 +160,9 @@ def test_mission_flown_in_order(flying):
 
     # The end: MISSION_CURRENT says COMPLETE (MAVSDK's is_mission_finished needs it).
     mc = v.wait_type(
-        "MISSION_CURRENT", wall_for(10.0), sim_s=10.0,
+        "MISSION_CURRENT",
+        wall_for(10.0),
+        sim_s=10.0,
         cond=lambda m: getattr(m, "mission_state", None) == mavlink.MISSION_STATE_COMPLETE,
     )
     assert mc is not None, (
@@ -180,16 +189,17 @@ def test_rtl_heads_home(flying):
     assert gp is not None
     d_now = max(dist(), 1.0)
     north = (gp.lat / 1e7 - hlat) * math.radians(1) * ndsc_mav.EARTH_R_M
-    east = (gp.lon / 1e7 - hlon) * math.radians(1) * ndsc_mav.EARTH_R_M * math.cos(
-        math.radians(hlat)
+    east = (
+        (gp.lon / 1e7 - hlon) * math.radians(1) * ndsc_mav.EARTH_R_M * math.cos(math.radians(hlat))
     )
     out = (away + 1500.0) / d_now
     wp = Item.waypoint(*ndsc_mav.offset(hlat, hlon, north * out, east * out), 120.0)
     assert v.upload_mission([wp]).ack == mavlink.MAV_MISSION_ACCEPTED
     v.m.set_mode("MISSION")
     assert v.wait_mode("MISSION", wall_s=3.0) is not None, v.mode()
-    got = v.wait_type("GLOBAL_POSITION_INT", wall_for(150.0), sim_s=150.0,
-                      cond=lambda m: dist() >= away)
+    got = v.wait_type(
+        "GLOBAL_POSITION_INT", wall_for(150.0), sim_s=150.0, cond=lambda m: dist() >= away
+    )
     assert got is not None, f"never {away:.0f} m from home flying outwards (at {dist():.0f} m)"
 
     v.m.set_mode("RTL")
@@ -253,9 +263,15 @@ def test_mission_with_legs_shorter_than_a_turn(flying):
     stays flyable and every waypoint is still reached, in order (ArduPlane's crossing rule)."""
     v = flying
     lat, lon, course, _ = current_fix(v)
-    items = ndsc_mav.mission_ahead(lat, lon, course, rel_alt_m=120.0,
-                                   legs_m=(900.0, 150.0, 150.0, 150.0),
-                                   turn_rad=math.radians(90.0), change_speed_mps=None)
+    items = ndsc_mav.mission_ahead(
+        lat,
+        lon,
+        course,
+        rel_alt_m=120.0,
+        legs_m=(900.0, 150.0, 150.0, 150.0),
+        turn_rad=math.radians(90.0),
+        change_speed_mps=None,
+    )
     got = fly_and_collect(v, items, 300.0, len(items))
     assert got == list(range(len(items))), got
 

@@ -10,21 +10,22 @@ from helpers import current_fix, hb_mode, sample_mission, wall_for
 from ndsc_mav import mavlink, mavutil
 
 
-
 @pytest.mark.timeout(90)
 def test_modes_by_message_and_by_command(flying):
     v = flying
     assert v.upload_mission(sample_mission(v)).ack == mavlink.MAV_MISSION_ACCEPTED
 
     # QGC's way for PX4: the SET_MODE message, judged by the heartbeats within 1.3 s.
-    v.m.mav.set_mode_send(1, mavlink.MAV_MODE_FLAG_CUSTOM_MODE_ENABLED,
-                          ndsc_mav.px4_custom_mode(4, 3))
+    v.m.mav.set_mode_send(
+        1, mavlink.MAV_MODE_FLAG_CUSTOM_MODE_ENABLED, ndsc_mav.px4_custom_mode(4, 3)
+    )
     assert v.wait_mode("LOITER", wall_s=1.3) is not None, v.mode()
 
     # MAV_CMD_NAV_RETURN_TO_LAUNCH (pymavlink's set_mode_rtl).
     v.m.set_mode_rtl()
-    ack = v.wait_type("COMMAND_ACK", 3.0,
-                      cond=lambda a: a.command == mavlink.MAV_CMD_NAV_RETURN_TO_LAUNCH)
+    ack = v.wait_type(
+        "COMMAND_ACK", 3.0, cond=lambda a: a.command == mavlink.MAV_CMD_NAV_RETURN_TO_LAUNCH
+    )
     assert ack is not None and ack.result == mavlink.MAV_RESULT_ACCEPTED, ack
     assert v.wait_mode("RTL", wall_s=1.3) is not None, v.mode()
 
@@ -64,8 +65,9 @@ def test_offboard_position_setpoint(flying):
     loiter_r = v.read_param("NAV_LOITER_RAD")[0]
     lat, lon, course, _ = current_fix(v)
     # A place 3 km to the side of the helix.
-    tlat, tlon = ndsc_mav.offset(lat, lon, 3000 * math.cos(course + 1.2),
-                                 3000 * math.sin(course + 1.2))
+    tlat, tlon = ndsc_mav.offset(
+        lat, lon, 3000 * math.cos(course + 1.2), 3000 * math.sin(course + 1.2)
+    )
     assert v.mode() == "OFFBOARD"
 
     def dist():
@@ -83,8 +85,23 @@ def test_offboard_position_setpoint(flying):
         ):
             # Keep the setpoint fresh, like an offboard script at 2 Hz of vehicle time.
             v.m.mav.set_position_target_global_int_send(
-                m.time_boot_ms, 1, 1, mavlink.MAV_FRAME_GLOBAL_RELATIVE_ALT_INT, mask,
-                int(tlat * 1e7), int(tlon * 1e7), 150.0, 0, 0, 0, 0, 0, 0, 0, 0)
+                m.time_boot_ms,
+                1,
+                1,
+                mavlink.MAV_FRAME_GLOBAL_RELATIVE_ALT_INT,
+                mask,
+                int(tlat * 1e7),
+                int(tlon * 1e7),
+                150.0,
+                0,
+                0,
+                0,
+                0,
+                0,
+                0,
+                0,
+                0,
+            )
             state["next"] = m.time_boot_ms + 500
         if t == "GLOBAL_POSITION_INT":
             return dist() <= loiter_r + 150.0
@@ -104,10 +121,21 @@ def test_reposition_by_command_int(flying):
     v = flying
     lat, lon, course, _ = current_fix(v)
     tlat, tlon = ndsc_mav.offset(lat, lon, 2500 * math.cos(course), 2500 * math.sin(course))
-    v.m.mav.command_int_send(1, 1, mavlink.MAV_FRAME_GLOBAL_RELATIVE_ALT_INT,
-                             mavlink.MAV_CMD_DO_REPOSITION, 0, 0,
-                             -1, mavlink.MAV_DO_REPOSITION_FLAGS_CHANGE_MODE, 0, float("nan"),
-                             int(tlat * 1e7), int(tlon * 1e7), 130.0)
+    v.m.mav.command_int_send(
+        1,
+        1,
+        mavlink.MAV_FRAME_GLOBAL_RELATIVE_ALT_INT,
+        mavlink.MAV_CMD_DO_REPOSITION,
+        0,
+        0,
+        -1,
+        mavlink.MAV_DO_REPOSITION_FLAGS_CHANGE_MODE,
+        0,
+        float("nan"),
+        int(tlat * 1e7),
+        int(tlon * 1e7),
+        130.0,
+    )
     ack = v.wait_type("COMMAND_ACK", 3.0, cond=lambda a: a.command == mavlink.MAV_CMD_DO_REPOSITION)
     assert ack is not None and ack.result == mavlink.MAV_RESULT_ACCEPTED, ack
     assert v.wait_mode("LOITER", wall_s=1.3) is not None, v.mode()
@@ -142,7 +170,10 @@ def test_takeoff_climbs_to_mis_takeoff_alt_then_loiters(flying):
     assert abs(gp.relative_alt / 1000.0 - target) < 15.0, (gp.relative_alt / 1000.0, target)
     # And holds it while loitering.
     alts = []
-    v.wait(lambda m: m.get_type() == "GLOBAL_POSITION_INT" and alts.append(m.relative_alt / 1e3),
-           wall_s=wall_for(20.0), sim_s=20.0)
+    v.wait(
+        lambda m: m.get_type() == "GLOBAL_POSITION_INT" and alts.append(m.relative_alt / 1e3),
+        wall_s=wall_for(20.0),
+        sim_s=20.0,
+    )
     assert alts and max(abs(a - target) for a in alts) < 15.0, (target, min(alts), max(alts))
     assert hb_mode(v) == "LOITER"

@@ -8,14 +8,25 @@ import pytest
 from helpers import wall_for
 from ndsc_mav import mavlink
 
-
-
 # Names the issue requires (PX4's where PX4 has the meaning) and QGC reads at connect.
 REQUIRED_PARAMS = [
-    "MIS_TAKEOFF_ALT", "RTL_RETURN_ALT", "NAV_LOITER_RAD", "NAV_ACC_RAD", "FW_AIRSPD_TRIM",
-    "FW_AIRSPD_MIN", "FW_AIRSPD_MAX", "COM_DL_LOSS_T", "NAV_DLL_ACT", "SYS_AUTOSTART",
-    "SYS_AUTOCONFIG", "COM_FLTMODE1", "COM_FLTMODE2", "COM_FLTMODE3", "COM_FLTMODE4",
-    "COM_FLTMODE5", "COM_FLTMODE6",
+    "MIS_TAKEOFF_ALT",
+    "RTL_RETURN_ALT",
+    "NAV_LOITER_RAD",
+    "NAV_ACC_RAD",
+    "FW_AIRSPD_TRIM",
+    "FW_AIRSPD_MIN",
+    "FW_AIRSPD_MAX",
+    "COM_DL_LOSS_T",
+    "NAV_DLL_ACT",
+    "SYS_AUTOSTART",
+    "SYS_AUTOCONFIG",
+    "COM_FLTMODE1",
+    "COM_FLTMODE2",
+    "COM_FLTMODE3",
+    "COM_FLTMODE4",
+    "COM_FLTMODE5",
+    "COM_FLTMODE6",
 ]
 
 

@@ -20,8 +20,13 @@ def sweep(tmp_path, name, body):
     cfg = tmp_path / f"{name}.toml"
     cfg.write_text(f'name = "{name}"\nscenarios = ["configs/scenarios/helix.toml"]\n' + body)
     out = tmp_path / name
-    subprocess.run([BIN, "sweep", "--config", str(cfg), "--out", str(out), "--jobs", "2"],
-                   cwd=ROOT, check=True, timeout=120, capture_output=True)
+    subprocess.run(
+        [BIN, "sweep", "--config", str(cfg), "--out", str(out), "--jobs", "2"],
+        cwd=ROOT,
+        check=True,
+        timeout=120,
+        capture_output=True,
+    )
     assert (out / "summary.csv").is_file()
     return out
 
@@ -45,21 +50,56 @@ def test_figures_1_to_6_for_both_plants(tmp_path, binary):
     nom = sweep(tmp_path, "tiny_nominal", 'plant = "nominal"\ntau_s = [0.05, 0.5]\n' + common)
     air = sweep(tmp_path, "tiny_aircraft", 'plant = "aircraft"\ntau_s = [0.2, 0.5]\n' + common)
     figs = tmp_path / "figs"
-    subprocess.run([sys.executable, os.path.join(ROOT, "tools", "plot_figures.py"), "--sweep", str(nom),
-                    "--sweep", str(air), "--out", str(figs)], check=True, timeout=300, capture_output=True)
+    subprocess.run(
+        [
+            sys.executable,
+            os.path.join(ROOT, "tools", "plot_figures.py"),
+            "--sweep",
+            str(nom),
+            "--sweep",
+            str(air),
+            "--out",
+            str(figs),
+        ],
+        check=True,
+        timeout=300,
+        capture_output=True,
+    )
     for plant in ("nominal", "aircraft"):
-        for f in ("fig1_{}_3d", "fig2_{}_position", "fig3_{}_errors", "fig4_{}_un",
-                  "fig5_{}_tau_pos", "fig6_{}_tau_vel"):
+        for f in (
+            "fig1_{}_3d",
+            "fig2_{}_position",
+            "fig3_{}_errors",
+            "fig4_{}_un",
+            "fig5_{}_tau_pos",
+            "fig6_{}_tau_vel",
+        ):
             assert_png(figs / (f.format(plant) + ".png"))
 
 
 def test_montecarlo_figure_and_table(tmp_path, binary):
-    mc = sweep(tmp_path, "tiny_mc", 'plant = "aircraft"\ncontrollers = ["ndsc", "bsc"]\nturbulence = ["light"]\n'
-               'duration_s = 15.0\nsteady_from_s = 10.0\nlog_rate_hz = 0.0\n'
-               '[monte_carlo]\nsamples = 3\nmass = 0.2\ninertia = 0.2\naero = 0.2\nwind_max_mps = 10.0\n')
+    mc = sweep(
+        tmp_path,
+        "tiny_mc",
+        'plant = "aircraft"\ncontrollers = ["ndsc", "bsc"]\nturbulence = ["light"]\n'
+        "duration_s = 15.0\nsteady_from_s = 10.0\nlog_rate_hz = 0.0\n"
+        "[monte_carlo]\nsamples = 3\nmass = 0.2\ninertia = 0.2\naero = 0.2\nwind_max_mps = 10.0\n",
+    )
     figs = tmp_path / "figs"
-    r = subprocess.run([sys.executable, os.path.join(ROOT, "tools", "plot_montecarlo.py"), "--sweep", str(mc),
-                        "--out", str(figs)], check=True, timeout=120, capture_output=True, text=True)
+    r = subprocess.run(
+        [
+            sys.executable,
+            os.path.join(ROOT, "tools", "plot_montecarlo.py"),
+            "--sweep",
+            str(mc),
+            "--out",
+            str(figs),
+        ],
+        check=True,
+        timeout=120,
+        capture_output=True,
+        text=True,
+    )
     assert_png(figs / "fig7_montecarlo_rms.png")
     lines = [line for line in r.stdout.splitlines() if line.startswith("| light")]
     assert [line.split("|")[2].strip() for line in lines] == ["NDSC", "BSC"], r.stdout
