@@ -2,11 +2,11 @@
 //! never blocks or delays the control loop"). `ndscd up --speed 2 --duration 40` (lockstep,
 //! helix) flies twice, one run after the other: once unloaded, with a ground station that reads
 //! everything; once while a second socket floods the GCS link with 10,000 datagrams/s of valid
-//! and invalid MAVLink for 10 s of wall time (tools/flood.py's mix, reimplemented here) and the
-//! configured ground station (`--gcs-remote`) never reads, so its receive buffer fills. The
-//! flooded run must fly the same 40 s, the same flight (lockstep is deterministic and nothing in
-//! the flood changes the vehicle), with the loop's wall-clock period p99 near the unloaded one,
-//! and the flood must have reached the link (its malformed and bad-CRC counters).
+//! and invalid MAVLink for 10 s of wall time (tools/bench/flood.py's mix, reimplemented here)
+//! and the configured ground station (`--gcs-remote`) never reads, so its receive buffer fills.
+//! The flooded run must fly the same 40 s, the same flight (lockstep is deterministic and nothing
+//! in the flood changes the vehicle), with the loop's wall-clock period p99 near the unloaded
+//! one, and the flood must have reached the link (its malformed and bad-CRC counters).
 
 mod common;
 
@@ -27,9 +27,9 @@ const BURST: usize = 10;
 const BURST_PERIOD: Duration = Duration::from_millis(1);
 const FLOOD_FOR: Duration = Duration::from_secs(10);
 
-/// COMMAND_LONG's message id, and a command number the common dialect lacks (tools/flood.py's
-/// 31000 is MAV_CMD_WAYPOINT_USER_1 in the crate's common.xml; nothing is assigned between
-/// 32000 and 42006; `flood_pool` checks the decoder does not know it).
+/// COMMAND_LONG's message id, and a command number the common dialect lacks
+/// (tools/bench/flood.py's 31000 is MAV_CMD_WAYPOINT_USER_1 in the crate's common.xml; nothing
+/// is assigned between 32000 and 42006; `flood_pool` checks the decoder does not know it).
 const COMMAND_LONG: u32 = 76;
 const UNKNOWN_COMMAND: u16 = 39000;
 
@@ -112,7 +112,8 @@ fn invalid_frames(enc: &mut Encoder, rng: &mut XorShift) -> [Vec<u8>; 6] {
     let n = bad_crc.len();
     bad_crc[n - 2] ^= 0xFF;
     let truncated = good[..good.len() / 2].to_vec();
-    // (tools/flood.py uses id 250, which is DEBUG_VECT: here the highest id the dialect lacks)
+    // (tools/bench/flood.py uses id 250, which is DEBUG_VECT: here the highest id the dialect
+    // lacks)
     let unknown = (0..=255u8)
         .rev()
         .find(|&id| mav::MavMessage::default_message_from_id(id as u32).is_none())
@@ -123,8 +124,8 @@ fn invalid_frames(enc: &mut Encoder, rng: &mut XorShift) -> [Vec<u8>; 6] {
     [random, bad_crc, truncated, v1_unknown, Vec::new(), too_long]
 }
 
-/// 64 cycles of ten datagrams, 4 valid then 6 invalid (tools/flood.py's mix), checked against
-/// the link's own decoder so the mix is what it claims to be.
+/// 64 cycles of ten datagrams, 4 valid then 6 invalid (tools/bench/flood.py's mix), checked
+/// against the link's own decoder so the mix is what it claims to be.
 fn flood_pool() -> Vec<Vec<u8>> {
     let mut enc = Encoder::new(254, 190);
     let mut rng = XorShift(0x9E37_79B9_7F4A_7C15);

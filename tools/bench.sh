@@ -32,5 +32,5 @@ echo "bench: criterion benches (--quick)" >&2
 cargo bench --quiet -p ndscd --bench control_step --bench cascade_step -- --quick >/dev/null 2>&1
 cargo bench --quiet -p ndsc-sim --bench physics_step -- --quick >/dev/null 2>&1
 
-exec "$VENV/bin/python" tools/bench_run.py --jsbsim-python "$VENV/bin/python" \
+exec "$VENV/bin/python" tools/bench/bench_run.py --jsbsim-python "$VENV/bin/python" \
     --realtime-s "$RT_S" --json target/bench.json

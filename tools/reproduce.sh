@@ -29,10 +29,10 @@ sweeps=(paper_nominal paper_aircraft rates_nominal rates_aircraft mapping_aircra
 for s in "${sweeps[@]}"; do
   "$bin" sweep --config "configs/sweeps/$s.toml" --out "target/sweeps/$s" "${jobs[@]}"
 done
-.venv/bin/python tools/plot_figures.py --sweep target/sweeps/paper_nominal \
+.venv/bin/python tools/plots/plot_figures.py --sweep target/sweeps/paper_nominal \
   --sweep target/sweeps/paper_aircraft --out docs/figures
 if [ "$mc" = 1 ]; then
-  .venv/bin/python tools/plot_montecarlo.py --sweep target/sweeps/montecarlo --out docs/figures
-  .venv/bin/python tools/plot_montecarlo.py --sweep target/sweeps/montecarlo_late
+  .venv/bin/python tools/plots/plot_montecarlo.py --sweep target/sweeps/montecarlo --out docs/figures
+  .venv/bin/python tools/plots/plot_montecarlo.py --sweep target/sweeps/montecarlo_late
 fi
 echo "reproduce: done in $(( $(date +%s) - start )) s; figures in docs/figures, sweeps in target/sweeps"

@@ -23,8 +23,9 @@ from pathlib import Path
 
 import pytest
 
+from ndsc_tools import mav
+
 REPO = Path(__file__).resolve().parents[2]
-sys.path.insert(0, str(REPO / "tools"))
 
 SCENARIO = REPO / "configs" / "scenarios" / "helix.toml"
 ADDR_LINE = re.compile(r"ndscd gcs (\S+) api (\S+)")
@@ -201,7 +202,8 @@ def ndscd_factory(tmp_path, request):
             stderr=subprocess.PIPE,
             text=True,
             bufsize=1,
-            preexec_fn=_die_with_parent if _PRCTL is not None else None,  # noqa: PLW1509 (one libc call)
+            # Only the one libc call of _die_with_parent runs between fork and exec.
+            preexec_fn=_die_with_parent if _PRCTL is not None else None,  # noqa: PLW1509
         )
         d = Daemon(proc, run_dir / "stdout.txt", run_dir / "stderr.txt", argv)
         started.append(d)
@@ -227,13 +229,11 @@ def pytest_runtest_makereport(item, call):
 
 @pytest.fixture
 def vehicle_factory():
-    """Returns connect(url) -> ndsc_mav.Vehicle; closes every connection at teardown."""
-    import ndsc_mav
-
+    """Returns connect(url) -> ndsc_tools.mav.Vehicle; closes every connection at teardown."""
     made = []
 
     def connect(url: str = "udpin:127.0.0.1:0"):
-        v = ndsc_mav.Vehicle(url)
+        v = mav.Vehicle(url)
         made.append(v)
         return v
 

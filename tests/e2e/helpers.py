@@ -2,8 +2,8 @@
 
 import math
 
-import ndsc_mav
-from ndsc_mav import mavutil
+from ndsc_tools import mav
+from ndsc_tools.mav import mavutil
 
 SPEED = 20.0  # the `flying` fixture's --speed
 
@@ -26,7 +26,7 @@ def sample_mission(v):
     """WAYPOINT, DO_CHANGE_SPEED, WAYPOINT, WAYPOINT ahead of the aircraft (legs 800, 700,
     700 m, 40 deg turns), 120 m above home."""
     lat, lon, course, _ = current_fix(v)
-    return ndsc_mav.mission_ahead(lat, lon, course, rel_alt_m=120.0)
+    return mav.mission_ahead(lat, lon, course, rel_alt_m=120.0)
 
 
 def hb_mode(v, wall_s=1.3):

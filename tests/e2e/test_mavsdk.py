@@ -16,20 +16,11 @@ from mavsdk.asyncio.plugins.offboard import PositionNedYaw
 from mavsdk.asyncio.plugins.param import ParamError
 from mavsdk.asyncio.plugins.telemetry import FlightMode
 
-import mission_mavsdk as mm
 from conftest import free_udp_port
+from ndsc_tools import geo
+from ndsc_tools import mavsdk_client as mc
 
 SPEED = 10.0
-
-
-def dist_m(lat1, lon1, lat2, lon2):
-    """Horizontal distance on the mean sphere (haversine) [m]."""
-    p1, p2 = math.radians(lat1), math.radians(lat2)
-    a = (
-        math.sin((p2 - p1) / 2) ** 2
-        + math.cos(p1) * math.cos(p2) * math.sin(math.radians(lon2 - lon1) / 2) ** 2
-    )
-    return 2 * mm.EARTH_R_M * math.asin(min(1.0, math.sqrt(a)))
 
 
 def wall_for(sim_s: float) -> float:
@@ -63,7 +54,7 @@ async def flow(ndscd_factory, log):
         log["daemon"] = daemon
         system = await sdk.first_autopilot(timeout_s=10.0)
         assert system is not None, "MAVSDK found no autopilot within 10 s"
-        d = mm.Drone(sdk, system)
+        d = mc.Drone(sdk, system)
 
         # Identity as MAVSDK reads it.
         assert await system.get_system_id() == 1
@@ -73,7 +64,7 @@ async def flow(ndscd_factory, log):
         # Health: global position needs SYS_STATUS's GPS bit (present, enabled, healthy); home
         # needs HOME_POSITION.
         try:
-            await mm.wait_healthy(d, timeout_s=15.0)
+            await mc.wait_healthy(d, timeout_s=15.0)
         except asyncio.TimeoutError:
             h = await d.telemetry.health()
             pytest.fail(f"health not ok within 15 s: {vars(h)}")
@@ -81,7 +72,7 @@ async def flow(ndscd_factory, log):
         h = await d.telemetry.health()
         assert h.is_armable, vars(h)  # SYS_STATUS PREARM_CHECK health
         # Home: the simulator's (PX4 SITL's default home, sim/src/shell/telemetry.rs).
-        home = await mm.first(d.telemetry.subscribe_home(), lambda x: True, 10.0)
+        home = await mc.first(d.telemetry.subscribe_home(), lambda x: True, 10.0)
         assert abs(home.latitude_deg - 47.397742) < 1e-6, vars(home)
         assert abs(home.longitude_deg - 8.545594) < 1e-6, vars(home)
 
@@ -100,7 +91,7 @@ async def flow(ndscd_factory, log):
         ts = [a.timestamp_us for a in att]
         assert ts == sorted(ts) and ts[0] < ts[-1], ts
 
-        mode = await mm.first(d.telemetry.subscribe_flight_mode(), lambda m: True, 5.0)
+        mode = await mc.first(d.telemetry.subscribe_flight_mode(), lambda m: True, 5.0)
         assert mode == FlightMode.OFFBOARD, mode
 
         # Parameters: bytewise integers, floats, set and read back, a refusal not reported as
@@ -122,8 +113,8 @@ async def flow(ndscd_factory, log):
         assert sysid == [1], sysid  # bytewise decoding, as for PX4
 
         # Mission: upload (MAVSDK needs MISSION_REQUEST_INT), download and compare.
-        lat, lon, _, course = await mm.fix(d)
-        plan = mm.plan_ahead(lat, lon, course, 120.0)
+        lat, lon, _, course = await mc.fix(d)
+        plan = mc.plan_ahead(lat, lon, course, 120.0)
         total = len(plan.mission_items)
         await d.mission.set_return_to_launch_after_mission(False)
         await d.mission.upload_mission(plan)
@@ -136,7 +127,7 @@ async def flow(ndscd_factory, log):
 
         await d.action.arm()
         await d.mission.start_mission()
-        mode = await mm.first(
+        mode = await mc.first(
             d.telemetry.subscribe_flight_mode(), lambda m: m == FlightMode.MISSION, 5.0
         )
         assert mode == FlightMode.MISSION
@@ -166,53 +157,50 @@ async def flow(ndscd_factory, log):
         # Offboard: a position setpoint in the local frame (origin = home), 2.5 km from here;
         # MAVSDK streams SET_POSITION_TARGET_LOCAL_NED and switches to OFFBOARD.
         loiter_r = await d.param.get_param_float("NAV_LOITER_RAD")
-        p = await mm.first(d.telemetry.subscribe_position(), lambda x: True, 5.0)
-        here_n = math.radians(p.latitude_deg - home.latitude_deg) * mm.EARTH_R_M
-        here_e = (
-            math.radians(p.longitude_deg - home.longitude_deg)
-            * mm.EARTH_R_M
-            * math.cos(math.radians(home.latitude_deg))
+        p = await mc.first(d.telemetry.subscribe_position(), lambda x: True, 5.0)
+        here_n, here_e = geo.north_east_m(
+            home.latitude_deg, home.longitude_deg, p.latitude_deg, p.longitude_deg
         )
         tn = here_n + 2500.0 * math.cos(course + 2.0)
         te = here_e + 2500.0 * math.sin(course + 2.0)
-        tlat, tlon = mm.offset(home.latitude_deg, home.longitude_deg, tn, te)
+        tlat, tlon = geo.offset(home.latitude_deg, home.longitude_deg, tn, te)
         await d.offboard.set_position_ned(PositionNedYaw(tn, te, -150.0, 0.0))
         await d.offboard.start()
-        mode = await mm.first(
+        mode = await mc.first(
             d.telemetry.subscribe_flight_mode(), lambda m: m == FlightMode.OFFBOARD, 5.0
         )
         assert mode == FlightMode.OFFBOARD
 
         def near(x):
-            return dist_m(x.latitude_deg, x.longitude_deg, tlat, tlon) <= loiter_r + 150.0
+            return geo.distance_m(x.latitude_deg, x.longitude_deg, tlat, tlon) <= loiter_r + 150.0
 
         try:
-            await mm.first(d.telemetry.subscribe_position(), near, wall_for(200.0))
+            await mc.first(d.telemetry.subscribe_position(), near, wall_for(200.0))
         except asyncio.TimeoutError:
-            p = await mm.first(d.telemetry.subscribe_position(), lambda x: True, 5.0)
+            p = await mc.first(d.telemetry.subscribe_position(), lambda x: True, 5.0)
             pytest.fail(
                 "offboard setpoint not reached: "
-                f"{dist_m(p.latitude_deg, p.longitude_deg, tlat, tlon):.0f} m away"
+                f"{geo.distance_m(p.latitude_deg, p.longitude_deg, tlat, tlon):.0f} m away"
             )
         assert await d.telemetry.flight_mode() == FlightMode.OFFBOARD
         await d.offboard.stop()  # MAVSDK switches to HOLD
 
         # Return to launch (MAVSDK sends DO_SET_MODE AUTO.RTL), then hold (AUTO.LOITER).
         await d.action.return_to_launch()
-        mode = await mm.first(
+        mode = await mc.first(
             d.telemetry.subscribe_flight_mode(),
             lambda m: m == FlightMode.RETURN_TO_LAUNCH,
             5.0,
         )
         assert mode == FlightMode.RETURN_TO_LAUNCH
         await d.action.hold()
-        mode = await mm.first(
+        mode = await mc.first(
             d.telemetry.subscribe_flight_mode(), lambda m: m == FlightMode.HOLD, 5.0
         )
         assert mode == FlightMode.HOLD
 
         # An unsupported item is refused at upload, not accepted and skipped.
-        bad = mm.plan_ahead(lat, lon, course, 120.0)
+        bad = mc.plan_ahead(lat, lon, course, 120.0)
         bad.mission_items[1].vehicle_action = bad.mission_items[1].VehicleAction.LAND
         with pytest.raises(MissionError):
             await d.mission.upload_mission(bad)

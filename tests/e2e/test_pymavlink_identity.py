@@ -10,9 +10,9 @@ import time
 
 import pytest
 
-import ndsc_mav
 from helpers import wall_for
-from ndsc_mav import mavlink, mavutil
+from ndsc_tools import mav
+from ndsc_tools.mav import mavlink, mavutil
 
 
 @pytest.mark.timeout(60)
@@ -21,7 +21,7 @@ def test_heartbeat_and_identity(flying):
     hbs = []
     while len(hbs) < 5:
         hb = v.wait_type(
-            "HEARTBEAT", 5.0, cond=lambda m: m.get_srcComponent() == ndsc_mav.VEHICLE_COMPID
+            "HEARTBEAT", 5.0, cond=lambda m: m.get_srcComponent() == mav.VEHICLE_COMPID
         )
         assert hb is not None, f"heartbeats stopped after {len(hbs)}"
         hbs.append(hb)
@@ -35,9 +35,7 @@ def test_heartbeat_and_identity(flying):
         assert name not in ("READY", "UNKNOWN"), (name, hex(hb.custom_mode))
         # The helix of `up` is flown in OFFBOARD (the scenario's built-in trajectory).
         assert name == "OFFBOARD", (name, hex(hb.custom_mode))
-        assert hb.custom_mode == ndsc_mav.px4_custom_mode(ndsc_mav.PX4_MAIN_OFFBOARD), hex(
-            hb.custom_mode
-        )
+        assert hb.custom_mode == mav.px4_custom_mode(mav.PX4_MAIN_OFFBOARD), hex(hb.custom_mode)
 
     # AUTOPILOT_VERSION on MAV_CMD_REQUEST_MESSAGE, as QGroundControl asks for it on connect.
     ack = v.request_message(mavlink.MAVLINK_MSG_ID_AUTOPILOT_VERSION)
@@ -241,7 +239,7 @@ def test_gcs_and_api_links_at_once(ndscd_factory, vehicle_factory):
     ndscd_factory(gcs.local_port(), api_remote_port=api.local_port())
     assert gcs.wait_heartbeat() is not None, "no heartbeat on the GCS link"
     assert api.wait_heartbeat() is not None, "no heartbeat on the API link"
-    ack = api.set_mode_px4(ndsc_mav.PX4_MAIN_AUTO, ndsc_mav.PX4_SUB_LOITER)
+    ack = api.set_mode_px4(mav.PX4_MAIN_AUTO, mav.PX4_SUB_LOITER)
     assert ack is not None and ack.result == mavlink.MAV_RESULT_ACCEPTED, ack
     assert gcs.wait_mode("LOITER", wall_s=2.0) is not None, gcs.mode()
     assert gcs.read_param("NAV_ACC_RAD") == api.read_param("NAV_ACC_RAD")

@@ -5,9 +5,9 @@ import math
 
 import pytest
 
-import ndsc_mav
 from helpers import current_fix, sample_mission, wall_for
-from ndsc_mav import Item, mavlink, mavutil
+from ndsc_tools import geo, mav
+from ndsc_tools.mav import Item, mavlink, mavutil
 
 
 @pytest.mark.timeout(60)
@@ -33,7 +33,7 @@ def test_mission_upload_download_and_refusal(flying):
 
     # MISSION_ITEM (float degrees) answers a MISSION_REQUEST_INT too (older tools send it).
     lat, lon, course, _ = current_fix(v)
-    fl = ndsc_mav.mission_ahead(lat, lon, course, rel_alt_m=110.0, change_speed_mps=None)
+    fl = mav.mission_ahead(lat, lon, course, rel_alt_m=110.0, change_speed_mps=None)
     fl[0].frame = fl[1].frame = fl[2].frame = mavlink.MAV_FRAME_GLOBAL_RELATIVE_ALT
     v.m.mav.mission_count_send(1, 1, len(fl), 0)
     ack = None
@@ -51,8 +51,8 @@ def test_mission_upload_download_and_refusal(flying):
     assert got is not None and len(got) == len(fl)
     for a, b in zip(fl, got, strict=True):
         # MISSION_ITEM carries float32 degrees (about 4e-6 deg resolution at 47 deg).
-        ex = round(ndsc_mav.f32(a.x / 1e7) * 1e7)
-        ey = round(ndsc_mav.f32(a.y / 1e7) * 1e7)
+        ex = round(mav.f32(a.x / 1e7) * 1e7)
+        ey = round(mav.f32(a.y / 1e7) * 1e7)
         assert b.command == a.command and abs(b.x - ex) <= 1 and abs(b.y - ey) <= 1, (a, b)
         assert abs(b.z - a.z) < 1e-3
     up = v.upload_mission(items)
@@ -62,7 +62,7 @@ def test_mission_upload_download_and_refusal(flying):
     # clear error, and the mission held before stays.
     lat, lon, _, _ = current_fix(v)
     bad = [
-        Item.waypoint(*ndsc_mav.offset(lat, lon, 900, 0), 120.0),
+        Item.waypoint(*geo.offset(lat, lon, 900, 0), 120.0),
         Item(mavlink.MAV_CMD_NAV_LAND, x=int(lat * 1e7), y=int(lon * 1e7), z=0.0),
     ]
     up = v.upload_mission(bad)
@@ -130,7 +130,7 @@ def test_mission_flown_in_order(flying):
     assert ack is not None and ack.result == mavlink.MAV_RESULT_ACCEPTED, ack
     # QGC judges a mode change by the next heartbeats within 1.3 s.
     assert v.wait_mode("MISSION", wall_s=1.3) is not None, v.mode()
-    assert v.last["HEARTBEAT"].custom_mode == ndsc_mav.px4_custom_mode(4, 4)
+    assert v.last["HEARTBEAT"].custom_mode == mav.px4_custom_mode(4, 4)
     n_modes = len(v.modes)
 
     budget_s = 240.0  # simulated; the mission is ~2.3 km at 45-50 m/s (about 60 s)
@@ -151,7 +151,7 @@ def test_mission_flown_in_order(flying):
     for _, seq, gp in v.reached:
         it = items[seq] if 0 <= seq < len(items) else None
         if it is not None and it.is_nav and gp is not None:
-            d = ndsc_mav.distance_m(gp.lat / 1e7, gp.lon / 1e7, it.x / 1e7, it.y / 1e7)
+            d = geo.distance_m(gp.lat / 1e7, gp.lon / 1e7, it.x / 1e7, it.y / 1e7)
             if d > near:
                 far.append((seq, round(d)))
     assert not far, f"waypoints reported reached farther than {near:.0f} m: {far}"
@@ -180,7 +180,7 @@ def test_rtl_heads_home(flying):
 
     def dist():
         gp = v.last["GLOBAL_POSITION_INT"]
-        return ndsc_mav.distance_m(gp.lat / 1e7, gp.lon / 1e7, hlat, hlon)
+        return geo.distance_m(gp.lat / 1e7, gp.lon / 1e7, hlat, hlon)
 
     # Get well outside the loiter circle first: home is the centre of the helix's 1 km circle,
     # about one loiter radius away. A one-waypoint mission leads radially outwards.
@@ -188,12 +188,9 @@ def test_rtl_heads_home(flying):
     gp = v.wait_type("GLOBAL_POSITION_INT", 5.0)
     assert gp is not None
     d_now = max(dist(), 1.0)
-    north = (gp.lat / 1e7 - hlat) * math.radians(1) * ndsc_mav.EARTH_R_M
-    east = (
-        (gp.lon / 1e7 - hlon) * math.radians(1) * ndsc_mav.EARTH_R_M * math.cos(math.radians(hlat))
-    )
+    north, east = geo.north_east_m(hlat, hlon, gp.lat / 1e7, gp.lon / 1e7)
     out = (away + 1500.0) / d_now
-    wp = Item.waypoint(*ndsc_mav.offset(hlat, hlon, north * out, east * out), 120.0)
+    wp = Item.waypoint(*geo.offset(hlat, hlon, north * out, east * out), 120.0)
     assert v.upload_mission([wp]).ack == mavlink.MAV_MISSION_ACCEPTED
     v.m.set_mode("MISSION")
     assert v.wait_mode("MISSION", wall_s=3.0) is not None, v.mode()
@@ -206,7 +203,7 @@ def test_rtl_heads_home(flying):
     ack = v.wait_type("COMMAND_ACK", 3.0, cond=lambda a: a.command == mavlink.MAV_CMD_DO_SET_MODE)
     assert ack is not None and ack.result == mavlink.MAV_RESULT_ACCEPTED, ack
     assert v.wait_mode("RTL", wall_s=1.3) is not None, v.mode()
-    assert v.last["HEARTBEAT"].custom_mode == ndsc_mav.px4_custom_mode(4, 5)
+    assert v.last["HEARTBEAT"].custom_mode == mav.px4_custom_mode(4, 5)
 
     d0 = dist()
     modes = set()
@@ -263,7 +260,7 @@ def test_mission_with_legs_shorter_than_a_turn(flying):
     stays flyable and every waypoint is still reached, in order (ArduPlane's crossing rule)."""
     v = flying
     lat, lon, course, _ = current_fix(v)
-    items = ndsc_mav.mission_ahead(
+    items = mav.mission_ahead(
         lat,
         lon,
         course,
@@ -281,9 +278,9 @@ def test_mission_do_jump_repeats(flying):
     """A, B, DO_JUMP(to A, once), C: reached A, B, A, B, C."""
     v = flying
     lat, lon, course, _ = current_fix(v)
-    a = ndsc_mav.offset(lat, lon, 1000 * math.cos(course), 1000 * math.sin(course))
-    b = ndsc_mav.offset(a[0], a[1], 1500 * math.cos(course + 0.5), 1500 * math.sin(course + 0.5))
-    c = ndsc_mav.offset(b[0], b[1], 1200 * math.cos(course - 1.0), 1200 * math.sin(course - 1.0))
+    a = geo.offset(lat, lon, 1000 * math.cos(course), 1000 * math.sin(course))
+    b = geo.offset(a[0], a[1], 1500 * math.cos(course + 0.5), 1500 * math.sin(course + 0.5))
+    c = geo.offset(b[0], b[1], 1200 * math.cos(course - 1.0), 1200 * math.sin(course - 1.0))
     jump = Item(mavlink.MAV_CMD_DO_JUMP, frame=mavlink.MAV_FRAME_MISSION, params=(0, 1, 0, 0))
     items = [Item.waypoint(*a, 120.0), Item.waypoint(*b, 120.0), jump, Item.waypoint(*c, 120.0)]
     got = fly_and_collect(v, items, 500.0, 5)

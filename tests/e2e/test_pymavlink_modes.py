@@ -5,9 +5,9 @@ import math
 
 import pytest
 
-import ndsc_mav
 from helpers import current_fix, hb_mode, sample_mission, wall_for
-from ndsc_mav import mavlink, mavutil
+from ndsc_tools import geo, mav
+from ndsc_tools.mav import mavlink, mavutil
 
 
 @pytest.mark.timeout(90)
@@ -16,9 +16,7 @@ def test_modes_by_message_and_by_command(flying):
     assert v.upload_mission(sample_mission(v)).ack == mavlink.MAV_MISSION_ACCEPTED
 
     # QGC's way for PX4: the SET_MODE message, judged by the heartbeats within 1.3 s.
-    v.m.mav.set_mode_send(
-        1, mavlink.MAV_MODE_FLAG_CUSTOM_MODE_ENABLED, ndsc_mav.px4_custom_mode(4, 3)
-    )
+    v.m.mav.set_mode_send(1, mavlink.MAV_MODE_FLAG_CUSTOM_MODE_ENABLED, mav.px4_custom_mode(4, 3))
     assert v.wait_mode("LOITER", wall_s=1.3) is not None, v.mode()
 
     # MAV_CMD_NAV_RETURN_TO_LAUNCH (pymavlink's set_mode_rtl).
@@ -41,14 +39,14 @@ def test_modes_by_message_and_by_command(flying):
     assert v.wait_mode("LOITER", wall_s=1.3) is not None, v.mode()
 
     # Back to OFFBOARD (the helix) with DO_SET_MODE.
-    ack = v.set_mode_px4(ndsc_mav.PX4_MAIN_OFFBOARD, 0)
+    ack = v.set_mode_px4(mav.PX4_MAIN_OFFBOARD, 0)
     assert ack is not None and ack.result == mavlink.MAV_RESULT_ACCEPTED, ack
     assert v.wait_mode("OFFBOARD", wall_s=1.3) is not None, v.mode()
 
     # AUTO.READY is not a mode for a flying aircraft: whatever the answer, the heartbeats never
     # show READY (pymavlink: "UNKNOWN").
     n = len(v.modes)
-    v.set_mode_px4(ndsc_mav.PX4_MAIN_AUTO, ndsc_mav.PX4_SUB_READY)
+    v.set_mode_px4(mav.PX4_MAIN_AUTO, mav.PX4_SUB_READY)
     for _ in range(3):
         hb_mode(v)
     assert "UNKNOWN" not in v.modes[n:] and "READY" not in v.modes[n:], v.modes[n:]
@@ -65,14 +63,12 @@ def test_offboard_position_setpoint(flying):
     loiter_r = v.read_param("NAV_LOITER_RAD")[0]
     lat, lon, course, _ = current_fix(v)
     # A place 3 km to the side of the helix.
-    tlat, tlon = ndsc_mav.offset(
-        lat, lon, 3000 * math.cos(course + 1.2), 3000 * math.sin(course + 1.2)
-    )
+    tlat, tlon = geo.offset(lat, lon, 3000 * math.cos(course + 1.2), 3000 * math.sin(course + 1.2))
     assert v.mode() == "OFFBOARD"
 
     def dist():
         gp = v.last["GLOBAL_POSITION_INT"]
-        return ndsc_mav.distance_m(gp.lat / 1e7, gp.lon / 1e7, tlat, tlon)
+        return geo.distance_m(gp.lat / 1e7, gp.lon / 1e7, tlat, tlon)
 
     # Position only (PX4's type mask: ignore velocity, acceleration, yaw, yaw rate).
     mask = 0b0000_1101_1111_1000
@@ -120,7 +116,7 @@ def test_reposition_by_command_int(flying):
     around that place."""
     v = flying
     lat, lon, course, _ = current_fix(v)
-    tlat, tlon = ndsc_mav.offset(lat, lon, 2500 * math.cos(course), 2500 * math.sin(course))
+    tlat, tlon = geo.offset(lat, lon, 2500 * math.cos(course), 2500 * math.sin(course))
     v.m.mav.command_int_send(
         1,
         1,
@@ -144,7 +140,7 @@ def test_reposition_by_command_int(flying):
     def near(m):
         if m.get_type() != "GLOBAL_POSITION_INT":
             return False
-        return ndsc_mav.distance_m(m.lat / 1e7, m.lon / 1e7, tlat, tlon) <= loiter_r + 150.0
+        return geo.distance_m(m.lat / 1e7, m.lon / 1e7, tlat, tlon) <= loiter_r + 150.0
 
     budget = 150.0
     assert v.wait(near, wall_s=wall_for(budget), sim_s=budget) is not None, "never got there"
@@ -158,7 +154,7 @@ def test_takeoff_climbs_to_mis_takeoff_alt_then_loiters(flying):
     _, _, _, alt0 = current_fix(v)
     target = round(alt0) + 80.0
     assert v.set_param("MIS_TAKEOFF_ALT", target, real) == (target, real)
-    ack = v.set_mode_px4(ndsc_mav.PX4_MAIN_AUTO, ndsc_mav.PX4_SUB_TAKEOFF)
+    ack = v.set_mode_px4(mav.PX4_MAIN_AUTO, mav.PX4_SUB_TAKEOFF)
     assert ack is not None and ack.result == mavlink.MAV_RESULT_ACCEPTED, ack
     assert v.wait_mode("TAKEOFF", wall_s=1.3) is not None, v.mode()
 

@@ -6,7 +6,7 @@ import re
 import pytest
 
 from helpers import wall_for
-from ndsc_mav import mavlink
+from ndsc_tools.mav import mavlink
 
 # Names the issue requires (PX4's where PX4 has the meaning) and QGC reads at connect.
 REQUIRED_PARAMS = [

@@ -1,4 +1,5 @@
-"""tools/plot_figures.py and tools/plot_montecarlo.py produce their figures from a tiny sweep.
+"""The plot scripts tools/plots/plot_figures.py and tools/plots/plot_montecarlo.py produce their
+figures from a tiny sweep.
 
 Run with the venv's pytest from the repository root (tools/test.sh):
     .venv/bin/python -m pytest -q tests/plots
@@ -53,7 +54,7 @@ def test_figures_1_to_6_for_both_plants(tmp_path, binary):
     subprocess.run(
         [
             sys.executable,
-            os.path.join(ROOT, "tools", "plot_figures.py"),
+            os.path.join(ROOT, "tools", "plots", "plot_figures.py"),
             "--sweep",
             str(nom),
             "--sweep",
@@ -89,7 +90,7 @@ def test_montecarlo_figure_and_table(tmp_path, binary):
     r = subprocess.run(
         [
             sys.executable,
-            os.path.join(ROOT, "tools", "plot_montecarlo.py"),
+            os.path.join(ROOT, "tools", "plots", "plot_montecarlo.py"),
             "--sweep",
             str(mc),
             "--out",

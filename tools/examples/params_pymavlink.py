@@ -1,11 +1,11 @@
 #!/usr/bin/env python3
 """Parameters over MAVLink with pymavlink: list, get, set (PX4's bytewise encoding).
 
-    .venv/bin/python tools/params_pymavlink.py list                 # every parameter
-    .venv/bin/python tools/params_pymavlink.py list --match 'NDSC_*'
-    .venv/bin/python tools/params_pymavlink.py get NAV_ACC_RAD
-    .venv/bin/python tools/params_pymavlink.py set NDSC_POS_K 1.5
-    .venv/bin/python tools/params_pymavlink.py save params.txt      # name<TAB>value lines
+    .venv/bin/python tools/examples/params_pymavlink.py list             # every parameter
+    .venv/bin/python tools/examples/params_pymavlink.py list --match 'NDSC_*'
+    .venv/bin/python tools/examples/params_pymavlink.py get NAV_ACC_RAD
+    .venv/bin/python tools/examples/params_pymavlink.py set NDSC_POS_K 1.5
+    .venv/bin/python tools/examples/params_pymavlink.py save params.txt  # name<TAB>value lines
 
 Listens where ndscd (and PX4 SITL) send ground-station telemetry, udpin:0.0.0.0:14550, unless
 --url says otherwise. Don't run it at the same time as QGroundControl on the same port: only
@@ -23,8 +23,8 @@ import fnmatch
 import sys
 import time
 
-import ndsc_mav
-from ndsc_mav import mavlink
+from ndsc_tools import mav
+from ndsc_tools.mav import mavlink
 
 TYPE_NAMES = {
     mavlink.MAV_PARAM_TYPE_REAL32: "REAL32",
@@ -59,7 +59,7 @@ def main(argv=None) -> int:
     p.add_argument("file")
     args = ap.parse_args(argv)
 
-    v = ndsc_mav.Vehicle(args.url)
+    v = mav.Vehicle(args.url)
     if v.wait_heartbeat(args.timeout) is None:
         print(f"no heartbeat on {args.url} within {args.timeout} s", file=sys.stderr)
         return 1
@@ -103,7 +103,7 @@ def main(argv=None) -> int:
     if echo is None:
         print(f"{args.name}: no echo", file=sys.stderr)
         return 1
-    want = ndsc_mav.f32(args.value) if cur[1] == mavlink.MAV_PARAM_TYPE_REAL32 else int(args.value)
+    want = mav.f32(args.value) if cur[1] == mavlink.MAV_PARAM_TYPE_REAL32 else int(args.value)
     if echo[0] != want:
         print(f"{args.name} refused: still {fmt(*echo)}", file=sys.stderr)
         return 2

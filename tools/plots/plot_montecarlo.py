@@ -1,7 +1,7 @@
 #!/usr/bin/env python3
 """Monte Carlo robustness figure and table from an `ndscd sweep` with [monte_carlo].
 
-    .venv/bin/python tools/plot_montecarlo.py --sweep target/sweeps/montecarlo --out docs/figures
+    .venv/bin/python tools/plots/plot_montecarlo.py --sweep target/sweeps/montecarlo --out docs/figures
 
 Prints one markdown row per (turbulence, controller): runs, success rate (no crash and within
 20 m over the steady window), crashes, settling time median, 3-D steady RMS median / p90 / max,

@@ -2,7 +2,7 @@
 """Floods a ground-link port with MAVLink traffic, valid and invalid, for a bounded time
 (tools/bench.sh, docs/PERFORMANCE.md: the real-time loop under ground-link load).
 
-    python3 tools/flood.py --target 127.0.0.1:18570 --rate 10000 --seconds 20
+    python3 tools/bench/flood.py --target 127.0.0.1:18570 --rate 10000 --seconds 20
 
 Per cycle of ten datagrams: 4 valid MAVLink 2 frames (HEARTBEAT from a GCS, a PARAM_REQUEST_READ
 of an unknown name, a COMMAND_LONG of an unsupported command, a REQUEST_DATA_STREAM... kept cheap:

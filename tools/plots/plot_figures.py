@@ -1,7 +1,7 @@
 #!/usr/bin/env python3
 """The paper's Figures 1-6 from `ndscd sweep` output (docs/REPRODUCTION.md).
 
-    .venv/bin/python tools/plot_figures.py --sweep target/sweeps/paper_nominal \
+    .venv/bin/python tools/plots/plot_figures.py --sweep target/sweeps/paper_nominal \
         --sweep target/sweeps/paper_aircraft --out docs/figures
 
 For each sweep directory (its summary.csv names the plant) it writes

@@ -2,7 +2,7 @@
 """The performance harness behind tools/bench.sh (docs/PERFORMANCE.md). Run it through
 tools/bench.sh, which builds the binaries and provides the JSBSim venv; it expects the repo root
 as the working directory and the release binaries built. Standard library only (JSBSim runs in
-its own process through tools/jsbsim_bench.py).
+its own process through tools/bench/jsbsim_bench.py).
 """
 
 import argparse
@@ -123,7 +123,7 @@ def bench_batch(repeats):
 
 def bench_jsbsim(python, seconds):
     r = subprocess.run(
-        [python, "tools/jsbsim_bench.py", "--seconds", str(seconds)],
+        [python, "tools/bench/jsbsim_bench.py", "--seconds", str(seconds)],
         check=True,
         capture_output=True,
         text=True,
@@ -213,7 +213,7 @@ def bench_realtime(tmp, seconds, flood, prefix=(), trigger="state", rt_priority=
         flooder = subprocess.Popen(
             [
                 sys.executable,
-                "tools/flood.py",
+                "tools/bench/flood.py",
                 "--target",
                 f"127.0.0.1:{port}",
                 "--rate",

@@ -4,7 +4,7 @@ ndsc-sim's physics step (sim/benches/physics_step.rs).
 
 Needs the `jsbsim` PyPI package (deliberately not in tools/requirements.txt):
     python3 -m venv /tmp/jsbvenv && /tmp/jsbvenv/bin/pip install jsbsim==1.3.3
-    /tmp/jsbvenv/bin/python tools/jsbsim_bench.py [--seconds 600] [--ours-ns 500]
+    /tmp/jsbvenv/bin/python tools/bench/jsbsim_bench.py [--seconds 600] [--ours-ns 500]
 
 The aircraft starts in level cruise (3000 ft, 100 KCAS, engine running, JSBSim's own trim),
 then FGFDMExec::Run() is called in a loop; the timing covers only that loop. Each call from

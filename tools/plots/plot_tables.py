@@ -1,7 +1,7 @@
 #!/usr/bin/env python3
 """Markdown tables of chosen summary.csv columns (the numbers in docs/REPRODUCTION.md).
 
-    .venv/bin/python tools/plot_tables.py target/sweeps/paper_nominal \
+    .venv/bin/python tools/plots/plot_tables.py target/sweeps/paper_nominal \
         [--cols controller,tau_s,switching,settle_s,rms3_m] [--where controller=ndsc]
 """
 

@@ -1,11 +1,11 @@
 #!/usr/bin/env python3
 """Missions with pymavlink: upload, download, fly (arm, AUTO.MISSION, every item reached), RTL.
 
-    .venv/bin/python tools/mission_pymavlink.py fly                  # waypoints ahead, then watch
-    .venv/bin/python tools/mission_pymavlink.py fly --rtl            # ... and return home after
-    .venv/bin/python tools/mission_pymavlink.py upload --file m.txt  # a QGC WPL 110 file
-    .venv/bin/python tools/mission_pymavlink.py download             # print what the vehicle holds
-    .venv/bin/python tools/mission_pymavlink.py rtl                  # AUTO.RTL, watch the distance
+    .venv/bin/python tools/examples/mission_pymavlink.py fly            # waypoints ahead, watch
+    .venv/bin/python tools/examples/mission_pymavlink.py fly --rtl      # ... and return home
+    .venv/bin/python tools/examples/mission_pymavlink.py upload --file m.txt    # QGC WPL 110
+    .venv/bin/python tools/examples/mission_pymavlink.py download       # what the vehicle holds
+    .venv/bin/python tools/examples/mission_pymavlink.py rtl            # AUTO.RTL, watch
 
 Listens on udpin:0.0.0.0:14550 (where ndscd and PX4 SITL send GCS telemetry) unless --url says
 otherwise. Without --file the mission is generated ahead of the aircraft: legs of --legs metres,
@@ -24,8 +24,8 @@ import argparse
 import math
 import sys
 
-import ndsc_mav
-from ndsc_mav import Item, mavlink
+from ndsc_tools import geo, mav
+from ndsc_tools.mav import Item, mavlink
 
 
 def mission_result_name(code) -> str:
@@ -72,12 +72,12 @@ def describe(k: int, it: Item) -> str:
     )
 
 
-def generated(v: ndsc_mav.Vehicle, args):
+def generated(v: mav.Vehicle, args):
     gp = v.wait_type("GLOBAL_POSITION_INT", 5.0)
     if gp is None:
         raise SystemExit("no GLOBAL_POSITION_INT from the vehicle")
     course = math.atan2(gp.vy, gp.vx)
-    return ndsc_mav.mission_ahead(
+    return mav.mission_ahead(
         gp.lat / 1e7, gp.lon / 1e7, course, args.alt, args.legs, math.radians(args.turn), args.speed
     )
 
@@ -104,7 +104,7 @@ def watch_mission(v, items, budget_s: float) -> bool:
             reached.append(m.seq)
             print(f"t={v.sim_time_s():7.1f} s  reached item {m.seq}")
         if m.get_type() == "STATUSTEXT":
-            print(f"vehicle: {ndsc_mav.statustext(m)}")
+            print(f"vehicle: {mav.statustext(m)}")
         return set(navs) <= set(reached)
 
     ok = v.wait(on, wall_s=budget_s * 10 + 60, sim_s=budget_s) is not None
@@ -129,7 +129,7 @@ def rtl(v, budget_s: float) -> bool:
     def on(m):
         if m.get_type() != "GLOBAL_POSITION_INT":
             return False
-        d = ndsc_mav.distance_m(m.lat / 1e7, m.lon / 1e7, hlat, hlon)
+        d = geo.distance_m(m.lat / 1e7, m.lon / 1e7, hlat, hlon)
         t = m.time_boot_ms / 1000.0
         if last[0] is None or t - last[0] >= 5.0:
             print(f"t={t:7.1f} s  {d:6.0f} m from home, {m.relative_alt / 1000:5.0f} m up")
@@ -168,7 +168,7 @@ def main(argv=None) -> int:
     p.add_argument("--budget", type=float, default=300.0, help="vehicle seconds allowed")
     args = ap.parse_args(argv)
 
-    v = ndsc_mav.Vehicle(args.url)
+    v = mav.Vehicle(args.url)
     if v.wait_heartbeat(args.timeout) is None:
         print(f"no heartbeat on {args.url} within {args.timeout} s", file=sys.stderr)
         return 1

@@ -1,7 +1,7 @@
 """Small pymavlink helpers for talking to ndscd (or any PX4-dialect vehicle) from a script.
 
-The example scripts in tools/ (params_pymavlink.py, mission_pymavlink.py, rtl_pymavlink.py) and
-the end-to-end tests (tests/e2e) use these functions; copy them into your own scripts freely.
+The example scripts in tools/examples (params_pymavlink.py, mission_pymavlink.py) and the
+end-to-end tests (tests/e2e) use these functions; copy them into your own scripts freely.
 
 What they assume about the vehicle is what PX4 does, and what ndscd does (docs/GROUND_TOOLS.md):
 - HEARTBEAT from system 1, component 1, MAV_AUTOPILOT_PX4; PX4 custom modes,
@@ -18,17 +18,15 @@ faster than the wall, and a script that waits "60 s of flight" should not care a
 from __future__ import annotations
 
 import math
-import os
 import struct
 import time
 from collections.abc import Callable, Iterable
 from dataclasses import dataclass, field
 
-# MAVLink 2 on the way out too (MISSION_ITEM_INT's mission_type and other extensions need it);
-# must be set before pymavlink is imported.
-os.environ.setdefault("MAVLINK20", "1")
-
+# MAVLink 2 on the way out is switched on in the package's __init__, before pymavlink loads.
 from pymavlink import mavutil
+
+from .geo import offset
 
 mavlink = mavutil.mavlink
 
@@ -511,25 +509,7 @@ class Item:
         )
 
 
-# -- geometry ------------------------------------------------------------------------------------
-
-EARTH_R_M = 6371008.8  # mean Earth radius (IUGG), enough for offsets of a few km
-
-
-def offset(lat_deg: float, lon_deg: float, north_m: float, east_m: float) -> tuple[float, float]:
-    """The point `north_m`, `east_m` from (lat, lon) on a sphere (local tangent plane)."""
-    dlat = math.degrees(north_m / EARTH_R_M)
-    dlon = math.degrees(east_m / (EARTH_R_M * math.cos(math.radians(lat_deg))))
-    return lat_deg + dlat, lon_deg + dlon
-
-
-def distance_m(lat1: float, lon1: float, lat2: float, lon2: float) -> float:
-    """Horizontal distance (haversine on the mean sphere)."""
-    p1, p2 = math.radians(lat1), math.radians(lat2)
-    dp = p2 - p1
-    dl = math.radians(lon2 - lon1)
-    a = math.sin(dp / 2) ** 2 + math.cos(p1) * math.cos(p2) * math.sin(dl / 2) ** 2
-    return 2 * EARTH_R_M * math.asin(min(1.0, math.sqrt(a)))
+# -- missions ahead of the aircraft ------------------------------------------------------------
 
 
 def mission_ahead(
