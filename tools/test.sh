@@ -1,13 +1,14 @@
 #!/usr/bin/env bash
 # The one test command (README): installs what the tests need, builds, and runs every suite.
 #   1. a Python venv in .venv with the pinned packages of tools/requirements.txt
-#      (pymavlink, mavsdk 4.x, MAVProxy, matplotlib, pytest);
+#      (pymavlink, mavsdk 4.x, MAVProxy, matplotlib, pytest, ruff) and the project's package
+#      ndsc_tools (tools/venv.sh);
 #   2. formatting and lints (cargo fmt --check, cargo clippy -D warnings; ruff check and
 #      ruff format --check on the Python files, configured in pyproject.toml);
 #   3. the Rust suites (unit, property, integration over loopback UDP), release profile so the
 #      closed-loop flights run at full speed;
-#   4. the Python end-to-end suites (tests/e2e) against the real binaries, and the plot
-#      scripts' tests (tests/plots).
+#   4. the Python end-to-end suites (tests/e2e) against the real binaries, the plot scripts'
+#      tests (tests/plots) and the package's own tests (tests/tools, no binaries needed).
 # Usage: tools/test.sh [--no-python] [--no-lint]
 set -euo pipefail
 cd "$(dirname "$0")/.."
@@ -45,12 +46,13 @@ step "cargo test (release)"
 cargo test --workspace --release
 
 if [ "$python_suite" = 1 ]; then
-  step "python end-to-end tests (real pymavlink, MAVSDK, MAVProxy) and plot tests"
+  step "python end-to-end tests (real pymavlink, MAVSDK, MAVProxy), plot and package tests"
   # the binaries the e2e tests drive, built by the cargo test step above
   export NDSCD_BIN="$PWD/target/release/ndscd" NDSC_SIM_BIN="$PWD/target/release/ndsc-sim"
-  # two runs: each directory keeps its own pytest.ini (timeouts) and conftest
+  # one run per directory: each keeps its own pytest.ini (timeouts) and conftest
   .venv/bin/python -m pytest -q tests/e2e
   .venv/bin/python -m pytest -q tests/plots
+  .venv/bin/python -m pytest -q tests/tools
 fi
 
 step "all suites passed"

@@ -17,6 +17,8 @@ from pathlib import Path
 import pytest
 
 from conftest import free_udp_port
+from ndsc_tools import wpl
+from ndsc_tools.mav import Item, mavlink
 
 MAVPROXY = Path(sys.executable).with_name("mavproxy.py")
 SPEED = 10.0
@@ -117,14 +119,18 @@ def mavproxy_factory(tmp_path):
 
 
 def write_mission(path: Path, n: int = 3) -> None:
-    # QGC WPL 110: seq current frame command p1 p2 p3 p4 lat lon alt autocontinue.
-    # Frame 3 = GLOBAL_RELATIVE_ALT, command 16 = NAV_WAYPOINT.
-    lines = ["QGC WPL 110"]
-    for k in range(n):
-        lat = HOME[0] + 0.005 * (k + 1)
-        lon = HOME[1] + 0.004 * k
-        lines.append(f"{k}\t0\t3\t16\t0\t0\t0\t0\t{lat:.7f}\t{lon:.7f}\t120.000000\t1")
-    path.write_text("\n".join(lines) + "\n")
+    """n waypoints north of home, 120 m up, as a QGC WPL 110 file (pymavlink.mavwp writes it)."""
+    items = [
+        Item(
+            mavlink.MAV_CMD_NAV_WAYPOINT,
+            frame=mavlink.MAV_FRAME_GLOBAL_RELATIVE_ALT,
+            x=round((HOME[0] + 0.005 * (k + 1)) * 1e7),
+            y=round((HOME[1] + 0.004 * k) * 1e7),
+            z=120.0,
+        )
+        for k in range(n)
+    ]
+    wpl.save(str(path), items)
 
 
 @pytest.mark.timeout(120)

@@ -5,10 +5,12 @@
     .venv/bin/python tools/examples/mission_pymavlink.py fly --rtl      # ... and return home
     .venv/bin/python tools/examples/mission_pymavlink.py upload --file m.txt    # QGC WPL 110
     .venv/bin/python tools/examples/mission_pymavlink.py download       # what the vehicle holds
+    .venv/bin/python tools/examples/mission_pymavlink.py download --file m.txt  # ... saved
     .venv/bin/python tools/examples/mission_pymavlink.py rtl            # AUTO.RTL, watch
 
 Listens on udpin:0.0.0.0:14550 (where ndscd and PX4 SITL send GCS telemetry) unless --url says
-otherwise. Without --file the mission is generated ahead of the aircraft: legs of --legs metres,
+otherwise. QGC WPL 110 files are read and written by pymavlink.mavwp (ndsc_tools.wpl).
+Without --file the mission is generated ahead of the aircraft: legs of --legs metres,
 each turned --turn degrees right of the last, at --alt metres above home, with a DO_CHANGE_SPEED
 to --speed after the first waypoint.
 
@@ -24,7 +26,7 @@ import argparse
 import math
 import sys
 
-from ndsc_tools import geo, mav
+from ndsc_tools import geo, mav, wpl
 from ndsc_tools.mav import Item, mavlink
 
 
@@ -33,31 +35,6 @@ def mission_result_name(code) -> str:
         if n.startswith("MAV_MISSION_") and getattr(mavlink, n) == code and "TYPE" not in n:
             return n
     return str(code)
-
-
-def load_wpl(path: str):
-    """Items of a QGC WPL 110 file (seq current frame command p1 p2 p3 p4 lat lon alt auto)."""
-    items = []
-    with open(path) as f:
-        head = f.readline().strip()
-        if head != "QGC WPL 110":
-            raise ValueError(f"{path}: not a QGC WPL 110 file ({head!r})")
-        for line in f:
-            if not line.strip():
-                continue
-            c = line.split()
-            items.append(
-                Item(
-                    command=int(c[3]),
-                    frame=int(c[2]),
-                    params=(float(c[4]), float(c[5]), float(c[6]), float(c[7])),
-                    x=round(float(c[8]) * 1e7),
-                    y=round(float(c[9]) * 1e7),
-                    z=float(c[10]),
-                    autocontinue=int(c[11]),
-                )
-            )
-    return items
 
 
 def describe(k: int, it: Item) -> str:
@@ -163,7 +140,8 @@ def main(argv=None) -> int:
                 help="vehicle seconds allowed for the mission",
             )
             p.add_argument("--rtl", action="store_true", help="return home afterwards")
-    sub.add_parser("download")
+    p = sub.add_parser("download")
+    p.add_argument("--file", help="also write the mission to this QGC WPL 110 file")
     p = sub.add_parser("rtl")
     p.add_argument("--budget", type=float, default=300.0, help="vehicle seconds allowed")
     args = ap.parse_args(argv)
@@ -182,12 +160,15 @@ def main(argv=None) -> int:
         print(f"{len(items)} items")
         for k, it in enumerate(items):
             print(describe(k, it))
+        if args.file:
+            wpl.save(args.file, items)
+            print(f"saved to {args.file}")
         return 0
 
     if args.cmd == "rtl":
         return 0 if rtl(v, args.budget) else 1
 
-    items = load_wpl(args.file) if args.file else generated(v, args)
+    items = wpl.load(args.file) if args.file else generated(v, args)
     for k, it in enumerate(items):
         print(describe(k, it))
     if not upload(v, items):

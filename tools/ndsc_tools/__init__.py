@@ -14,6 +14,14 @@ does it).
 
 import os
 
-# MAVLink 2 on the way out too (MISSION_ITEM_INT's mission_type and other extensions need it);
-# pymavlink reads this when it is first imported, so it is set before any submodule loads it.
+# MAVLink 2 on the way out too (MISSION_ITEM_INT's mission_type and other extensions need it).
+# pymavlink picks its message classes from this variable when mavutil is first imported, while
+# mavwp builds messages by what the variable says when it is called: so that both agree even
+# when pymavlink was imported before this package, the (default) dialect is loaded again in its
+# MAVLink 2 form in that case.
 os.environ.setdefault("MAVLINK20", "1")
+
+from pymavlink import mavutil
+
+if mavutil.mavlink.WIRE_PROTOCOL_VERSION != "2.0":
+    mavutil.set_dialect(mavutil.current_dialect)

@@ -23,7 +23,7 @@ import time
 from collections.abc import Callable, Iterable
 from dataclasses import dataclass, field
 
-# MAVLink 2 on the way out is switched on in the package's __init__, before pymavlink loads.
+# MAVLink 2 and the common dialect are selected in the package's __init__.
 from pymavlink import mavutil
 
 from .geo import offset
