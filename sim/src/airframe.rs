@@ -17,11 +17,9 @@ use serde::Deserialize;
 
 use crate::SimError;
 
-/// Standard gravity [m/s^2] (3rd CGPM, 1901), the default when a file gives none.
-pub const STANDARD_GRAVITY_MPS2: f64 = 9.80665;
-
+/// Standard gravity (`ndsc_geo::G0_MPS2`), the default when a file gives none.
 fn default_gravity() -> f64 {
-    STANDARD_GRAVITY_MPS2
+    ndsc_geo::G0_MPS2
 }
 
 /// An airframe's parameters.

@@ -1,6 +1,9 @@
 //! International Standard Atmosphere (ICAO Doc 7488/3, ISO 2533:1975): troposphere with a
 //! constant lapse rate up to 11 km, isothermal above (to 20 km). Geopotential altitude.
 
+// Standard gravity g0 [m/s^2], the one the ISA's hydrostatic equation uses.
+use ndsc_geo::G0_MPS2;
+
 /// Sea-level temperature T0 [K] (ISA).
 pub const T0_K: f64 = 288.15;
 /// Sea-level pressure p0 [Pa] (ISA).
@@ -9,8 +12,6 @@ pub const P0_PA: f64 = 101_325.0;
 pub const LAPSE_KPM: f64 = 0.0065;
 /// Specific gas constant of dry air R [J/(kg K)] (ISA: 287.05287).
 pub const R_AIR: f64 = 287.052_87;
-/// Standard gravity g0 [m/s^2] used by the ISA's hydrostatic equation.
-pub const G0_MPS2: f64 = 9.806_65;
 /// Sea-level density rho0 = p0 / (R T0) [kg/m^3] (1.2250 in the ISA tables).
 pub const RHO0_KGPM3: f64 = P0_PA / (R_AIR * T0_K);
 /// Tropopause altitude [m].

@@ -94,7 +94,7 @@ fn free_fall_matches_g() {
     // Gravity only, arbitrary attitude and body rates zero: the NED velocity grows at g and
     // the drop is g t^2 / 2 (RK4 integrates these polynomials exactly).
     let i = inertia();
-    let g = 9.80665;
+    let g = ndsc_geo::G0_MPS2;
     let q = nalgebra::UnitQuaternion::from_euler_angles(0.4, -0.3, 1.2);
     let body = ndsc_sim::RigidBodyState {
         pos_ned_m: Vector3::new(0.0, 0.0, -1000.0),

@@ -256,7 +256,7 @@ impl<M: AircraftModel> Cascade<M> {
 /// for the same turn) and the load factor `sqrt(|u_h|^2 + (g + u_d,max)^2) / g` stay within the
 /// limits. Otherwise the mapping would cut commands the law believes delivered (windup).
 fn check_envelope(u_max: &[f64], lim: &super::model::FlightLimits) -> Result<(), ConfigError> {
-    let g = super::model::G0_MPS2;
+    let g = ndsc_geo::G0_MPS2;
     let (n, e, d) = match *u_max {
         [a] => (a, a, a),
         [a, b, c] => (a, b, c),

@@ -9,9 +9,6 @@ use nalgebra::{Matrix3, Vector3};
 
 use super::state::VehicleState;
 
-/// Standard gravity [m/s^2] (ISO 80000-3 / CGPM 1901 conventional value).
-pub const G0_MPS2: f64 = 9.80665;
-
 /// Flight-envelope limits the position loop must respect (from the airframe file).
 #[derive(Clone, Copy, Debug, PartialEq)]
 pub struct FlightLimits {

@@ -740,7 +740,7 @@ mod tests {
         let p = params();
         let run = fly(&square(f32::NAN), p, 260.0);
         let dt = 0.02;
-        let a_lat_max = G_MPS2 * p.limits.bank_max_rad.tan();
+        let a_lat_max = G0_MPS2 * p.limits.bank_max_rad.tan();
         let r_min = p.limits.turn_radius_m(p.cruise_speed_mps);
         for w in run.refs.windows(2) {
             let (a, b) = (&w[0], &w[1]);
@@ -963,5 +963,5 @@ mod tests {
         assert!(g.is_complete());
     }
 
-    use super::super::path::G_MPS2;
+    use ndsc_geo::G0_MPS2;
 }

@@ -20,10 +20,10 @@ use std::f64::consts::{FRAC_PI_2, PI};
 
 use nalgebra::{Vector2, Vector3};
 
+use ndsc_geo::G0_MPS2;
+
 use super::Reference;
 
-/// Standard gravity [m/s^2] (CGPM 1901).
-pub const G_MPS2: f64 = 9.80665;
 
 /// Vector-field gains and smoothing time constants (our tuning; B&M ch. 10 gives the forms).
 mod gains {
@@ -98,7 +98,7 @@ impl LeaderLimits {
 
     /// Tightest turn radius at speed `v_mps` [m]: `V^2 / (g tan(bank_max))`.
     pub fn turn_radius_m(&self, v_mps: f64) -> f64 {
-        v_mps * v_mps / (G_MPS2 * self.bank_max_rad.tan())
+        v_mps * v_mps / (G0_MPS2 * self.bank_max_rad.tan())
     }
 }
 
@@ -160,7 +160,7 @@ impl Leader {
         let t = Vector2::new(course.cos(), course.sin());
         let n = Vector2::new(-course.sin(), course.cos());
         let speed = speed.max(lim.speed_min_mps);
-        let bank = (a_ne.dot(&n) / G_MPS2)
+        let bank = (a_ne.dot(&n) / G0_MPS2)
             .atan()
             .clamp(-lim.bank_max_rad, lim.bank_max_rad);
         Self {
@@ -201,7 +201,7 @@ impl Leader {
 
     /// Course rate [rad/s]: `g tan(phi) / V`.
     pub fn course_rate_radps(&self) -> f64 {
-        G_MPS2 * self.bank_rad.tan() / self.speed_mps
+        G0_MPS2 * self.bank_rad.tan() / self.speed_mps
     }
 
     /// The desired course and its feed-forward rate for `target` [rad, rad/s].
@@ -283,7 +283,7 @@ impl Leader {
         // Lateral: course loop -> bank command -> first-order bank with a rate limit.
         let (chi_d, chi_rate_ff) = self.desired_course(target, lim);
         let chi_rate_cmd = gains::K_COURSE_PS * (chi_d - self.course_rad) + chi_rate_ff;
-        let bank_cmd = (self.speed_mps * chi_rate_cmd / G_MPS2)
+        let bank_cmd = (self.speed_mps * chi_rate_cmd / G0_MPS2)
             .atan()
             .clamp(-lim.bank_max_rad, lim.bank_max_rad);
         self.bank_rate_radps = ((bank_cmd - self.bank_rad) / gains::TAU_BANK_S)
@@ -328,7 +328,7 @@ impl Leader {
         let vd = self.speed_rate_mps2;
         let w = self.course_rate_radps();
         let sec2 = 1.0 + self.bank_rad.tan().powi(2);
-        let wd = G_MPS2 * sec2 * self.bank_rate_radps / v - w * vd / v;
+        let wd = G0_MPS2 * sec2 * self.bank_rate_radps / v - w * vd / v;
         let acc = t * vd + n * (v * w);
         let jerk = t * (self.speed_jerk_mps3 - v * w * w) + n * (2.0 * vd * w + v * wd);
         Reference {
@@ -424,7 +424,7 @@ mod tests {
         assert!((l.pos_ne_m.x - 200.0).abs() < 0.5, "{}", l.pos_ne_m);
         assert!(wrap_pi(l.course_rad - FRAC_PI_2).abs() < 0.01);
         assert!(
-            peak_lat <= G_MPS2 * 45f64.to_radians().tan() + 1e-9,
+            peak_lat <= G0_MPS2 * 45f64.to_radians().tan() + 1e-9,
             "{peak_lat}"
         );
     }

@@ -150,7 +150,7 @@ pub fn reference_bank_rad(c: &crate::flight::CascadeConfig) -> f64 {
         .take(2)
         .copied()
         .fold(f64::INFINITY, f64::min);
-    let by_accel = (u_lat / crate::guidance::path::G_MPS2).atan();
+    let by_accel = (u_lat / ndsc_geo::G0_MPS2).atan();
     REFERENCE_BANK_SHARE * by_accel.min(c.limits.max_bank_deg.to_radians())
 }
 

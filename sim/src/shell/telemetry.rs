@@ -29,50 +29,10 @@ use nalgebra::{UnitQuaternion, Vector3};
 use crate::mavudp::mav;
 use mav::MavMessage;
 
-/// Standard gravity [m/s^2] (CGPM 1901, the value MAVLink's mG units assume).
-pub const G0_MPS2: f64 = 9.80665;
-/// WGS-84 semi-major axis [m] (NIMA TR8350.2).
-pub const WGS84_A_M: f64 = 6_378_137.0;
-/// WGS-84 first eccentricity squared (NIMA TR8350.2).
-pub const WGS84_E2: f64 = 6.694_379_990_14e-3;
-
-/// Where local NED (0, 0, 0) sits on the Earth.
-#[derive(Clone, Copy, Debug, PartialEq)]
-pub struct Home {
-    /// Latitude [deg].
-    pub lat_deg: f64,
-    /// Longitude [deg].
-    pub lon_deg: f64,
-    /// Altitude above mean sea level [m].
-    pub alt_m: f64,
-}
-
-impl Default for Home {
-    /// PX4 SITL's default home (PX4_HOME_LAT/LON/ALT: Zurich, 47.397742 N, 8.545594 E, 488 m).
-    fn default() -> Self {
-        Self {
-            lat_deg: 47.397742,
-            lon_deg: 8.545594,
-            alt_m: 488.0,
-        }
-    }
-}
-
-impl Home {
-    /// Local NED [m] to latitude, longitude [deg] and altitude MSL [m], on the tangent plane at
-    /// home with the WGS-84 meridian and prime-vertical radii of curvature (good to centimetres
-    /// within a few kilometres of home).
-    pub fn geodetic(&self, pos_ned_m: &Vector3<f64>) -> (f64, f64, f64) {
-        let lat0 = self.lat_deg.to_radians();
-        let s2 = lat0.sin().powi(2);
-        let w = (1.0 - WGS84_E2 * s2).sqrt();
-        let r_n = WGS84_A_M / w; // prime vertical
-        let r_m = WGS84_A_M * (1.0 - WGS84_E2) / (w * w * w); // meridian
-        let lat = self.lat_deg + (pos_ned_m.x / r_m).to_degrees();
-        let lon = self.lon_deg + (pos_ned_m.y / (r_n * lat0.cos())).to_degrees();
-        (lat, lon, self.alt_m - pos_ned_m.z)
-    }
-}
+// Where local NED (0, 0, 0) sits on the Earth: the shared origin type (`ndsc-geo`), under the
+// name the shell's command line uses.
+pub use ndsc_geo::GeoOrigin as Home;
+use ndsc_geo::G0_MPS2;
 
 /// One state sample as the sensors report it (after noise), in the simulator's frames.
 #[derive(Clone, Copy, Debug, PartialEq)]
@@ -148,7 +108,7 @@ pub fn state_messages_into(m: &Measured, home: &Home, out: &mut Vec<MavMessage>)
     let qf = [q.w as f32, q.i as f32, q.j as f32, q.k as f32];
     let w = m.omega_body_radps;
     let time_boot_ms = (m.time_us / 1000) as u32;
-    let (lat, lon, alt) = home.geodetic(&m.pos_ned_m);
+    let (lat, lon, alt) = home.to_geodetic(&m.pos_ned_m);
     let lat_e7 = sat_i32(lat * 1e7);
     let lon_e7 = sat_i32(lon * 1e7);
     let alt_mm = sat_i32(alt * 1000.0);
@@ -279,23 +239,6 @@ pub fn heartbeat(crashed: bool) -> MavMessage {
 )]
 mod tests {
     use super::*;
-
-    #[test]
-    fn one_km_at_45_degrees_uses_the_tabulated_wgs84_radii() {
-        // WGS-84 radii of curvature at 45 deg (tabulated): meridian M = 6 367 381.8 m,
-        // prime vertical N = 6 388 838.3 m.
-        let h = Home {
-            lat_deg: 45.0,
-            lon_deg: 0.0,
-            alt_m: 100.0,
-        };
-        let (lat, lon, alt) = h.geodetic(&Vector3::new(1000.0, 1000.0, -50.0));
-        let want_lat = 45.0 + (1000.0f64 / 6_367_381.8).to_degrees();
-        let want_lon = (1000.0f64 / (6_388_838.3 * 45f64.to_radians().cos())).to_degrees();
-        assert!((lat - want_lat).abs() < 1e-9, "{lat} vs {want_lat}");
-        assert!((lon - want_lon).abs() < 1e-9, "{lon} vs {want_lon}");
-        assert_eq!(alt, 150.0);
-    }
 
     #[test]
     fn isa_at_sea_level_and_1km() {

@@ -5,7 +5,8 @@
 use nalgebra::{Matrix3, UnitQuaternion, Vector3};
 
 use super::{gravity_ned, MIN_SPEED_MPS, NORMAL_FORCE_TOL_N};
-use crate::flight::model::{AircraftModel, G0_MPS2};
+use crate::flight::model::AircraftModel;
+use ndsc_geo::G0_MPS2;
 
 /// The wind frame with bank `bank_rad` about the unit air-velocity direction `x_w`, as a rotation
 /// wind-to-NED. Bank is measured from the "level" frame whose y axis is horizontal

@@ -15,8 +15,10 @@ pub use paper::{paper_frame, paper_rate};
 
 use coordinated::{alpha_rotation, level_frame_roll_rate};
 
+use ndsc_geo::G0_MPS2;
+
 use super::dirty::DirtyDerivative;
-use super::model::{AircraftModel, G0_MPS2};
+use super::model::AircraftModel;
 use super::state::VehicleState;
 
 /// Below this speed the velocity direction is undefined and the mapping falls back [m/s].

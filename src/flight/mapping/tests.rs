@@ -3,7 +3,7 @@
 mod basic {
     use super::super::*;
     use crate::flight::model::test_model::{TestModel, CL0};
-    use crate::flight::model::G0_MPS2;
+    use ndsc_geo::G0_MPS2;
     use crate::flight::state::VehicleState;
     use nalgebra::{UnitQuaternion, Vector3};
 

@@ -3,11 +3,10 @@
 
 use std::collections::HashMap;
 
+use ndsc_geo::G0_MPS2;
+
 use super::decl::{DefaultValue, ParamDecl, PARAMS};
 use super::value::{ParamType, ParamValue};
-
-/// Standard gravity [m/s^2] (CGPM 1901; the airframe files use the same value).
-pub const G0_MPS2: f64 = 9.80665;
 
 /// A refused set or an unknown name. Every variant names the parameter and the rule; the
 /// texts are short enough for one STATUSTEXT (50 characters) in the common cases.
