@@ -6,8 +6,9 @@ use std::path::Path;
 
 use criterion::{black_box, criterion_group, criterion_main, Criterion};
 use ndsc_sim::{Airframe, Scenario, Simulator};
+use ndscd::airframe_model::NominalAirframe;
 use ndscd::control::LawKind;
-use ndscd::flight::{Cascade, CascadeConfig, NominalAirframe, VehicleState};
+use ndscd::flight::{Cascade, CascadeConfig, VehicleState};
 use ndscd::guidance::{ReferenceGenerator, TrajectoryReference};
 
 fn bench(c: &mut Criterion) {
@@ -15,7 +16,7 @@ fn bench(c: &mut Criterion) {
     let scenario = Scenario::load(&root.join("configs/scenarios/helix.toml")).unwrap();
     let af = Airframe::load(&scenario.airframe_path(root)).unwrap();
     let sim = Simulator::new(af.clone(), &scenario).unwrap();
-    let state = VehicleState::from_sim(sim.state());
+    let state = VehicleState::from(sim.state());
     let reference = TrajectoryReference::from(&scenario.trajectory).sample(0.0);
     let config = CascadeConfig::default();
     for (name, law) in [

@@ -21,6 +21,7 @@ use ndscd::config::{RealtimeTrigger, TimeMode};
 use ndscd::daemon::{
     CascadeController, Controller, LoopParams, LoopStats, StopReason, TickRecord, TickSink,
 };
+use ndscd::flight::{ActuatorSetpoint, StateSample};
 use ndscd::guidance::{ReferenceGenerator, TrajectoryReference};
 use ndscd::up::SimChild;
 
@@ -59,22 +60,20 @@ fn params(duration_s: Option<f64>) -> LoopParams {
     }
 }
 
-/// A test controller: trim plus a slow roll doublet, remembering every state and command.
+/// A test controller: trim plus a slow roll doublet.
 struct Recorder {
-    trim: ActuatorCommand,
-    seen: Arc<Mutex<Vec<(f64, SimState, ActuatorCommand)>>>,
+    trim: ActuatorSetpoint,
     /// At this tick, send garbage to `garbage_to` (the daemon's own socket).
     garbage: Option<(u64, SocketAddr, UdpSocket)>,
     tick: u64,
 }
 
 impl Controller for Recorder {
-    fn step(&mut self, t_s: f64, state: &SimState, _dt_s: f64) -> ActuatorCommand {
-        let c = ActuatorCommand {
+    fn step(&mut self, t_s: f64, _state: &StateSample, _dt_s: f64) -> ActuatorSetpoint {
+        let c = ActuatorSetpoint {
             roll: if (1.0..1.5).contains(&t_s) { 0.2 } else { 0.0 },
             ..self.trim
         };
-        self.seen.lock().unwrap().push((t_s, *state, c));
         if let Some((at, to, sock)) = &self.garbage {
             if *at == self.tick {
                 sock.send_to(b"not mavlink", to).unwrap();
@@ -92,10 +91,12 @@ impl Controller for Recorder {
     }
 }
 
-struct NoSink;
+/// Remembers every tick's state (the simulator's, as the link decoded it) and command.
+struct Seen(Arc<Mutex<Vec<(f64, SimState, ActuatorCommand)>>>);
 
-impl TickSink for NoSink {
-    fn on_tick(&mut self, _rec: &TickRecord) -> anyhow::Result<()> {
+impl TickSink for Seen {
+    fn on_tick(&mut self, rec: &TickRecord) -> anyhow::Result<()> {
+        self.0.lock().unwrap().push((rec.t_s, *rec.state, *rec.cmd));
         Ok(())
     }
 }
@@ -124,13 +125,17 @@ fn loop_ticks_once_per_period_and_decodes_the_simulators_state() {
     let seen = Arc::new(Mutex::new(Vec::new()));
     let garbage_sock = UdpSocket::bind("127.0.0.1:0").unwrap();
     let recorder = |me| Recorder {
-        trim,
-        seen: seen.clone(),
+        trim: trim.into(),
         garbage: Some((100, me, garbage_sock)),
         tick: 0,
     };
-    let (reason, stats): (StopReason, LoopStats) =
-        fly(sim.addr, recorder, &params(Some(2.0)), &mut NoSink, None);
+    let (reason, stats): (StopReason, LoopStats) = fly(
+        sim.addr,
+        recorder,
+        &params(Some(2.0)),
+        &mut Seen(seen.clone()),
+        None,
+    );
     drop(sim);
     assert_eq!(reason, StopReason::Duration);
     // t = 0, 0.004, ..., 2.000: 501 ticks, 500 commands (none after the last tick).
@@ -279,8 +284,8 @@ fn simulator_child_is_gone_after_the_guard_drops() {
 struct Dive;
 
 impl Controller for Dive {
-    fn step(&mut self, _t_s: f64, _state: &SimState, _dt_s: f64) -> ActuatorCommand {
-        ActuatorCommand {
+    fn step(&mut self, _t_s: f64, _state: &StateSample, _dt_s: f64) -> ActuatorSetpoint {
+        ActuatorSetpoint {
             pitch: -1.0,
             throttle: 1.0,
             ..Default::default()
@@ -392,15 +397,14 @@ fn lost_datagrams_are_recovered_without_double_steps_even_under_a_garbage_flood(
             }
         });
         Recorder {
-            trim,
-            seen: seen.clone(),
+            trim: trim.into(),
             garbage: None,
             tick: 0,
         }
     };
     // A bound for a stalled loop: it then stops with `Shutdown` and the test fails.
     let bound = Some(Duration::from_secs(60));
-    let (reason, stats) = fly(relay, recorder, &p, &mut NoSink, bound);
+    let (reason, stats) = fly(relay, recorder, &p, &mut Seen(seen.clone()), bound);
     stop.store(true, std::sync::atomic::Ordering::SeqCst);
     let (dropped_up, dropped_down) = relay_thread.join().unwrap();
     drop(sim);

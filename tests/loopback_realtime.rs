@@ -55,7 +55,7 @@ fn fly_realtime(
     let trim = ndsc_sim::Simulator::new(airframe, &scenario)
         .unwrap()
         .trim_command();
-    let ctl = HoldTrim::new(trim, TrajectoryReference::from(&scenario.trajectory));
+    let ctl = HoldTrim::new(trim.into(), TrajectoryReference::from(&scenario.trajectory));
     let mut times = Times(Vec::new());
     let params = LoopParams {
         mode: TimeMode::Realtime,

@@ -7,7 +7,8 @@ use std::path::Path;
 
 use nalgebra::Vector3;
 use ndsc_sim::{Airframe, Scenario, Simulator};
-use ndscd::flight::{Cascade, CascadeConfig, NominalAirframe, VehicleState};
+use ndscd::airframe_model::NominalAirframe;
+use ndscd::flight::{Cascade, CascadeConfig, VehicleState};
 use ndscd::guidance::geo::GeoOrigin;
 use ndscd::guidance::mission::{MissionContext, MissionEvent, MissionGuidance, NavParams};
 use ndscd::guidance::path::PosVel;
@@ -159,8 +160,8 @@ fn fly(items: &[MissionItemInt], duration_s: f64) -> Flown {
                 }
             }
         }
-        let (cmd, _) = cascade.step(&VehicleState::from_sim(&s), &r, dt);
-        sim.step(&cmd, dt);
+        let (cmd, _) = cascade.step(&VehicleState::from(&s), &r, dt);
+        sim.step(&cmd.into(), dt);
     }
     eprintln!(
         "reached {reached:?}, complete at {complete_at:?} s, max tracking error after 30 s \

@@ -10,8 +10,9 @@ use anyhow::Context;
 use nalgebra::Vector3;
 use ndsc_sim::{Airframe, Scenario, SimState, Simulator};
 
+use crate::airframe_model::NominalAirframe;
 use crate::control::LawKind;
-use crate::flight::{Cascade, CascadeConfig, CascadeInternals, NominalAirframe, VehicleState};
+use crate::flight::{ActuatorSetpoint, Cascade, CascadeConfig, CascadeInternals, VehicleState};
 use crate::guidance::{ReferenceGenerator, TrajectoryReference};
 
 use super::csv::{BaseRow, CsvWriter};
@@ -189,7 +190,7 @@ pub fn simulate_observed<W: Write>(
             });
         };
         if k == n_ticks || s.crashed {
-            let (cmd, inn) = cascade.step(&VehicleState::from_sim(&s), &r, dt);
+            let (cmd, inn) = cascade.step(&VehicleState::from(&s), &r, dt);
             observe(observer, &inn);
             if let Some(w) = csv.as_deref_mut() {
                 if k % log_every == 0 || s.crashed {
@@ -198,7 +199,7 @@ pub fn simulate_observed<W: Write>(
             }
             break;
         }
-        let (cmd, inn) = cascade.step(&VehicleState::from_sim(&s), &r, dt);
+        let (cmd, inn) = cascade.step(&VehicleState::from(&s), &r, dt);
         observe(observer, &inn);
         for (c, &sat) in inn.saturated.iter().enumerate() {
             sat_ticks[c] += sat as u64;
@@ -215,7 +216,7 @@ pub fn simulate_observed<W: Write>(
                 log_row(w, &s, &r, &cmd, &inn, err)?;
             }
         }
-        sim.step(&cmd, dt);
+        sim.step(&cmd.into(), dt);
     }
     let s = sim.state();
     let ticks = n_ticks.max(1) as f64;
@@ -246,7 +247,7 @@ fn log_row<W: Write>(
     w: &mut CsvWriter<W>,
     s: &SimState,
     r: &crate::guidance::Reference,
-    cmd: &ndsc_sim::ActuatorCommand,
+    cmd: &ActuatorSetpoint,
     inn: &CascadeInternals,
     err: f64,
 ) -> anyhow::Result<()> {

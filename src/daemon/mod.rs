@@ -30,16 +30,19 @@ use anyhow::Context;
 use nalgebra::Vector3;
 use ndsc_sim::{ActuatorCommand, Airframe, Scenario, SimState};
 
+use crate::airframe_model::NominalAirframe;
 use crate::clock::{Clock, MonotonicClock, SimulatedClock};
 use crate::config::{ControllerKind, RealtimeTrigger, TimeMode};
-use crate::flight::{Cascade, CascadeConfig, NominalAirframe, VehicleState};
+use crate::flight::{ActuatorSetpoint, Cascade, CascadeConfig, StateSample};
 use crate::guidance::{Reference, ReferenceGenerator, TrajectoryReference};
 use crate::link::{SimEvent, SimLink};
 
-/// The seam between the loop and the flight code: a pure step from state to command.
+/// The seam between the loop and the flight code: a pure step from state to setpoint, in the
+/// project's own types (the loop converts the simulator link's state and command at the edge,
+/// src/sim_adapter.rs).
 pub trait Controller {
     /// One control step at time `t_s` [s] on `state`, `dt_s` [s] after the previous one.
-    fn step(&mut self, t_s: f64, state: &SimState, dt_s: f64) -> ActuatorCommand;
+    fn step(&mut self, t_s: f64, state: &StateSample, dt_s: f64) -> ActuatorSetpoint;
 
     /// What the last step computed, for logs and the status line.
     fn report(&self) -> ControllerReport {
@@ -74,14 +77,14 @@ pub struct ControllerReport {
 /// Holds one command (the simulator's trim), reporting the scenario's reference so errors can
 /// still be logged. The loop's stand-in controller and a test fixture.
 pub struct HoldTrim {
-    cmd: ActuatorCommand,
+    cmd: ActuatorSetpoint,
     reference: TrajectoryReference,
     last: ControllerReport,
 }
 
 impl HoldTrim {
     /// Holds `cmd`; reports `reference`.
-    pub fn new(cmd: ActuatorCommand, reference: TrajectoryReference) -> Self {
+    pub fn new(cmd: ActuatorSetpoint, reference: TrajectoryReference) -> Self {
         Self {
             cmd,
             reference,
@@ -91,7 +94,7 @@ impl HoldTrim {
 }
 
 impl Controller for HoldTrim {
-    fn step(&mut self, t_s: f64, _state: &SimState, _dt_s: f64) -> ActuatorCommand {
+    fn step(&mut self, t_s: f64, _state: &StateSample, _dt_s: f64) -> ActuatorSetpoint {
         self.last.reference = self.reference.sample(t_s);
         self.cmd
     }
@@ -130,9 +133,9 @@ impl CascadeController {
 }
 
 impl Controller for CascadeController {
-    fn step(&mut self, t_s: f64, state: &SimState, dt_s: f64) -> ActuatorCommand {
+    fn step(&mut self, t_s: f64, state: &StateSample, dt_s: f64) -> ActuatorSetpoint {
         let r = self.reference.sample(t_s);
-        let (cmd, inn) = self.cascade.step(&VehicleState::from_sim(state), &r, dt_s);
+        let (cmd, inn) = self.cascade.step(&state.vehicle, &r, dt_s);
         self.last = ControllerReport {
             reference: r,
             u_n_mps2: inn.u_n_mps2,
@@ -170,7 +173,7 @@ pub fn build_controller(
             let trim = ndsc_sim::Simulator::new(airframe, scenario)
                 .context("trimming for the hold-trim controller")?
                 .trim_command();
-            Box::new(HoldTrim::new(trim, reference))
+            Box::new(HoldTrim::new(trim.into(), reference))
         }
         ControllerKind::Cascade => {
             let config = match controller_toml {
@@ -630,7 +633,7 @@ impl Loop {
                 }
                 clock.advance_to(s.state.time_s);
                 let t = clock.now_s();
-                let cmd = ctl.step(t, &s.state, dt);
+                let cmd = ActuatorCommand::from(ctl.step(t, &StateSample::from(&s.state), dt));
                 let done = p.duration_s.is_some_and(|d| t >= d - 1e-9);
                 if !done {
                     if let Err(e) = link.send_actuators(&cmd, s.time_us, true).await {
@@ -823,7 +826,7 @@ impl Loop {
         rt.used_time_us = Some(s.time_us);
         let dt = rt.last_t.map_or(1.0 / p.rate_hz, |l| t - l);
         rt.last_t = Some(t);
-        let cmd = ctl.step(t, &s.state, dt);
+        let cmd = ActuatorCommand::from(ctl.step(t, &StateSample::from(&s.state), dt));
         if let Err(e) = link.send_actuators(&cmd, rt.clock.now_us(), false).await {
             tracing::warn!("actuators to the simulator: {e}");
         }

@@ -26,10 +26,11 @@ use std::sync::mpsc as std_mpsc;
 use std::thread::JoinHandle;
 
 use anyhow::Context;
-use ndsc_sim::{ActuatorCommand, Airframe, SimState};
+use ndsc_sim::Airframe;
 
 use super::{Controller, ControllerReport};
-use crate::flight::{Cascade, CascadeConfig, NominalAirframe, VehicleState};
+use crate::airframe_model::NominalAirframe;
+use crate::flight::{ActuatorSetpoint, Cascade, CascadeConfig, StateSample};
 use crate::guidance::geo::GeoOrigin;
 use crate::guidance::path::PosVel;
 use crate::link::gcs::{GcsHandle, OutBatch};
@@ -62,7 +63,7 @@ pub struct VehicleController {
     /// The simulator's time of the last state seen [s] (a new state moves it).
     last_sim_time_s: Option<f64>,
     /// The output while the state is bad (see the module doc).
-    failsafe_cmd: ActuatorCommand,
+    failsafe_cmd: ActuatorSetpoint,
     /// Why the failsafe output is on (None: it is off).
     failsafe: Option<&'static str>,
 }
@@ -70,7 +71,7 @@ pub struct VehicleController {
 /// Straight and level trim of `airframe` at `airspeed_mps` (sea-level ISA density), as a
 /// normalised command with ailerons and rudder neutral; if trim fails, neutral surfaces and
 /// zero throttle (a glide).
-pub fn failsafe_command(airframe: &Airframe, airspeed_mps: f64) -> ActuatorCommand {
+pub fn failsafe_command(airframe: &Airframe, airspeed_mps: f64) -> ActuatorSetpoint {
     let req = ndsc_sim::trim::TrimRequest {
         airspeed_mps,
         gamma_rad: 0.0,
@@ -82,14 +83,14 @@ pub fn failsafe_command(airframe: &Airframe, airspeed_mps: f64) -> ActuatorComma
     match ndsc_sim::trim::trim(airframe, &req) {
         Ok(t) => {
             let c = ndsc_sim::model::command_from_surfaces(airframe, &t.surfaces(), t.throttle);
-            ActuatorCommand {
+            ActuatorSetpoint {
                 roll: 0.0,
                 yaw: 0.0,
-                ..c
+                ..ActuatorSetpoint::from(c)
             }
             .sanitized()
         }
-        Err(_) => ActuatorCommand::default(),
+        Err(_) => ActuatorSetpoint::default(),
     }
 }
 
@@ -151,7 +152,7 @@ impl VehicleController {
     }
 
     /// The output while the simulator's state is stale or not finite (armed).
-    pub fn failsafe_command(&self) -> ActuatorCommand {
+    pub fn failsafe_command(&self) -> ActuatorSetpoint {
         self.failsafe_cmd
     }
 
@@ -188,8 +189,8 @@ impl Drop for VehicleController {
 }
 
 impl Controller for VehicleController {
-    fn step(&mut self, t_s: f64, state: &SimState, dt_s: f64) -> ActuatorCommand {
-        let vs = VehicleState::from_sim(state);
+    fn step(&mut self, t_s: f64, state: &StateSample, dt_s: f64) -> ActuatorSetpoint {
+        let vs = state.vehicle;
         let mut out: Vec<(Route, Out)> = Vec::new();
         // A state is new when the simulator's time moved (realtime mode may reuse the last one).
         if self.last_sim_time_s != Some(state.time_s) {
@@ -251,8 +252,8 @@ impl Controller for VehicleController {
             );
         }
         let pv = PosVel {
-            pos_ned_m: state.body.pos_ned_m,
-            vel_ned_mps: state.vel_ned_mps,
+            pos_ned_m: vs.pos_ned_m,
+            vel_ned_mps: vs.vel_ned_mps,
         };
         self.session.observe(pv);
         if let Some(g) = self.gcs.as_mut() {
@@ -296,7 +297,7 @@ impl Controller for VehicleController {
             cmd = self.failsafe_cmd;
         }
         if !self.session.vehicle.armed() {
-            cmd = ActuatorCommand::default(); // neutral surfaces, zero throttle
+            cmd = ActuatorSetpoint::default(); // neutral surfaces, zero throttle
         }
         self.last = ControllerReport {
             reference,
@@ -366,7 +367,7 @@ mod tests {
     use crate::protocol::ground::GroundIn;
     use crate::protocol::Endpoint;
     use crate::vehicle::aggregate::Vehicle;
-    use ndsc_sim::{Scenario, Simulator};
+    use ndsc_sim::{Scenario, SimState, Simulator};
     use std::path::Path;
     use std::sync::{Arc, Mutex};
     use tokio::sync::mpsc;
@@ -415,7 +416,7 @@ mod tests {
     #[test]
     fn disarm_from_the_ground_gives_neutral_output_on_the_next_tick() {
         let (mut c, (tx, mut rx), state) = controller();
-        let cmd = c.step(0.004, &state, 0.004);
+        let cmd = c.step(0.004, &StateSample::from(&state), 0.004);
         assert!(cmd.throttle > 0.0 || cmd.roll != 0.0 || cmd.pitch != 0.0);
         tx.try_send(Inbound {
             link: 0,
@@ -447,7 +448,10 @@ mod tests {
         .unwrap();
         let mut s2 = state;
         s2.time_s += 0.004;
-        assert_eq!(c.step(0.008, &s2, 0.004), ActuatorCommand::default());
+        assert_eq!(
+            c.step(0.008, &StateSample::from(&s2), 0.004),
+            ActuatorSetpoint::default()
+        );
         assert_eq!(c.report().mode, "DISARMED");
         while rx.try_recv().is_ok() {}
     }
@@ -455,13 +459,13 @@ mod tests {
     #[test]
     fn a_non_finite_state_and_a_crash_are_said_once() {
         let (mut c, (_tx, mut rx), state) = controller();
-        c.step(0.004, &state, 0.004);
+        c.step(0.004, &StateSample::from(&state), 0.004);
         let mut bad = state;
         bad.time_s += 0.004;
         bad.airspeed_mps = f64::NAN;
-        c.step(0.008, &bad, 0.004);
+        c.step(0.008, &StateSample::from(&bad), 0.004);
         bad.time_s += 0.004;
-        c.step(0.012, &bad, 0.004);
+        c.step(0.012, &StateSample::from(&bad), 0.004);
         let t = texts(&mut rx);
         assert_eq!(
             t.iter().filter(|t| t.contains("not finite")).count(),
@@ -471,7 +475,7 @@ mod tests {
         let mut crashed = state;
         crashed.time_s = bad.time_s + 0.004;
         crashed.crashed = true;
-        c.step(0.016, &crashed, 0.004);
+        c.step(0.016, &StateSample::from(&crashed), 0.004);
         let t = texts(&mut rx);
         assert!(t.iter().any(|t| t.contains("crashed")), "{t:?}");
         assert!(t.iter().any(|t| t.contains("finite again")), "{t:?}");
@@ -486,17 +490,17 @@ mod tests {
         assert!(fs.throttle > 0.05 && fs.throttle < 1.0, "{fs:?}");
         assert!(fs.in_range());
         let mut t = 0.004;
-        assert_ne!(c.step(t, &state, 0.004), fs);
+        assert_ne!(c.step(t, &StateSample::from(&state), 0.004), fs);
         // the same state (time not moving) for up to STATE_STALE_S: still the cascade
         while t + 0.004 <= 0.004 + STATE_STALE_S {
             t += 0.004;
-            assert_ne!(c.step(t, &state, 0.004), fs, "t = {t}");
+            assert_ne!(c.step(t, &StateSample::from(&state), 0.004), fs, "t = {t}");
         }
         // one more period: the failsafe, said once, shown in the telemetry's health
         let mut failsafe_ticks = 0;
         for _ in 0..10 {
             t += 0.004;
-            if c.step(t, &state, 0.004) == fs {
+            if c.step(t, &StateSample::from(&state), 0.004) == fs {
                 failsafe_ticks += 1;
             }
         }
@@ -514,7 +518,7 @@ mod tests {
         let mut fresh = state;
         fresh.time_s += 1.0;
         t += 0.004;
-        assert_ne!(c.step(t, &fresh, 0.004), fs);
+        assert_ne!(c.step(t, &StateSample::from(&fresh), 0.004), fs);
         let texts2 = texts(&mut rx);
         assert!(
             texts2.iter().any(|x| x.contains("fresh again")),

@@ -2,8 +2,8 @@
 //! to aileron, elevator and rudder by solving the 3x3 control-effectiveness system at the current
 //! dynamic pressure, saturated at the surface limits.
 
+use super::actuators::SurfaceDeflections;
 use nalgebra::{Matrix3, Vector3};
-use ndsc_sim::SurfaceDeflections;
 
 /// Damping of the least-squares solve [N m / rad]. Three to four orders of magnitude below the
 /// effectiveness of a light aircraft in flight (~1e4 N m/rad), it changes nothing there and keeps

@@ -11,7 +11,7 @@ use nalgebra::{Matrix3, Vector3};
 use crate::control::{ChainInput, Internals, LawKind, LawParams, ParamError, StrictFeedbackLaw};
 
 use super::attitude_error::attitude_error;
-use super::dirty::DirtyDerivative;
+use super::dirty_derivative::DirtyDerivative;
 use super::mapping::AttitudeSetpoint;
 use super::state::VehicleState;
 

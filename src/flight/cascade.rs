@@ -1,24 +1,24 @@
-//! The whole cascade (CONTROL.md, the UAV cascade): position loop -> mapping -> thrust loop and
+//! The whole cascade (the UAV cascade of section 4): position loop -> mapping -> thrust loop and
 //! attitude loop -> allocation, as one pure struct with `step`.
 
 use nalgebra::Vector3;
-use ndsc_sim::{ActuatorCommand, SurfaceDeflections};
 
 use crate::control::LawKind;
 use crate::guidance::Reference;
 
+use super::actuators::{ActuatorSetpoint, SurfaceDeflections};
 use super::allocation::allocate;
 use super::attitude::AttitudeLoop;
 use super::config::{CascadeConfig, ConfigError};
-use super::estimator::PositionFilter;
-use super::mapping::{AttitudeSetpoint, Mapping, MappingKind};
+use super::mapping::{AttitudeSetpoint, Mapping};
 use super::model::AircraftModel;
 use super::position::PositionLoop;
+use super::position_filter::PositionFilter;
 use super::state::VehicleState;
 use super::thrust::ThrustLoop;
 
 /// Gain of the complementary position filter ahead of the position loop [1/s] (ours, not the
-/// paper's; src/flight/estimator.rs). Transparent with exact state (the helix figures are
+/// paper's; src/flight/position_filter.rs). Transparent with exact state (the helix figures are
 /// identical to 3 decimals with and without it); with the shell's white position noise it keeps
 /// `Phihat_1'` from turning each GNSS-like jump into an acceleration command (docs/CASCADE.md).
 pub const POSITION_FILTER_GAIN_PER_S: f64 = 1.0;
@@ -74,7 +74,7 @@ pub struct Cascade<M: AircraftModel> {
     thrust: ThrustLoop,
     attitude: AttitudeLoop,
     pos_filter: PositionFilter,
-    last_cmd: ActuatorCommand,
+    last_cmd: ActuatorSetpoint,
     last_internals: Option<CascadeInternals>,
 }
 
@@ -115,7 +115,7 @@ impl<M: AircraftModel> Cascade<M> {
             mapping: Mapping::new(config.mapping, config.mapping_rate_tau_s),
             thrust: ThrustLoop::new(config.thrust.k_accel, config.thrust.accel_tau_s),
             pos_filter: PositionFilter::new(POSITION_FILTER_GAIN_PER_S),
-            last_cmd: ActuatorCommand::default(),
+            last_cmd: ActuatorSetpoint::default(),
             last_internals: None,
             model,
         })
@@ -139,24 +139,9 @@ impl<M: AircraftModel> Cascade<M> {
         Ok(())
     }
 
-    /// Sets the complementary position filter's gain [1/s]; 0 feeds the measured position to
-    /// the position loop as is (the paper's cascade, for comparisons). Restarts the filter.
-    pub fn set_position_filter_gain(&mut self, gain_per_s: f64) {
-        self.pos_filter = PositionFilter::new(if gain_per_s.is_finite() {
-            gain_per_s.max(0.0)
-        } else {
-            0.0
-        });
-    }
-
     /// The nominal model.
     pub fn model(&self) -> &M {
         &self.model
-    }
-
-    /// Which mapping is flown.
-    pub fn mapping_kind(&self) -> MappingKind {
-        self.mapping.kind()
     }
 
     /// Engage: every law, filter and integral restarts.
@@ -175,7 +160,7 @@ impl<M: AircraftModel> Cascade<M> {
         state: &VehicleState,
         reference: &Reference,
         dt_s: f64,
-    ) -> (ActuatorCommand, CascadeInternals) {
+    ) -> (ActuatorSetpoint, CascadeInternals) {
         if !(state.is_finite() && dt_s.is_finite() && dt_s > 0.0) {
             let mut inn = self
                 .last_internals
@@ -208,7 +193,7 @@ impl<M: AircraftModel> Cascade<M> {
         let att = self.attitude.step(&mm.m0_nm, state, &sp, dt_s);
         let alloc = allocate(&mm.b, &att.torque_nm, &self.model.surface_limits_rad());
         let [roll, pitch, yaw] = self.model.command_from_surfaces(&alloc.surfaces);
-        let cmd = ActuatorCommand {
+        let cmd = ActuatorSetpoint {
             roll,
             pitch,
             yaw,
@@ -318,6 +303,7 @@ fn empty_internals(state: &VehicleState) -> CascadeInternals {
 mod tests {
     use super::super::model::test_model::TestModel;
     use super::*;
+    use crate::flight::MappingKind;
     use nalgebra::UnitQuaternion;
 
     fn level_state() -> VehicleState {

@@ -150,7 +150,28 @@ pub struct CascadeConfig {
     /// Thrust loop.
     pub thrust: ThrustGains,
     /// Flight envelope.
-    pub limits: super::nominal::LimitsConfig,
+    pub limits: LimitsConfig,
+}
+
+/// Envelope limits for the cascade, in degrees where a person would write degrees. The airframe
+/// files carry no such limits yet, so they live in the `[controller.limits]` section; the
+/// nominal model turns them into [`FlightLimits`](super::FlightLimits) (the stall margin
+/// against its own stall angle).
+#[derive(Clone, Copy, Debug, Deserialize, PartialEq)]
+#[serde(deny_unknown_fields)]
+pub struct LimitsConfig {
+    /// Largest load factor [-].
+    pub max_load_factor: f64,
+    /// Largest bank [deg].
+    pub max_bank_deg: f64,
+    /// Largest climb rate [m/s].
+    pub max_climb_mps: f64,
+    /// Largest descent rate [m/s].
+    pub max_descent_mps: f64,
+    /// Margin kept below the stall-blending angle alpha_0 of the airframe [deg].
+    pub alpha_stall_margin_deg: f64,
+    /// Most negative angle of attack commanded [deg].
+    pub min_alpha_deg: f64,
 }
 
 /// The defaults, the same text as the `[controller]` section of configs/ndscd.toml.

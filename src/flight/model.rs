@@ -1,12 +1,13 @@
-//! What the cascade needs to know about the airframe: the NOMINAL model (CONTROL.md, attitude
-//! loop: `f_2` comes from the nominal model; the simulator's true one may differ).
+//! What the cascade needs to know about the airframe: the NOMINAL model (the attitude loop's
+//! `f_2` comes from the nominal model; the simulator's true one may differ).
 //!
 //! The cascade sees the airframe only through [`AircraftModel`], so the flight code stays pure and
 //! independent of the simulator's file format. `batch` and the daemon implement it on top of the
-//! simulator crate's `Airframe` (src/batch/aircraft.rs).
+//! simulator crate's `Airframe` (src/airframe_model.rs).
 
 use nalgebra::{Matrix3, Vector3};
 
+use super::actuators::SurfaceDeflections;
 use super::state::VehicleState;
 
 /// Flight-envelope limits the position loop must respect (from the airframe file).
@@ -40,7 +41,7 @@ pub struct MomentModel {
 /// The nominal airframe model services used by the cascade.
 ///
 /// Conventions: body FRD; surfaces in the aerodynamic model's own sign convention
-/// ([`ndsc_sim::SurfaceDeflections`]); moments about the centre of gravity in body axes.
+/// ([`SurfaceDeflections`]); moments about the centre of gravity in body axes.
 pub trait AircraftModel {
     /// Mass [kg].
     fn mass_kg(&self) -> f64;
@@ -64,7 +65,7 @@ pub trait AircraftModel {
     fn surface_limits_rad(&self) -> [f64; 3];
     /// Normalised roll, pitch, yaw commands in [-1, 1] for the given deflections (the inverse
     /// of the simulator's command-to-surface map, PX4 sign convention).
-    fn command_from_surfaces(&self, surfaces: &ndsc_sim::SurfaceDeflections) -> [f64; 3];
+    fn command_from_surfaces(&self, surfaces: &SurfaceDeflections) -> [f64; 3];
     /// Flight-envelope limits.
     fn flight_limits(&self) -> FlightLimits;
 
@@ -143,7 +144,7 @@ pub(crate) mod test_model {
         fn surface_limits_rad(&self) -> [f64; 3] {
             [0.35, 0.4, 0.3]
         }
-        fn command_from_surfaces(&self, s: &ndsc_sim::SurfaceDeflections) -> [f64; 3] {
+        fn command_from_surfaces(&self, s: &SurfaceDeflections) -> [f64; 3] {
             [
                 s.aileron_rad / 0.35,
                 -s.elevator_rad / 0.4,

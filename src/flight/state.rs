@@ -1,5 +1,7 @@
-//! The controller's view of the aircraft, built from the simulator's truth in `batch` and from
-//! decoded MAVLink in the daemon.
+//! The controller's view of the aircraft ([`VehicleState`]) and the sample the control loop
+//! hands to a controller ([`StateSample`]). Built at the edge (src/sim_adapter.rs) from the
+//! simulator's state: its truth in `batch`, what the simulator link decoded from MAVLink in the
+//! daemon.
 
 use nalgebra::{UnitQuaternion, Vector3};
 
@@ -25,21 +27,7 @@ pub struct VehicleState {
 }
 
 impl VehicleState {
-    /// The controller's view of the simulator's truth (exact state).
-    pub fn from_sim(s: &ndsc_sim::SimState) -> Self {
-        Self {
-            pos_ned_m: s.body.pos_ned_m,
-            vel_ned_mps: s.vel_ned_mps,
-            q_nb: s.body.q_nb,
-            omega_body_radps: s.body.omega_body_radps,
-            airspeed_mps: s.airspeed_mps,
-            alpha_rad: s.alpha_rad,
-            beta_rad: s.beta_rad,
-            air_density_kgpm3: s.air_density_kgpm3,
-        }
-    }
-
-    /// True when every field is finite (STYLE.md 6: bad input holds the last good output).
+    /// True when every field is finite (bad input holds the last good output).
     pub fn is_finite(&self) -> bool {
         self.pos_ned_m.iter().all(|x| x.is_finite())
             && self.vel_ned_mps.iter().all(|x| x.is_finite())
@@ -63,4 +51,19 @@ impl VehicleState {
         let (sb, cb) = self.beta_rad.sin_cos();
         self.q_nb * (self.airspeed_mps * Vector3::new(ca * cb, sb, sa * cb))
     }
+}
+
+/// One state sample as a controller receives it: the cascade's [`VehicleState`] and what the
+/// loop and the ground telemetry need besides.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct StateSample {
+    /// Time of the sample on the plant's clock (simulated time since the run's start) [s].
+    pub time_s: f64,
+    /// The aircraft.
+    pub vehicle: VehicleState,
+    /// Wind at the aircraft, NED [m/s] (reported to the ground; the cascade works with the
+    /// airspeed, alpha and beta of [`VehicleState`]).
+    pub wind_ned_mps: Vector3<f64>,
+    /// The aircraft reached the ground (final for the run).
+    pub crashed: bool,
 }

@@ -1,7 +1,7 @@
 //! Thrust loop (CONTROL.md, step 3): the mapping's feed-forward thrust plus a correction on the
 //! along-track (inertial) acceleration error, then throttle through the nominal propulsion model.
 
-use super::dirty::DirtyDerivative;
+use super::dirty_derivative::DirtyDerivative;
 use super::model::AircraftModel;
 use super::state::VehicleState;
 

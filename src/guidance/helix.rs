@@ -4,7 +4,6 @@
 //! phase), -(h0 + climb t)]`.
 
 use nalgebra::Vector3;
-use ndsc_sim::scenario::Trajectory;
 
 use super::{Reference, ReferenceGenerator};
 
@@ -35,28 +34,6 @@ impl Helix {
             h0_m,
             center_ne_m: [0.0, 0.0],
             phase_rad: 0.0,
-        }
-    }
-
-    /// From a scenario's trajectory; `None` unless it is `Trajectory::Helix`.
-    pub fn from_trajectory(t: &Trajectory) -> Option<Self> {
-        match *t {
-            Trajectory::Helix {
-                radius_m,
-                omega_radps,
-                climb_mps,
-                h0_m,
-                center_ne_m,
-                phase_rad,
-            } => Some(Self {
-                radius_m,
-                omega_radps,
-                climb_mps,
-                h0_m,
-                center_ne_m,
-                phase_rad,
-            }),
-            _ => None,
         }
     }
 }
@@ -121,15 +98,5 @@ mod tests {
                 ((b.acc_ned_mps2 - a.acc_ned_mps2) / (2.0 * e) - m.jerk_ned_mps3).norm() < 1e-6
             );
         }
-    }
-
-    #[test]
-    fn builds_from_the_bundled_scenario() {
-        let s =
-            ndsc_sim::scenario::Scenario::parse(include_str!("../../configs/scenarios/helix.toml"))
-                .unwrap();
-        let h = Helix::from_trajectory(&s.trajectory).unwrap();
-        assert_eq!(h.radius_m, 1000.0);
-        assert_eq!(h.sample(0.0).pos_ned_m, Vector3::new(1000.0, 0.0, -100.0));
     }
 }

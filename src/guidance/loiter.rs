@@ -1,7 +1,6 @@
 //! A loiter circle at constant altitude, flown at constant ground speed.
 
 use nalgebra::Vector3;
-use ndsc_sim::scenario::Trajectory;
 
 use super::{Reference, ReferenceGenerator};
 
@@ -22,25 +21,6 @@ pub struct Loiter {
 }
 
 impl Loiter {
-    /// From a scenario's trajectory (phase 0); `None` unless it is `Trajectory::Loiter`.
-    pub fn from_trajectory(t: &Trajectory) -> Option<Self> {
-        match *t {
-            Trajectory::Loiter {
-                center_ne_m,
-                radius_m,
-                alt_m,
-                speed_mps,
-            } => Some(Self {
-                center_ne_m,
-                radius_m,
-                alt_m,
-                speed_mps,
-                phase_rad: 0.0,
-            }),
-            _ => None,
-        }
-    }
-
     /// The same circle entered at the bearing of `pos_ned_m` from the centre.
     pub fn entered_from(mut self, pos_ned_m: &Vector3<f64>) -> Self {
         let dn = pos_ned_m[0] - self.center_ne_m[0];

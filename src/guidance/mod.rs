@@ -13,7 +13,6 @@ pub mod rtl;
 pub mod takeoff;
 
 use nalgebra::Vector3;
-use ndsc_sim::scenario::Trajectory;
 
 pub use helix::Helix;
 pub use loiter::Loiter;
@@ -37,26 +36,14 @@ pub trait ReferenceGenerator {
     fn sample(&self, t_s: f64) -> Reference;
 }
 
-/// The generator of a scenario's [`Trajectory`].
+/// The generator of a scenario's trajectory (built from the simulator's scenario file at the
+/// edge, src/sim_adapter.rs).
 #[derive(Clone, Copy, Debug, PartialEq)]
 pub enum TrajectoryReference {
-    /// `Trajectory::Helix`.
+    /// A helix.
     Helix(Helix),
-    /// `Trajectory::Loiter`.
+    /// A loiter circle.
     Loiter(Loiter),
-}
-
-impl From<&Trajectory> for TrajectoryReference {
-    fn from(t: &Trajectory) -> Self {
-        match t {
-            Trajectory::Helix { .. } => {
-                TrajectoryReference::Helix(Helix::from_trajectory(t).expect("helix"))
-            }
-            Trajectory::Loiter { .. } => {
-                TrajectoryReference::Loiter(Loiter::from_trajectory(t).expect("loiter"))
-            }
-        }
-    }
 }
 
 impl ReferenceGenerator for TrajectoryReference {

@@ -24,7 +24,6 @@ use ndsc_geo::G0_MPS2;
 
 use super::Reference;
 
-
 /// Vector-field gains and smoothing time constants (our tuning; B&M ch. 10 gives the forms).
 mod gains {
     /// chi_inf of the line field [rad] (B&M eq. 10.8: approach angle far from the line, < pi/2).

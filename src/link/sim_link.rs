@@ -226,7 +226,10 @@ impl Assembler {
         let accel = match p.imu {
             Some((t, v)) if t == h.time_usec => Vector3::new(f(v[0]), f(v[1]), f(v[2])),
             // HIL_STATE_QUATERNION's mG as the fallback.
-            _ => Vector3::new(h.xacc as f64, h.yacc as f64, h.zacc as f64) * (ndsc_geo::G0_MPS2 / 1000.0),
+            _ => {
+                Vector3::new(h.xacc as f64, h.yacc as f64, h.zacc as f64)
+                    * (ndsc_geo::G0_MPS2 / 1000.0)
+            }
         };
         let wind = match p.wind {
             Some((t, v)) if t == h.time_usec => Vector3::new(f(v[0]), f(v[1]), f(v[2])),

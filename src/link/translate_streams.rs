@@ -82,12 +82,12 @@ pub fn sys_status_bits(t: &Telemetry) -> (u32, u32, u32) {
 /// The message(s) of stream `s` at telemetry `t`.
 pub fn stream(s: Stream, t: &Telemetry, geo: &Geo, mc: &mp::MissionCurrent) -> Vec<Wire> {
     let st = &t.state;
-    let pos = st.body.pos_ned_m;
-    let vel = st.vel_ned_mps;
+    let pos = st.vehicle.pos_ned_m;
+    let vel = st.vehicle.vel_ned_mps;
     let (lat, lon, alt) = geo.origin.to_geodetic(&pos);
     let home_up = -geo.home_ned_m.z;
-    let (roll, pitch, yaw) = st.body.q_nb.euler_angles();
-    let w = st.body.omega_body_radps;
+    let (roll, pitch, yaw) = st.vehicle.q_nb.euler_angles();
+    let w = st.vehicle.omega_body_radps;
     let one = |m: MavMessage| vec![Wire::Msg(m)];
     match s {
         Stream::SysStatus => {
@@ -186,7 +186,7 @@ pub fn stream(s: Stream, t: &Telemetry, geo: &Geo, mc: &mp::MissionCurrent) -> V
             yawspeed: w.z as f32,
         })),
         Stream::AttitudeQuaternion => {
-            let q = st.body.q_nb.quaternion();
+            let q = st.vehicle.q_nb.quaternion();
             one(MavMessage::ATTITUDE_QUATERNION(
                 mav::ATTITUDE_QUATERNION_DATA {
                     time_boot_ms: ms(t.t_s),
@@ -201,7 +201,7 @@ pub fn stream(s: Stream, t: &Telemetry, geo: &Geo, mc: &mp::MissionCurrent) -> V
             ))
         }
         Stream::VfrHud => one(MavMessage::VFR_HUD(mav::VFR_HUD_DATA {
-            airspeed: st.airspeed_mps as f32,
+            airspeed: st.vehicle.airspeed_mps as f32,
             groundspeed: vel.xy().norm() as f32,
             alt: alt as f32,
             climb: -vel.z as f32,
@@ -224,7 +224,7 @@ pub fn stream(s: Stream, t: &Telemetry, geo: &Geo, mc: &mp::MissionCurrent) -> V
                     nav_roll: t.bank_cmd_rad.to_degrees() as f32,
                     nav_pitch: (gamma_ref + t.alpha_cmd_rad).to_degrees() as f32,
                     alt_error: (-r.pos_ned_m.z + pos.z) as f32,
-                    aspd_error: (t.airspeed_target_mps - st.airspeed_mps) as f32,
+                    aspd_error: (t.airspeed_target_mps - st.vehicle.airspeed_mps) as f32,
                     xtrack_error: xtrack as f32,
                     nav_bearing: deg360(along.y.atan2(along.x)).round() as i16,
                     target_bearing: deg360(d.y.atan2(d.x)).round() as i16,

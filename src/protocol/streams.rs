@@ -9,8 +9,8 @@
 //! one new interval).
 
 use nalgebra::Vector3;
-use ndsc_sim::{ActuatorCommand, SimState};
 
+use crate::flight::{ActuatorSetpoint, StateSample};
 use crate::guidance::Reference;
 use crate::vehicle::modes::FlightMode;
 
@@ -221,9 +221,9 @@ pub struct Telemetry {
     /// Loop-clock time [s] (time_boot_ms / time_usec of the messages).
     pub t_s: f64,
     /// The state the tick used.
-    pub state: SimState,
+    pub state: StateSample,
     /// The command sent (after the disarmed override).
-    pub cmd: ActuatorCommand,
+    pub cmd: ActuatorSetpoint,
     /// The reference tracked.
     pub reference: Reference,
     /// Commanded bank [rad] and angle of attack [rad] (ATTITUDE_TARGET, NAV_CONTROLLER_OUTPUT).

@@ -17,7 +17,7 @@ use coordinated::{alpha_rotation, level_frame_roll_rate};
 
 use ndsc_geo::G0_MPS2;
 
-use super::dirty::DirtyDerivative;
+use super::dirty_derivative::DirtyDerivative;
 use super::model::AircraftModel;
 use super::state::VehicleState;
 
@@ -94,11 +94,6 @@ impl Mapping {
             kind,
             rates: DirtyDerivative::new(rate_tau_s),
         }
-    }
-
-    /// Which mapping.
-    pub fn kind(&self) -> MappingKind {
-        self.kind
     }
 
     /// Keeps `old`'s rate-filter state under this mapping's time constant (same kind only).

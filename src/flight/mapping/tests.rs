@@ -3,9 +3,9 @@
 mod basic {
     use super::super::*;
     use crate::flight::model::test_model::{TestModel, CL0};
-    use ndsc_geo::G0_MPS2;
     use crate::flight::state::VehicleState;
     use nalgebra::{UnitQuaternion, Vector3};
+    use ndsc_geo::G0_MPS2;
 
     fn state_with(v: Vector3<f64>, q_nb: UnitQuaternion<f64>) -> VehicleState {
         VehicleState {

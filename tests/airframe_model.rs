@@ -5,7 +5,8 @@ use std::path::Path;
 
 use nalgebra::{UnitQuaternion, Vector3};
 use ndsc_sim::Airframe;
-use ndscd::flight::{AircraftModel, Cascade, CascadeConfig, NominalAirframe, VehicleState};
+use ndscd::airframe_model::NominalAirframe;
+use ndscd::flight::{AircraftModel, Cascade, CascadeConfig, VehicleState};
 use ndscd::guidance::Reference;
 
 fn c182() -> (Airframe, NominalAirframe) {

@@ -1,32 +1,18 @@
-//! [`AircraftModel`] for the simulator crate's airframe files: the nominal model the cascade
-//! inverts is the very model `ndsc-sim` integrates (`ndsc_sim::model`), read from the same file.
-//! The robustness test flies a nominal model that differs from the simulated one.
+//! The cascade's nominal model ([`AircraftModel`]) backed by the simulator crate's airframe
+//! files and aerodynamics: the model the cascade inverts is the very model `ndsc-sim` integrates
+//! (`ndsc_sim::model`, `ndsc_sim::aero`), read from the same file. The robustness test flies a
+//! nominal model that differs from the simulated one.
+//!
+//! This sits at the edge, outside the pure flight layer, because it is the one place that knows
+//! both the flight code's model interface and the simulator's airframe types.
 
 use nalgebra::{Matrix3, Vector3};
-use ndsc_sim::{aero, model, Airframe, SurfaceDeflections};
-use serde::Deserialize;
+use ndsc_sim::{aero, model, Airframe};
 
-use super::model::{AircraftModel, FlightLimits, MomentModel};
-use super::state::VehicleState;
-
-/// Envelope limits for the cascade, in degrees where a person would write degrees. The airframe
-/// files carry no such limits yet, so they live in the `[controller.limits]` section.
-#[derive(Clone, Copy, Debug, Deserialize, PartialEq)]
-#[serde(deny_unknown_fields)]
-pub struct LimitsConfig {
-    /// Largest load factor [-].
-    pub max_load_factor: f64,
-    /// Largest bank [deg].
-    pub max_bank_deg: f64,
-    /// Largest climb rate [m/s].
-    pub max_climb_mps: f64,
-    /// Largest descent rate [m/s].
-    pub max_descent_mps: f64,
-    /// Margin kept below the stall-blending angle alpha_0 of the airframe [deg].
-    pub alpha_stall_margin_deg: f64,
-    /// Most negative angle of attack commanded [deg].
-    pub min_alpha_deg: f64,
-}
+use crate::flight::{
+    AircraftModel, FlightLimits, LimitsConfig, MomentModel, SurfaceDeflections, VehicleState,
+};
+use crate::sim_adapter::sim_surfaces;
 
 /// The nominal airframe.
 #[derive(Clone, Debug)]
@@ -183,7 +169,7 @@ impl AircraftModel for NominalAirframe {
         [a.aileron_max_rad, a.elevator_max_rad, a.rudder_max_rad]
     }
     fn command_from_surfaces(&self, s: &SurfaceDeflections) -> [f64; 3] {
-        let c = model::command_from_surfaces(&self.af, s, 0.0);
+        let c = model::command_from_surfaces(&self.af, &sim_surfaces(s), 0.0);
         [c.roll, c.pitch, c.yaw]
     }
     fn flight_limits(&self) -> FlightLimits {
