@@ -2,7 +2,9 @@
 # The one test command (README): installs what the tests need, builds, and runs every suite.
 #   1. a Python venv in .venv with the pinned packages of tools/requirements.txt
 #      (pymavlink, mavsdk 4.x, MAVProxy, matplotlib, pytest);
-#   2. formatting and lints (cargo fmt --check, cargo clippy -D warnings);
+#   2. formatting and lints (cargo fmt --check, cargo clippy -D warnings), and a grep that the
+#      pure layers (src/control, src/guidance, src/flight) import no simulator, MAVLink or tokio
+#      and touch no sockets, files or clock;
 #   3. the Rust suites (unit, property, integration over loopback UDP), release profile so the
 #      closed-loop flights run at full speed;
 #   4. the Python end-to-end suites (tests/e2e) against the real binaries, and the plot
@@ -33,6 +35,17 @@ if [ "$lint" = 1 ]; then
   cargo fmt --all -- --check
   step "cargo clippy -D warnings"
   cargo clippy --workspace --all-targets --release -- -D warnings
+fi
+
+step "pure layers: no simulator, MAVLink or async types, no sockets, files or clock"
+# src/control, src/guidance and src/flight live in the daemon crate next to the edge that uses
+# the simulator (guidance reads the vehicle's mission items), so the crate boundary cannot
+# enforce this; the adapters are src/sim_adapter.rs and src/airframe_model.rs. Comment lines
+# are skipped (docs may name the simulator).
+pure_pattern='ndsc_sim|mavlink|tokio|std::net|std::fs|UdpSocket|TcpStream|TcpListener|File::|OpenOptions|Instant::now|SystemTime'
+if grep -rnE "$pure_pattern" src/control src/guidance src/flight | grep -vE '^[^:]+:[0-9]+:[[:space:]]*//'; then
+  echo "the pure layers must not use these (move the code to the edge)" >&2
+  exit 1
 fi
 
 step "cargo test (release)"

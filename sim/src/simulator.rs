@@ -10,7 +10,7 @@ use crate::model;
 use crate::rigid_body::{self, Inertia, StateVec};
 use crate::trim::{self, TrimRequest, TrimResult};
 use crate::wind::Dryden;
-use crate::{ActuatorCommand, Airframe, RigidBodyState, Scenario, SimState};
+use crate::{ActuatorCommand, Airframe, Scenario, SimState};
 
 /// Default physics step [s] (1 kHz, DESIGN.md).
 pub const DEFAULT_STEP_S: f64 = 1e-3;
@@ -234,12 +234,6 @@ impl Simulator {
     /// The normalised command that holds the initial trim.
     pub fn trim_command(&self) -> ActuatorCommand {
         self.trim_cmd
-    }
-
-    /// Replaces the rigid-body state (tests and tools); clears nothing else.
-    pub fn set_body_state(&mut self, body: &RigidBodyState) {
-        self.x = rigid_body::pack(body);
-        self.update_outputs();
     }
 }
 

@@ -7,19 +7,6 @@ use nalgebra::SVector;
 use super::frac::{abs_pow, sig, OddRatio};
 use super::switching::Switching;
 
-/// `i_i = -gamma (p/q) |I_i|^((p-q)/q) z_i`, elementwise (eq. 8, the derivative of `l_i`).
-/// Its gain vanishes where `I_i = 0` (at engage and at every zero crossing).
-#[inline]
-pub fn i_term<const D: usize>(
-    gamma: f64,
-    ratio: OddRatio,
-    integral: &SVector<f64, D>,
-    z: &SVector<f64, D>,
-) -> SVector<f64, D> {
-    let (a, e) = (ratio.ratio(), ratio.excess());
-    integral.zip_map(z, |i, z| -gamma * a * abs_pow(i, e) * z)
-}
-
 /// `(i_i, l_i)` with one power per element: `|I|^(p/q) = |I| |I|^((p-q)/q)`, so
 /// `i_i = -gamma (p/q) |I|^((p-q)/q) z` and `l_i = -gamma sign(I) |I| |I|^((p-q)/q)`.
 #[inline]
