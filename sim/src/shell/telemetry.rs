@@ -26,8 +26,8 @@
 
 use nalgebra::{UnitQuaternion, Vector3};
 
-use crate::mavudp::mav;
 use mav::MavMessage;
+use ndsc_link::mav;
 
 // Where local NED (0, 0, 0) sits on the Earth: the shared origin type (`ndsc-geo`), under the
 // name the shell's command line uses.
@@ -129,6 +129,7 @@ pub fn state_messages_into(m: &Measured, home: &Home, out: &mut Vec<MavMessage>)
             rollspeed: w.x as f32,
             pitchspeed: w.y as f32,
             yawspeed: w.z as f32,
+            ..Default::default()
         }),
         MavMessage::LOCAL_POSITION_NED(mav::LOCAL_POSITION_NED_DATA {
             time_boot_ms,
@@ -210,6 +211,7 @@ pub fn statustext(severity: mav::MavSeverity, text: &str) -> MavMessage {
     MavMessage::STATUSTEXT(mav::STATUSTEXT_DATA {
         severity,
         text: bytes.into(),
+        ..Default::default()
     })
 }
 
