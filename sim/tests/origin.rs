@@ -43,7 +43,7 @@ fn global_position_is_published_around_the_scenario_origin() {
         lon_deg: 149.1652374,
         alt_m: 584.0,
     }
-    .geodetic(&Vector3::new(940.0, -20.0, -75.0));
+    .to_geodetic(&Vector3::new(940.0, -20.0, -75.0));
     let deadline = Instant::now() + Duration::from_secs(10);
     let mut got = None;
     while got.is_none() && Instant::now() < deadline {
