@@ -11,8 +11,9 @@ use anyhow::Context;
 use nalgebra::Vector3;
 use ndsc_sim::{Airframe, Scenario, SimState, Simulator};
 
+use crate::airframe_model::NominalAirframe;
 use crate::control::LawKind;
-use crate::flight::{Cascade, CascadeConfig, CascadeInternals, NominalAirframe, VehicleState};
+use crate::flight::{ActuatorSetpoint, Cascade, CascadeConfig, CascadeInternals, VehicleState};
 use crate::guidance::path::PosVel;
 use crate::guidance::TrajectoryReference;
 use crate::vehicle::params::ParamStore;
@@ -169,7 +170,7 @@ pub fn simulate_observed<W: Write>(
     for k in 0..=n_ticks {
         let t = k as f64 * dt;
         let s = *sim.state();
-        let vs = VehicleState::from_sim(&s);
+        let vs = VehicleState::from(&s);
         pilot.autopilot_mut().observe(
             t,
             &Observation {
@@ -237,7 +238,7 @@ pub fn simulate_observed<W: Write>(
                 log_row(w, &s, &r, &cmd, &inn, err)?;
             }
         }
-        sim.step(&cmd, dt);
+        sim.step(&cmd.into(), dt);
     }
     let s = sim.state();
     let ticks = n_ticks.max(1) as f64;
@@ -268,7 +269,7 @@ fn log_row<W: Write>(
     w: &mut CsvWriter<W>,
     s: &SimState,
     r: &crate::guidance::Reference,
-    cmd: &ndsc_sim::ActuatorCommand,
+    cmd: &ActuatorSetpoint,
     inn: &CascadeInternals,
     err: f64,
 ) -> anyhow::Result<()> {

@@ -13,10 +13,10 @@
 use std::sync::mpsc as std_mpsc;
 use std::thread::JoinHandle;
 
-use ndsc_sim::{ActuatorCommand, Airframe, SimState};
+use ndsc_sim::Airframe;
 
 use super::{Controller, ControllerReport};
-use crate::flight::VehicleState;
+use crate::flight::{ActuatorSetpoint, StateSample};
 use crate::guidance::path::PosVel;
 use crate::link::gcs::{GcsHandle, OutBatch};
 use crate::protocol::router::{Out, Route, Router};
@@ -79,7 +79,7 @@ impl VehicleController {
     }
 
     /// The output while the simulator's state is stale or not finite (armed).
-    pub fn failsafe_command(&self) -> ActuatorCommand {
+    pub fn failsafe_command(&self) -> ActuatorSetpoint {
         self.pilot.failsafe_command()
     }
 
@@ -114,12 +114,12 @@ impl Drop for VehicleController {
 }
 
 impl Controller for VehicleController {
-    fn step(&mut self, t_s: f64, state: &SimState, dt_s: f64) -> ActuatorCommand {
-        let vs = VehicleState::from_sim(state);
+    fn step(&mut self, t_s: f64, state: &StateSample, dt_s: f64) -> ActuatorSetpoint {
+        let vs = state.vehicle;
         let obs = Observation {
             pv: PosVel {
-                pos_ned_m: state.body.pos_ned_m,
-                vel_ned_mps: state.vel_ned_mps,
+                pos_ned_m: vs.pos_ned_m,
+                vel_ned_mps: vs.vel_ned_mps,
             },
             sample_time_s: state.time_s,
             finite: vs.is_finite(),
@@ -212,7 +212,7 @@ mod tests {
     use crate::protocol::router::GroundIn;
     use crate::protocol::Endpoint;
     use crate::vehicle::Frame;
-    use ndsc_sim::{Scenario, Simulator};
+    use ndsc_sim::{Scenario, SimState, Simulator};
     use std::path::Path;
     use std::sync::{Arc, Mutex};
     use tokio::sync::mpsc;
@@ -258,7 +258,7 @@ mod tests {
     #[test]
     fn disarm_from_the_ground_gives_neutral_output_on_the_next_tick() {
         let (mut c, (tx, mut rx), state) = controller();
-        let cmd = c.step(0.004, &state, 0.004);
+        let cmd = c.step(0.004, &StateSample::from(&state), 0.004);
         assert!(cmd.throttle > 0.0 || cmd.roll != 0.0 || cmd.pitch != 0.0);
         tx.try_send(Inbound {
             link: 0,
@@ -290,7 +290,10 @@ mod tests {
         .unwrap();
         let mut s2 = state;
         s2.time_s += 0.004;
-        assert_eq!(c.step(0.008, &s2, 0.004), ActuatorCommand::default());
+        assert_eq!(
+            c.step(0.008, &StateSample::from(&s2), 0.004),
+            ActuatorSetpoint::default()
+        );
         assert_eq!(c.report().mode, "DISARMED");
         while rx.try_recv().is_ok() {}
     }
@@ -298,13 +301,13 @@ mod tests {
     #[test]
     fn a_non_finite_state_and_a_crash_are_said_once() {
         let (mut c, (_tx, mut rx), state) = controller();
-        c.step(0.004, &state, 0.004);
+        c.step(0.004, &StateSample::from(&state), 0.004);
         let mut bad = state;
         bad.time_s += 0.004;
         bad.airspeed_mps = f64::NAN;
-        c.step(0.008, &bad, 0.004);
+        c.step(0.008, &StateSample::from(&bad), 0.004);
         bad.time_s += 0.004;
-        c.step(0.012, &bad, 0.004);
+        c.step(0.012, &StateSample::from(&bad), 0.004);
         let t = texts(&mut rx);
         assert_eq!(
             t.iter().filter(|t| t.contains("not finite")).count(),
@@ -314,7 +317,7 @@ mod tests {
         let mut crashed = state;
         crashed.time_s = bad.time_s + 0.004;
         crashed.crashed = true;
-        c.step(0.016, &crashed, 0.004);
+        c.step(0.016, &StateSample::from(&crashed), 0.004);
         let t = texts(&mut rx);
         assert!(t.iter().any(|t| t.contains("crashed")), "{t:?}");
         assert!(t.iter().any(|t| t.contains("finite again")), "{t:?}");
@@ -329,17 +332,17 @@ mod tests {
         assert!(fs.throttle > 0.05 && fs.throttle < 1.0, "{fs:?}");
         assert!(fs.in_range());
         let mut t = 0.004;
-        assert_ne!(c.step(t, &state, 0.004), fs);
+        assert_ne!(c.step(t, &StateSample::from(&state), 0.004), fs);
         // the same state (time not moving) for up to STATE_STALE_S: still the cascade
         while t + 0.004 <= 0.004 + STATE_STALE_S {
             t += 0.004;
-            assert_ne!(c.step(t, &state, 0.004), fs, "t = {t}");
+            assert_ne!(c.step(t, &StateSample::from(&state), 0.004), fs, "t = {t}");
         }
         // one more period: the failsafe, said once, shown in the telemetry's health
         let mut failsafe_ticks = 0;
         for _ in 0..10 {
             t += 0.004;
-            if c.step(t, &state, 0.004) == fs {
+            if c.step(t, &StateSample::from(&state), 0.004) == fs {
                 failsafe_ticks += 1;
             }
         }
@@ -357,7 +360,7 @@ mod tests {
         let mut fresh = state;
         fresh.time_s += 1.0;
         t += 0.004;
-        assert_ne!(c.step(t, &fresh, 0.004), fs);
+        assert_ne!(c.step(t, &StateSample::from(&fresh), 0.004), fs);
         let texts2 = texts(&mut rx);
         assert!(
             texts2.iter().any(|x| x.contains("fresh again")),

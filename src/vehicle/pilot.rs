@@ -4,9 +4,10 @@
 //! output is replaced when disarmed (neutral) or in the bad-state failsafe (trim).
 
 use anyhow::Context;
-use ndsc_sim::{ActuatorCommand, Airframe};
+use ndsc_sim::Airframe;
 
-use crate::flight::{Cascade, CascadeConfig, CascadeInternals, NominalAirframe, VehicleState};
+use crate::airframe_model::NominalAirframe;
+use crate::flight::{ActuatorSetpoint, Cascade, CascadeConfig, CascadeInternals, VehicleState};
 use crate::guidance::Reference;
 use crate::protocol::Severity;
 use crate::vehicle::autopilot::{Autopilot, Event, Override};
@@ -14,7 +15,7 @@ use crate::vehicle::autopilot::{Autopilot, Event, Override};
 /// Straight and level trim of `airframe` at `airspeed_mps` (sea-level ISA density), as a
 /// normalised command with ailerons and rudder neutral; if trim fails, neutral surfaces and
 /// zero throttle (a glide).
-pub fn failsafe_command(airframe: &Airframe, airspeed_mps: f64) -> ActuatorCommand {
+pub fn failsafe_command(airframe: &Airframe, airspeed_mps: f64) -> ActuatorSetpoint {
     let req = ndsc_sim::trim::TrimRequest {
         airspeed_mps,
         gamma_rad: 0.0,
@@ -26,14 +27,14 @@ pub fn failsafe_command(airframe: &Airframe, airspeed_mps: f64) -> ActuatorComma
     match ndsc_sim::trim::trim(airframe, &req) {
         Ok(t) => {
             let c = ndsc_sim::model::command_from_surfaces(airframe, &t.surfaces(), t.throttle);
-            ActuatorCommand {
+            ActuatorSetpoint {
                 roll: 0.0,
                 yaw: 0.0,
-                ..c
+                ..ActuatorSetpoint::from(c)
             }
             .sanitized()
         }
-        Err(_) => ActuatorCommand::default(),
+        Err(_) => ActuatorSetpoint::default(),
     }
 }
 
@@ -46,7 +47,7 @@ fn build(config: &CascadeConfig, airframe: &Airframe) -> anyhow::Result<Cascade<
 #[derive(Clone, Debug)]
 pub struct PilotStep {
     /// The command to send (overrides applied).
-    pub cmd: ActuatorCommand,
+    pub cmd: ActuatorSetpoint,
     /// The reference flown.
     pub reference: Reference,
     /// The cascade's internals of this tick.
@@ -63,7 +64,7 @@ pub struct Pilot {
     cascade: Cascade<NominalAirframe>,
     airframe: Airframe,
     params_generation: u64,
-    failsafe_cmd: ActuatorCommand,
+    failsafe_cmd: ActuatorSetpoint,
     /// `eta` of the position and attitude laws, of the parameter set in force.
     eta: (f64, f64),
 }
@@ -109,7 +110,7 @@ impl Pilot {
     }
 
     /// The output while the state is stale or not finite (armed).
-    pub fn failsafe_command(&self) -> ActuatorCommand {
+    pub fn failsafe_command(&self) -> ActuatorSetpoint {
         self.failsafe_cmd
     }
 
@@ -147,7 +148,7 @@ impl Pilot {
         let cmd = match step.output {
             Override::None => cmd,
             Override::FailsafeTrim => self.failsafe_cmd,
-            Override::Neutral => ActuatorCommand::default(), // neutral surfaces, zero throttle
+            Override::Neutral => ActuatorSetpoint::default(), // neutral surfaces, zero throttle
         };
         PilotStep {
             cmd,

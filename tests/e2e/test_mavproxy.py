@@ -17,6 +17,8 @@ from pathlib import Path
 import pytest
 
 from conftest import free_udp_port
+from ndsc_tools import wpl
+from ndsc_tools.mav import Item, mavlink
 
 MAVPROXY = Path(sys.executable).with_name("mavproxy.py")
 SPEED = 10.0
@@ -31,9 +33,17 @@ class MavProxy:
         master, slave = pty.openpty()
         env = dict(os.environ, TERM="dumb", PYTHONUNBUFFERED="1")
         self.proc = subprocess.Popen(
-            [str(MAVPROXY), f"--master=udpin:127.0.0.1:{port}", f"--state-basedir={workdir}",
-             "--aircraft=e2e"],
-            stdin=slave, stdout=slave, stderr=slave, cwd=str(workdir), env=env,
+            [
+                str(MAVPROXY),
+                f"--master=udpin:127.0.0.1:{port}",
+                f"--state-basedir={workdir}",
+                "--aircraft=e2e",
+            ],
+            stdin=slave,
+            stdout=slave,
+            stderr=slave,
+            cwd=str(workdir),
+            env=env,
             start_new_session=True,
         )
         os.close(slave)
@@ -57,7 +67,7 @@ class MavProxy:
 
     def expect(self, pattern: str, wall_s: float, start: int = 0):
         """The first match of `pattern` in the output from `start` on (bounded wait)."""
-        rx = re.compile(pattern, re.M)
+        rx = re.compile(pattern, re.MULTILINE)
         end = time.monotonic() + wall_s
         while True:
             m = rx.search(self.out, start)
@@ -109,14 +119,18 @@ def mavproxy_factory(tmp_path):
 
 
 def write_mission(path: Path, n: int = 3) -> None:
-    # QGC WPL 110: seq current frame command p1 p2 p3 p4 lat lon alt autocontinue.
-    # Frame 3 = GLOBAL_RELATIVE_ALT, command 16 = NAV_WAYPOINT.
-    lines = ["QGC WPL 110"]
-    for k in range(n):
-        lat = HOME[0] + 0.005 * (k + 1)
-        lon = HOME[1] + 0.004 * k
-        lines.append(f"{k}\t0\t3\t16\t0\t0\t0\t0\t{lat:.7f}\t{lon:.7f}\t120.000000\t1")
-    path.write_text("\n".join(lines) + "\n")
+    """n waypoints north of home, 120 m up, as a QGC WPL 110 file (pymavlink.mavwp writes it)."""
+    items = [
+        Item(
+            mavlink.MAV_CMD_NAV_WAYPOINT,
+            frame=mavlink.MAV_FRAME_GLOBAL_RELATIVE_ALT,
+            x=round((HOME[0] + 0.005 * (k + 1)) * 1e7),
+            y=round((HOME[1] + 0.004 * k) * 1e7),
+            z=120.0,
+        )
+        for k in range(n)
+    ]
+    wpl.save(str(path), items)
 
 
 @pytest.mark.timeout(120)
@@ -135,7 +149,7 @@ def test_mavproxy_params_mission_mode(ndscd_factory, mavproxy_factory, tmp_path)
         m = mp.expect(r"Received (\d+) parameters", 30.0)
         assert m is not None, "MAVProxy did not finish the parameter download"
         n_params = int(m.group(1))
-        assert "(ftp)" not in mp.out[m.start():m.end() + 8]
+        assert "(ftp)" not in mp.out[m.start() : m.end() + 8]
         assert n_params > 50, n_params
         # MAVProxy prints this after ten 1 s retries of an unanswered MAVFTP open
         # (MAVProxy/modules/mavproxy_ftp.py, idle_task); a NAK ends the attempt at once.
@@ -144,7 +158,7 @@ def test_mavproxy_params_mission_mode(ndscd_factory, mavproxy_factory, tmp_path)
         mark = mp.send("param show NDSC_*")
         assert mp.expect(r"(?:^|> )NDSC_\w+\s", 10.0, mark) is not None, mp.out[mark:]
         mp.pump(1.0)  # the rest of the listing (MAVProxy prints it in one go)
-        shown = re.findall(r"(?:^|> )(NDSC_\w+)\s+[-0-9.e+]+", mp.out[mark:], re.M)
+        shown = re.findall(r"(?:^|> )(NDSC_\w+)\s+[-0-9.e+]+", mp.out[mark:], re.MULTILINE)
         assert len(set(shown)) >= 16, shown  # position and attitude NDSC_ gains
         mark = mp.send("param show MAV_SYS_ID")
         assert mp.expect(r"(?:^|> )MAV_SYS_ID\s+1(\.0+)?\s", 10.0, mark) is not None, mp.out[mark:]
@@ -170,7 +184,9 @@ def test_mavproxy_params_mission_mode(ndscd_factory, mavproxy_factory, tmp_path)
         mark = mp.send("wp list")
         assert mp.expect(r"Requesting 3 waypoints", 10.0, mark) is not None, mp.out[mark:]
         assert mp.expect(r"Saved 3 waypoints", 15.0, mark) is not None, mp.out[mark:]
-        listed = re.findall(r"(?:^|> )16 3 (-?[0-9.]+) (-?[0-9.]+) ([0-9.]+) ", mp.out[mark:], re.M)
+        listed = re.findall(
+            r"(?:^|> )16 3 (-?[0-9.]+) (-?[0-9.]+) ([0-9.]+) ", mp.out[mark:], re.MULTILINE
+        )
         assert len(listed) == 3, mp.out[mark:]
         for k, (lat, lon, alt) in enumerate(listed):
             assert abs(float(lat) - (HOME[0] + 0.005 * (k + 1))) < 1e-6

@@ -15,8 +15,10 @@ pub use paper::{paper_frame, paper_rate};
 
 use coordinated::{alpha_rotation, level_frame_roll_rate};
 
-use super::dirty::DirtyDerivative;
-use super::model::{AircraftModel, G0_MPS2};
+use ndsc_geo::G0_MPS2;
+
+use super::dirty_derivative::DirtyDerivative;
+use super::model::AircraftModel;
 use super::state::VehicleState;
 
 /// Below this speed the velocity direction is undefined and the mapping falls back [m/s].
@@ -92,11 +94,6 @@ impl Mapping {
             kind,
             rates: DirtyDerivative::new(rate_tau_s),
         }
-    }
-
-    /// Which mapping.
-    pub fn kind(&self) -> MappingKind {
-        self.kind
     }
 
     /// Keeps `old`'s rate-filter state under this mapping's time constant (same kind only).

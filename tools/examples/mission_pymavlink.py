@@ -1,14 +1,16 @@
 #!/usr/bin/env python3
 """Missions with pymavlink: upload, download, fly (arm, AUTO.MISSION, every item reached), RTL.
 
-    .venv/bin/python tools/mission_pymavlink.py fly                  # waypoints ahead, then watch
-    .venv/bin/python tools/mission_pymavlink.py fly --rtl            # ... and return home after
-    .venv/bin/python tools/mission_pymavlink.py upload --file m.txt  # a QGC WPL 110 file
-    .venv/bin/python tools/mission_pymavlink.py download             # print what the vehicle holds
-    .venv/bin/python tools/mission_pymavlink.py rtl                  # AUTO.RTL, watch the distance
+    .venv/bin/python tools/examples/mission_pymavlink.py fly            # waypoints ahead, watch
+    .venv/bin/python tools/examples/mission_pymavlink.py fly --rtl      # ... and return home
+    .venv/bin/python tools/examples/mission_pymavlink.py upload --file m.txt    # QGC WPL 110
+    .venv/bin/python tools/examples/mission_pymavlink.py download       # what the vehicle holds
+    .venv/bin/python tools/examples/mission_pymavlink.py download --file m.txt  # ... saved
+    .venv/bin/python tools/examples/mission_pymavlink.py rtl            # AUTO.RTL, watch
 
 Listens on udpin:0.0.0.0:14550 (where ndscd and PX4 SITL send GCS telemetry) unless --url says
-otherwise. Without --file the mission is generated ahead of the aircraft: legs of --legs metres,
+otherwise. QGC WPL 110 files are read and written by pymavlink.mavwp (ndsc_tools.wpl).
+Without --file the mission is generated ahead of the aircraft: legs of --legs metres,
 each turned --turn degrees right of the last, at --alt metres above home, with a DO_CHANGE_SPEED
 to --speed after the first waypoint.
 
@@ -24,8 +26,9 @@ import argparse
 import math
 import sys
 
-import ndsc_mav
-from ndsc_mav import Item, mavlink
+from ndsc_tools import geo, mav, wpl
+from ndsc_tools.mav import Item, mavlink
+
 
 def mission_result_name(code) -> str:
     for n in dir(mavlink):
@@ -34,40 +37,26 @@ def mission_result_name(code) -> str:
     return str(code)
 
 
-def load_wpl(path: str):
-    """Items of a QGC WPL 110 file (seq current frame command p1 p2 p3 p4 lat lon alt auto)."""
-    items = []
-    with open(path) as f:
-        head = f.readline().strip()
-        if head != "QGC WPL 110":
-            raise ValueError(f"{path}: not a QGC WPL 110 file ({head!r})")
-        for line in f:
-            if not line.strip():
-                continue
-            c = line.split()
-            items.append(Item(
-                command=int(c[3]), frame=int(c[2]),
-                params=(float(c[4]), float(c[5]), float(c[6]), float(c[7])),
-                x=int(round(float(c[8]) * 1e7)), y=int(round(float(c[9]) * 1e7)),
-                z=float(c[10]), autocontinue=int(c[11]),
-            ))
-    return items
-
-
 def describe(k: int, it: Item) -> str:
-    name = mavlink.enums["MAV_CMD"][it.command].name if it.command in mavlink.enums["MAV_CMD"] \
+    name = (
+        mavlink.enums["MAV_CMD"][it.command].name
+        if it.command in mavlink.enums["MAV_CMD"]
         else str(it.command)
-    return (f"{k:3d} {name:28s} frame {it.frame} lat {it.x / 1e7:.7f} lon {it.y / 1e7:.7f} "
-            f"alt {it.z:.1f} p1..4 {', '.join(f'{p:g}' for p in it.params)}")
+    )
+    return (
+        f"{k:3d} {name:28s} frame {it.frame} lat {it.x / 1e7:.7f} lon {it.y / 1e7:.7f} "
+        f"alt {it.z:.1f} p1..4 {', '.join(f'{p:g}' for p in it.params)}"
+    )
 
 
-def generated(v: ndsc_mav.Vehicle, args):
+def generated(v: mav.Vehicle, args):
     gp = v.wait_type("GLOBAL_POSITION_INT", 5.0)
     if gp is None:
         raise SystemExit("no GLOBAL_POSITION_INT from the vehicle")
     course = math.atan2(gp.vy, gp.vx)
-    return ndsc_mav.mission_ahead(gp.lat / 1e7, gp.lon / 1e7, course, args.alt, args.legs,
-                                  math.radians(args.turn), args.speed)
+    return mav.mission_ahead(
+        gp.lat / 1e7, gp.lon / 1e7, course, args.alt, args.legs, math.radians(args.turn), args.speed
+    )
 
 
 def upload(v, items) -> bool:
@@ -92,7 +81,7 @@ def watch_mission(v, items, budget_s: float) -> bool:
             reached.append(m.seq)
             print(f"t={v.sim_time_s():7.1f} s  reached item {m.seq}")
         if m.get_type() == "STATUSTEXT":
-            print(f"vehicle: {ndsc_mav.statustext(m)}")
+            print(f"vehicle: {mav.statustext(m)}")
         return set(navs) <= set(reached)
 
     ok = v.wait(on, wall_s=budget_s * 10 + 60, sim_s=budget_s) is not None
@@ -117,7 +106,7 @@ def rtl(v, budget_s: float) -> bool:
     def on(m):
         if m.get_type() != "GLOBAL_POSITION_INT":
             return False
-        d = ndsc_mav.distance_m(m.lat / 1e7, m.lon / 1e7, hlat, hlon)
+        d = geo.distance_m(m.lat / 1e7, m.lon / 1e7, hlat, hlon)
         t = m.time_boot_ms / 1000.0
         if last[0] is None or t - last[0] >= 5.0:
             print(f"t={t:7.1f} s  {d:6.0f} m from home, {m.relative_alt / 1000:5.0f} m up")
@@ -131,8 +120,9 @@ def rtl(v, budget_s: float) -> bool:
 
 def main(argv=None) -> int:
     ap = argparse.ArgumentParser(description=__doc__.split("\n\n")[0])
-    ap.add_argument("--url", default="udpin:0.0.0.0:14550",
-                    help="pymavlink connection (default: %(default)s)")
+    ap.add_argument(
+        "--url", default="udpin:0.0.0.0:14550", help="pymavlink connection (default: %(default)s)"
+    )
     ap.add_argument("--timeout", type=float, default=10.0, help="heartbeat wait [s]")
     sub = ap.add_subparsers(dest="cmd", required=True)
     for name in ("upload", "fly"):
@@ -143,15 +133,20 @@ def main(argv=None) -> int:
         p.add_argument("--turn", type=float, default=40.0, help="turn between legs [deg]")
         p.add_argument("--speed", type=float, default=45.0, help="DO_CHANGE_SPEED airspeed")
         if name == "fly":
-            p.add_argument("--budget", type=float, default=600.0,
-                           help="vehicle seconds allowed for the mission")
+            p.add_argument(
+                "--budget",
+                type=float,
+                default=600.0,
+                help="vehicle seconds allowed for the mission",
+            )
             p.add_argument("--rtl", action="store_true", help="return home afterwards")
-    sub.add_parser("download")
+    p = sub.add_parser("download")
+    p.add_argument("--file", help="also write the mission to this QGC WPL 110 file")
     p = sub.add_parser("rtl")
     p.add_argument("--budget", type=float, default=300.0, help="vehicle seconds allowed")
     args = ap.parse_args(argv)
 
-    v = ndsc_mav.Vehicle(args.url)
+    v = mav.Vehicle(args.url)
     if v.wait_heartbeat(args.timeout) is None:
         print(f"no heartbeat on {args.url} within {args.timeout} s", file=sys.stderr)
         return 1
@@ -165,12 +160,15 @@ def main(argv=None) -> int:
         print(f"{len(items)} items")
         for k, it in enumerate(items):
             print(describe(k, it))
+        if args.file:
+            wpl.save(args.file, items)
+            print(f"saved to {args.file}")
         return 0
 
     if args.cmd == "rtl":
         return 0 if rtl(v, args.budget) else 1
 
-    items = load_wpl(args.file) if args.file else generated(v, args)
+    items = wpl.load(args.file) if args.file else generated(v, args)
     for k, it in enumerate(items):
         print(describe(k, it))
     if not upload(v, items):

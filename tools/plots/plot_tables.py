@@ -1,7 +1,7 @@
 #!/usr/bin/env python3
 """Markdown tables of chosen summary.csv columns (the numbers in docs/REPRODUCTION.md).
 
-    .venv/bin/python tools/plot_tables.py target/sweeps/paper_nominal \
+    .venv/bin/python tools/plots/plot_tables.py target/sweeps/paper_nominal \
         [--cols controller,tau_s,switching,settle_s,rms3_m] [--where controller=ndsc]
 """
 
@@ -27,7 +27,9 @@ def fmt(v):
 
 
 def main(argv=None):
-    ap = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
+    ap = argparse.ArgumentParser(
+        description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter
+    )
     ap.add_argument("sweep")
     ap.add_argument("--cols", default=DEFAULT)
     ap.add_argument("--where", action="append", default=[], help="column=value (repeatable)")
