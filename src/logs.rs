@@ -6,8 +6,9 @@ use std::io::{self, BufWriter, Write};
 use std::path::Path;
 use std::time::{Duration, Instant, SystemTime, UNIX_EPOCH};
 
-use crate::batch::csv::{BaseRow, CsvWriter};
-use crate::daemon::{LoopStats, TickRecord, TickSink};
+use crate::batch::csv::CsvWriter;
+use crate::daemon::LoopStats;
+use crate::record::{TickRecord, TickSink};
 
 /// Columns after the CSV writer's base columns: the issue-4 set under the same names as the
 /// batch CSV (angles rad, rates rad/s, airspeed m/s, `ail, ele, rud` the normalised commands,
@@ -136,7 +137,8 @@ impl TickSink for TlogSink {
     }
 }
 
-/// The controller CSV at a fixed rate of loop ticks.
+/// The controller CSV at a fixed rate of loop ticks (rows need the daemon loop's vehicle and
+/// timing figures: a record without them writes no row).
 pub struct CsvSink {
     w: Option<CsvWriter<BufWriter<File>>>,
     every: u64,
@@ -160,24 +162,16 @@ impl TickSink for CsvSink {
         if rec.tick % self.every != 0 {
             return Ok(());
         }
-        let Some(w) = self.w.as_mut() else {
+        let (Some(w), Some(v), Some(timing)) = (self.w.as_mut(), rec.vehicle, rec.timing) else {
             return Ok(());
         };
-        let s = rec.state;
-        let r = &rec.report.reference;
+        let s = v.state;
         let (phi, theta, psi) = s.body.q_nb.euler_angles();
         let om = s.body.omega_body_radps;
-        let err = (s.body.pos_ned_m - r.pos_ned_m).norm();
-        let base = BaseRow {
-            t_s: rec.t_s,
-            pos_ned_m: s.body.pos_ned_m,
-            pos_ref_ned_m: r.pos_ned_m,
-            vel_ned_mps: s.vel_ned_mps,
-            vel_ref_ned_mps: r.vel_ned_mps,
-            u_n_ned_mps2: rec.report.u_n_mps2,
-        };
-        let c = rec.cmd;
-        let rp = rec.report;
+        let err = rec.pos_err_m();
+        let base = rec.base;
+        let c = v.cmd;
+        let rp = v.report;
         w.row(
             &base,
             &[
@@ -201,8 +195,8 @@ impl TickSink for CsvSink {
                 rp.bank_cmd_rad,
                 rp.alpha_cmd_rad,
                 err,
-                rec.wall_period_s.map_or(f64::NAN, |p| p * 1e3),
-                rec.state_age_s * 1e3,
+                timing.wall_period_s.map_or(f64::NAN, |p| p * 1e3),
+                timing.state_age_s * 1e3,
             ],
         )?;
         Ok(())

@@ -26,8 +26,7 @@ use ndsc_sim::{Airframe, Scenario};
 
 use crate::config::{ControllerKind, DaemonConfig, TimeMode};
 use crate::daemon::{
-    build_controller, run_loop, Controller, LoopParams, LoopStats, Sinks, StopReason, TickRecord,
-    TickSink, VehicleController,
+    build_controller, run_loop, Controller, LoopParams, LoopStats, StopReason, VehicleController,
 };
 use crate::flight::CascadeConfig;
 use crate::guidance::geo::GeoOrigin;
@@ -37,7 +36,9 @@ use crate::link::gcs::{self, GcsAddrs};
 use crate::link::translate::Geo;
 use crate::link::SimLink;
 use crate::logs::{CsvSink, TlogSink};
+use crate::metrics::ErrorStats;
 use crate::protocol::ground::Session;
+use crate::record::{Sinks, TickRecord, TickSink};
 use crate::vehicle::aggregate::Vehicle;
 use crate::vehicle::params::{load_startup, Persister};
 
@@ -276,10 +277,7 @@ pub struct StatusLine {
     label: String,
     controller: &'static str,
     open_line: bool,
-    err_sq_sum: f64,
-    err_n: u64,
-    err_max: f64,
-    last_err: f64,
+    err: ErrorStats,
 }
 
 impl StatusLine {
@@ -292,10 +290,7 @@ impl StatusLine {
             label,
             controller,
             open_line: false,
-            err_sq_sum: 0.0,
-            err_n: 0,
-            err_max: 0.0,
-            last_err: f64::NAN,
+            err: ErrorStats::default(),
         }
     }
 
@@ -309,11 +304,11 @@ impl StatusLine {
 
 impl TickSink for StatusLine {
     fn on_tick(&mut self, rec: &TickRecord) -> anyhow::Result<()> {
-        let err = (rec.state.body.pos_ned_m - rec.report.reference.pos_ned_m).norm();
-        self.err_sq_sum += err * err;
-        self.err_n += 1;
-        self.err_max = self.err_max.max(err);
-        self.last_err = err;
+        let err = rec.pos_err_m();
+        self.err.push(err);
+        let Some(v) = rec.vehicle else {
+            return Ok(());
+        };
         if self.quiet
             || self
                 .last
@@ -326,15 +321,15 @@ impl TickSink for StatusLine {
             "[{}] t={:7.1}s {} ({}) pos err={:7.2} m airspeed={:5.1} m/s{}",
             self.label,
             rec.t_s,
-            if rec.report.mode.is_empty() {
+            if v.report.mode.is_empty() {
                 "OFFBOARD"
             } else {
-                rec.report.mode
+                v.report.mode
             },
             self.controller,
             err,
-            rec.state.airspeed_mps,
-            if rec.state.crashed { " CRASHED" } else { "" }
+            v.state.airspeed_mps,
+            if rec.crashed { " CRASHED" } else { "" }
         );
         let mut out = std::io::stdout().lock();
         if self.tty {
@@ -354,12 +349,12 @@ impl TickSink for StatusLine {
 
     fn finish(&mut self, _stats: &LoopStats) -> anyhow::Result<()> {
         self.end_line();
-        if self.err_n > 0 {
+        if self.err.n > 0 {
             println!(
                 "position error: last {:.2} m, RMS over the run {:.2} m, max {:.2} m",
-                self.last_err,
-                (self.err_sq_sum / self.err_n as f64).sqrt(),
-                self.err_max
+                self.err.last_m,
+                self.err.rms_m(),
+                self.err.max_m
             );
         }
         Ok(())

@@ -192,7 +192,7 @@ struct Track(Vec<(f64, nalgebra::Vector3<f64>)>);
 
 impl TickSink for Track {
     fn on_tick(&mut self, rec: &TickRecord) -> anyhow::Result<()> {
-        self.0.push((rec.t_s, rec.state.body.pos_ned_m));
+        self.0.push((rec.t_s, rec.base.pos_ned_m));
         Ok(())
     }
 }

@@ -19,7 +19,7 @@ struct Times(Vec<f64>);
 
 impl TickSink for Times {
     fn on_tick(&mut self, rec: &TickRecord) -> anyhow::Result<()> {
-        let s: &SimState = rec.state;
+        let s: &SimState = rec.vehicle.expect("the daemon loop gives its state").state;
         self.0.push(s.time_s);
         Ok(())
     }

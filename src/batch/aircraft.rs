@@ -15,7 +15,9 @@ use crate::flight::{Cascade, CascadeConfig, CascadeInternals, NominalAirframe, V
 use crate::guidance::{ReferenceGenerator, TrajectoryReference};
 
 use super::csv::{BaseRow, CsvWriter};
-use super::tick::{NoObserver, Tick, TickObserver};
+use crate::metrics::AircraftMetrics;
+pub use crate::metrics::{AircraftSummary, CAPTURE_BAND_M, STEADY_FROM_S};
+use crate::record::{NoSink, TickRecord, TickSink};
 
 /// Columns after the foundation's base columns (issue 4). `ail, ele, rud` are the normalised
 /// commands sent (PX4 roll, pitch, yaw in [-1, 1]), `thr` the throttle command [0, 1]; angles in
@@ -48,10 +50,6 @@ pub const EXTRA_COLUMNS: [&str; 21] = [
 
 /// Logging rate of the CSV [Hz].
 pub const LOG_RATE_HZ: f64 = 50.0;
-/// The band of the acceptance criterion "within 5 m and staying" [m].
-pub const CAPTURE_BAND_M: f64 = 5.0;
-/// Start of the steady-state window of the acceptance criterion [s].
-pub const STEADY_FROM_S: f64 = 60.0;
 
 /// What to run.
 #[derive(Clone, Debug)]
@@ -71,32 +69,6 @@ pub struct AircraftRun {
     pub nominal_airframe: Option<Airframe>,
 }
 
-/// Figures of one run.
-#[derive(Clone, Copy, Debug, PartialEq)]
-pub struct AircraftSummary {
-    /// Simulated time [s].
-    pub duration_s: f64,
-    /// First time after which the 3-D error stays below [`CAPTURE_BAND_M`] to the end [s].
-    pub capture_time_s: Option<f64>,
-    /// RMS 3-D error from [`STEADY_FROM_S`] to the end [m] (NaN if the run is shorter).
-    pub rms_steady_m: f64,
-    /// Largest 3-D error in that window [m].
-    pub max_steady_m: f64,
-    /// Share of control ticks with aileron, elevator, rudder, throttle at a limit.
-    pub saturated_share: [f64; 4],
-    /// The aircraft hit the ground.
-    pub crashed: bool,
-    /// Control ticks on which the cascade held its command (non-finite state).
-    pub held_ticks: u64,
-    /// Peak filter error rate of the position / attitude loop (Assumption 1).
-    pub eps_rate_peak: [f64; 2],
-    /// Share of control ticks on which `max |eps'| > eta` (position / attitude loop).
-    pub eta_exceeded_share: [f64; 2],
-    /// Share of control ticks on which the mapping cut the command (bank, load factor, alpha)
-    /// or the climb guard acted.
-    pub envelope_limited_share: f64,
-}
-
 /// Runs one aircraft batch; logs to `csv` when given. Returns the summary.
 pub fn simulate<W: Write>(
     scenario: &Scenario,
@@ -104,7 +76,7 @@ pub fn simulate<W: Write>(
     run: &AircraftRun,
     csv: Option<&mut CsvWriter<W>>,
 ) -> anyhow::Result<AircraftSummary> {
-    simulate_observed(scenario, airframe, run, csv, LOG_RATE_HZ, &mut NoObserver)
+    simulate_observed(scenario, airframe, run, csv, LOG_RATE_HZ, &mut NoSink)
 }
 
 /// As [`simulate`], logging to `csv` at `log_rate_hz` (at most the control rate) and showing
@@ -115,7 +87,7 @@ pub fn simulate_observed<W: Write>(
     run: &AircraftRun,
     mut csv: Option<&mut CsvWriter<W>>,
     log_rate_hz: f64,
-    observer: &mut dyn TickObserver,
+    observer: &mut dyn TickSink,
 ) -> anyhow::Result<AircraftSummary> {
     anyhow::ensure!(
         run.rate_hz.is_finite() && (1.0..=10_000.0).contains(&run.rate_hz),
@@ -148,49 +120,41 @@ pub fn simulate_observed<W: Write>(
             .unwrap_or(f64::INFINITY)
     };
 
-    let mut last_outside: Option<f64> = None;
-    let mut first_t = None;
-    let (mut sum_sq, mut n_steady, mut max_steady) = (0.0, 0u64, 0.0f64);
-    let mut sat_ticks = [0u64; 4];
-    let mut held = 0u64;
-    let mut eps_peak = [0.0f64; 2];
-    let mut eta_ticks = [0u64; 2];
-    let mut env_ticks = 0u64;
+    let mut metrics = AircraftMetrics::new(n_ticks);
     for k in 0..=n_ticks {
         let t = k as f64 * dt;
         let s = *sim.state();
         let r = reference.sample(t);
         let err = (s.body.pos_ned_m - r.pos_ned_m).norm();
-        first_t.get_or_insert(t);
-        if err >= CAPTURE_BAND_M {
-            last_outside = Some(t);
-        }
-        if t >= STEADY_FROM_S - 1e-9 {
-            sum_sq += err * err;
-            n_steady += 1;
-            max_steady = max_steady.max(err);
-        }
-        let observe = |obs: &mut dyn TickObserver, inn: &CascadeInternals| {
+        let last = k == n_ticks || s.crashed;
+        let mut observe = |obs: &mut dyn TickSink, inn: &CascadeInternals| {
             let u = inn.u_n_mps2;
-            obs.tick(&Tick {
-                base: BaseRow {
-                    t_s: s.time_s,
-                    pos_ned_m: s.body.pos_ned_m,
-                    pos_ref_ned_m: r.pos_ned_m,
-                    vel_ned_mps: s.vel_ned_mps,
-                    vel_ref_ned_mps: r.vel_ned_mps,
-                    u_n_ned_mps2: u,
-                },
+            let base = BaseRow {
+                t_s: s.time_s,
+                pos_ned_m: s.body.pos_ned_m,
+                pos_ref_ned_m: r.pos_ned_m,
+                vel_ned_mps: s.vel_ned_mps,
+                vel_ref_ned_mps: r.vel_ned_mps,
+                u_n_ned_mps2: u,
+            };
+            let rec = TickRecord {
+                applied: !last,
                 u_saturated: (0..3).any(|c| u[c].abs() >= u_lim(c) * (1.0 - 1e-9)),
                 surfaces_saturated: inn.saturated,
+                held: inn.held,
                 pos_eps_rate_max: inn.pos_eps_rate_max,
-                pos_eta_exceeded: inn.eta_exceeded[0],
+                att_eps_rate_max: inn.att_eps_rate_max,
+                eta_exceeded: inn.eta_exceeded,
+                envelope_limited: inn.setpoint.limited || inn.climb_limited,
                 crashed: s.crashed,
-            });
+                ..TickRecord::tracking(k, t, dt, base)
+            };
+            metrics.on_tick(&rec)?;
+            obs.on_tick(&rec)
         };
-        if k == n_ticks || s.crashed {
+        if last {
             let (cmd, inn) = cascade.step(&VehicleState::from_sim(&s), &r, dt);
-            observe(observer, &inn);
+            observe(observer, &inn)?;
             if let Some(w) = csv.as_deref_mut() {
                 if k % log_every == 0 || s.crashed {
                     log_row(w, &s, &r, &cmd, &inn, err)?;
@@ -199,17 +163,7 @@ pub fn simulate_observed<W: Write>(
             break;
         }
         let (cmd, inn) = cascade.step(&VehicleState::from_sim(&s), &r, dt);
-        observe(observer, &inn);
-        for (c, &sat) in inn.saturated.iter().enumerate() {
-            sat_ticks[c] += sat as u64;
-        }
-        held += inn.held as u64;
-        eps_peak[0] = eps_peak[0].max(inn.pos_eps_rate_max);
-        eps_peak[1] = eps_peak[1].max(inn.att_eps_rate_max);
-        env_ticks += (inn.setpoint.limited || inn.climb_limited) as u64;
-        for (c, &x) in inn.eta_exceeded.iter().enumerate() {
-            eta_ticks[c] += x as u64;
-        }
+        observe(observer, &inn)?;
         if let Some(w) = csv.as_deref_mut() {
             if k % log_every == 0 {
                 log_row(w, &s, &r, &cmd, &inn, err)?;
@@ -217,29 +171,7 @@ pub fn simulate_observed<W: Write>(
         }
         sim.step(&cmd, dt);
     }
-    let s = sim.state();
-    let ticks = n_ticks.max(1) as f64;
-    let capture = match last_outside {
-        None => first_t,
-        Some(t_out) if t_out + dt <= s.time_s + 1e-9 && !s.crashed => Some(t_out + dt),
-        Some(_) => None,
-    };
-    Ok(AircraftSummary {
-        duration_s: s.time_s,
-        capture_time_s: capture,
-        rms_steady_m: if n_steady > 0 {
-            (sum_sq / n_steady as f64).sqrt()
-        } else {
-            f64::NAN
-        },
-        max_steady_m: if n_steady > 0 { max_steady } else { f64::NAN },
-        saturated_share: sat_ticks.map(|n| n as f64 / ticks),
-        crashed: s.crashed,
-        held_ticks: held,
-        eps_rate_peak: eps_peak,
-        eta_exceeded_share: eta_ticks.map(|n| n as f64 / ticks),
-        envelope_limited_share: env_ticks as f64 / ticks,
-    })
+    Ok(metrics.finish())
 }
 
 fn log_row<W: Write>(

@@ -4,8 +4,6 @@
 pub mod aircraft;
 pub mod csv;
 pub mod nominal;
-pub mod summary;
-pub mod tick;
 
 use std::fs::File;
 use std::io::BufWriter;

@@ -8,10 +8,10 @@ use nalgebra::{SVector, Vector3};
 use ndsc_sim::scenario::Scenario;
 
 use super::csv::{BaseRow, CsvWriter};
-use super::summary::{Summary, SummaryBuilder};
-use super::tick::{NoObserver, Tick, TickObserver};
 use crate::control::{ChainInput, LawKind, LawParams, ParamError, StrictFeedbackLaw};
 use crate::guidance::{ReferenceGenerator, TrajectoryReference};
+use crate::metrics::{NominalMetrics, NominalSummary};
+use crate::record::{NoSink, TickRecord, TickSink};
 
 /// Extra CSV columns written after the base columns.
 pub const EXTRA_COLUMNS: [&str; 18] = [
@@ -52,7 +52,7 @@ impl NominalPlant {
 #[derive(Clone, Copy, Debug, PartialEq)]
 pub struct NominalResult {
     /// Tracking figures.
-    pub summary: Summary,
+    pub summary: NominalSummary,
     /// Largest `|eps_1'|` seen [m/s^2] (Assumption 1, compare with `eta`).
     pub eps_rate_peak: f64,
     /// Ticks on which `|eps_1'| > eta`.
@@ -81,7 +81,7 @@ pub fn simulate<W: Write>(
         duration_s,
         csv,
         1,
-        &mut NoObserver,
+        &mut NoSink,
     )
 }
 
@@ -96,7 +96,7 @@ pub fn simulate_observed<W: Write>(
     duration_s: f64,
     mut csv: Option<&mut CsvWriter<W>>,
     log_every: u64,
-    observer: &mut dyn TickObserver,
+    observer: &mut dyn TickSink,
 ) -> anyhow::Result<NominalResult> {
     let log_every = log_every.max(1);
     anyhow::ensure!(
@@ -113,7 +113,7 @@ pub fn simulate_observed<W: Write>(
     let mut plant = NominalPlant::from_scenario(scenario);
     let dt = 1.0 / rate_hz;
     let steps = (duration_s * rate_hz).round() as u64;
-    let mut summary = SummaryBuilder::default();
+    let mut summary = NominalMetrics::default();
     let mut s_peak_late = 0.0f64;
     let zero = SVector::<f64, 3>::zeros();
     for k in 0..=steps {
@@ -134,12 +134,6 @@ pub fn simulate_observed<W: Write>(
             "law fault at t = {t} s: {:?}",
             int.fault
         );
-        summary.push(
-            t,
-            &(plant.pos_ned_m - r.pos_ned_m),
-            &u,
-            int.saturated.iter().any(|&s| s),
-        );
         if k >= steps / 2 {
             s_peak_late = s_peak_late.max(int.s.amax());
         }
@@ -151,14 +145,12 @@ pub fn simulate_observed<W: Write>(
             vel_ref_ned_mps: r.vel_ned_mps,
             u_n_ned_mps2: u,
         };
-        observer.tick(&Tick {
-            base,
-            u_saturated: int.saturated.iter().any(|&s| s),
-            surfaces_saturated: [false; 4],
-            pos_eps_rate_max: int.eps_rate_max,
-            pos_eta_exceeded: int.eta_exceeded,
-            crashed: false,
-        });
+        let mut rec = TickRecord::tracking(k, t, dt, base);
+        rec.u_saturated = int.saturated.iter().any(|&s| s);
+        rec.pos_eps_rate_max = int.eps_rate_max;
+        rec.eta_exceeded[0] = int.eta_exceeded;
+        summary.on_tick(&rec)?;
+        observer.on_tick(&rec)?;
         if let (Some(w), true) = (csv.as_deref_mut(), k % log_every == 0) {
             let mut extra = [0.0; EXTRA_COLUMNS.len()];
             for c in 0..3 {

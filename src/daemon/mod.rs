@@ -14,9 +14,9 @@
 //!
 //! The loop measures itself: wall time between ticks (period and jitter), the age of the state
 //! each tick used (datagram arrival to command sent), retransmits and duplicates, and the link's
-//! drop counters. Everything a tick produced goes to a [`TickSink`] (CSV, `.tlog`, the status
-//! line; the ground-station links of issue 5 attach here too, and their inputs join the
-//! `select!` of the loop).
+//! drop counters. Everything a tick produced goes to a [`TickSink`] as a [`TickRecord`]
+//! (`crate::record`, the same record batch runs produce): the CSV, the `.tlog` and the status
+//! line.
 
 pub mod tick;
 pub mod vehicle_controller;
@@ -35,6 +35,9 @@ use crate::config::{ControllerKind, RealtimeTrigger, TimeMode};
 use crate::flight::{Cascade, CascadeConfig, NominalAirframe, VehicleState};
 use crate::guidance::{Reference, ReferenceGenerator, TrajectoryReference};
 use crate::link::{SimEvent, SimLink};
+pub use crate::metrics::{LogHistogram, Running};
+use crate::record::{LoopTiming, VehicleTick};
+pub use crate::record::{Sinks, TickRecord, TickSink};
 
 /// The seam between the loop and the flight code: a pure step from state to command.
 pub trait Controller {
@@ -181,169 +184,6 @@ pub fn build_controller(
             Box::new(CascadeController::new(&config, airframe, reference)?)
         }
     })
-}
-
-/// Everything one tick produced.
-#[derive(Clone, Copy, Debug)]
-pub struct TickRecord<'a> {
-    /// Tick index from 0.
-    pub tick: u64,
-    /// Time of the tick on the loop's clock [s].
-    pub t_s: f64,
-    /// Time since the previous tick on the loop's clock [s].
-    pub dt_s: f64,
-    /// The state used.
-    pub state: &'a SimState,
-    /// The command produced.
-    pub cmd: &'a ActuatorCommand,
-    /// The controller's figures.
-    pub report: &'a ControllerReport,
-    /// Wall time since the previous tick [s] (None on the first).
-    pub wall_period_s: Option<f64>,
-    /// Wall time from the state's arrival to the command leaving [s].
-    pub state_age_s: f64,
-    /// The time mode.
-    pub mode: TimeMode,
-}
-
-/// Receives the loop's output: logs, status line, ground links.
-pub trait TickSink {
-    /// After each tick.
-    fn on_tick(&mut self, rec: &TickRecord) -> anyhow::Result<()>;
-
-    /// MAVLink frames that crossed the simulator link, at loop time `t_s` [s].
-    fn on_frames(&mut self, _t_s: f64, _frames: &[Vec<u8>]) -> anyhow::Result<()> {
-        Ok(())
-    }
-
-    /// A STATUSTEXT from the simulator (MAVLink severity 0..7).
-    fn on_sim_text(&mut self, _severity: u8, _text: &str) {}
-
-    /// Once at the end (flush files).
-    fn finish(&mut self, _stats: &LoopStats) -> anyhow::Result<()> {
-        Ok(())
-    }
-}
-
-/// Several sinks as one.
-#[derive(Default)]
-pub struct Sinks(pub Vec<Box<dyn TickSink>>);
-
-impl TickSink for Sinks {
-    fn on_tick(&mut self, rec: &TickRecord) -> anyhow::Result<()> {
-        self.0.iter_mut().try_for_each(|s| s.on_tick(rec))
-    }
-    fn on_frames(&mut self, t_s: f64, frames: &[Vec<u8>]) -> anyhow::Result<()> {
-        self.0.iter_mut().try_for_each(|s| s.on_frames(t_s, frames))
-    }
-    fn on_sim_text(&mut self, severity: u8, text: &str) {
-        self.0
-            .iter_mut()
-            .for_each(|s| s.on_sim_text(severity, text))
-    }
-    fn finish(&mut self, stats: &LoopStats) -> anyhow::Result<()> {
-        self.0.iter_mut().try_for_each(|s| s.finish(stats))
-    }
-}
-
-/// Running mean, standard deviation, min and max (Welford).
-#[derive(Clone, Copy, Debug, Default, PartialEq)]
-pub struct Running {
-    /// Samples.
-    pub n: u64,
-    mean: f64,
-    m2: f64,
-    /// Smallest sample.
-    pub min: f64,
-    /// Largest sample.
-    pub max: f64,
-}
-
-impl Running {
-    /// Adds a sample.
-    pub fn push(&mut self, x: f64) {
-        if self.n == 0 {
-            self.min = x;
-            self.max = x;
-        }
-        self.n += 1;
-        let d = x - self.mean;
-        self.mean += d / self.n as f64;
-        self.m2 += d * (x - self.mean);
-        self.min = self.min.min(x);
-        self.max = self.max.max(x);
-    }
-
-    /// Mean (NaN when empty).
-    pub fn mean(&self) -> f64 {
-        if self.n == 0 {
-            f64::NAN
-        } else {
-            self.mean
-        }
-    }
-
-    /// Population standard deviation (NaN when empty).
-    pub fn std(&self) -> f64 {
-        if self.n == 0 {
-            f64::NAN
-        } else {
-            (self.m2 / self.n as f64).sqrt()
-        }
-    }
-}
-
-/// A histogram on a log scale from 1 us to 10 s, 100 bins per decade (bin width 2.3 %), for
-/// percentiles of periods and ages [s].
-#[derive(Clone, Debug, PartialEq)]
-pub struct LogHistogram {
-    counts: Vec<u64>,
-    n: u64,
-}
-
-impl Default for LogHistogram {
-    fn default() -> Self {
-        Self {
-            counts: vec![0; (Self::DECADES * Self::PER_DECADE) as usize],
-            n: 0,
-        }
-    }
-}
-
-impl LogHistogram {
-    const LO_S: f64 = 1e-6;
-    const PER_DECADE: u32 = 100;
-    const DECADES: u32 = 7;
-
-    /// Adds a sample [s] (below 1 us counts in the first bin, above 10 s in the last).
-    pub fn push(&mut self, x_s: f64) {
-        let last = self.counts.len() - 1;
-        let i = if x_s.is_nan() {
-            return;
-        } else if x_s <= Self::LO_S {
-            0
-        } else {
-            (((x_s / Self::LO_S).log10() * Self::PER_DECADE as f64).floor() as usize).min(last)
-        };
-        self.counts[i] += 1;
-        self.n += 1;
-    }
-
-    /// The `q` quantile (0..=1) [s], the geometric middle of its bin; NaN when empty.
-    pub fn quantile(&self, q: f64) -> f64 {
-        if self.n == 0 {
-            return f64::NAN;
-        }
-        let rank = ((q.clamp(0.0, 1.0) * self.n as f64).ceil() as u64).max(1);
-        let mut cum = 0;
-        for (i, &c) in self.counts.iter().enumerate() {
-            cum += c;
-            if cum >= rank {
-                return Self::LO_S * 10f64.powf((i as f64 + 0.5) / Self::PER_DECADE as f64);
-            }
-        }
-        f64::NAN
-    }
 }
 
 /// The loop's own measurements.
@@ -525,6 +365,7 @@ impl Loop {
         cmd: &ActuatorCommand,
         report: &ControllerReport,
         received: Instant,
+        applied: bool,
     ) -> anyhow::Result<()> {
         let now = Instant::now();
         let wall_period_s = self.last_tick_wall.map(|t| (now - t).as_secs_f64());
@@ -537,16 +378,26 @@ impl Loop {
         self.stats.state_age_s.push(age);
         self.stats.state_age_hist.push(age);
         self.stats.crashed |= state.crashed;
-        let rec = TickRecord {
-            tick: self.stats.ticks,
+        let base = crate::batch::csv::BaseRow {
             t_s,
-            dt_s,
-            state,
-            cmd,
-            report,
-            wall_period_s,
-            state_age_s: age,
-            mode: self.mode,
+            pos_ned_m: state.body.pos_ned_m,
+            pos_ref_ned_m: report.reference.pos_ned_m,
+            vel_ned_mps: state.vel_ned_mps,
+            vel_ref_ned_mps: report.reference.vel_ned_mps,
+            u_n_ned_mps2: report.u_n_mps2,
+        };
+        let rec = TickRecord {
+            applied,
+            surfaces_saturated: report.saturated,
+            held: report.held,
+            crashed: state.crashed,
+            vehicle: Some(VehicleTick { state, cmd, report }),
+            timing: Some(LoopTiming {
+                wall_period_s,
+                state_age_s: age,
+                mode: self.mode,
+            }),
+            ..TickRecord::tracking(self.stats.ticks, t_s, dt_s, base)
         };
         self.stats.ticks += 1;
         self.stats.last_t_s = t_s;
@@ -640,7 +491,7 @@ impl Loop {
                     self.stats.commands += 1;
                 }
                 let report = ctl.report();
-                self.record(sink, t, dt, &s.state, &cmd, &report, s.received)?;
+                self.record(sink, t, dt, &s.state, &cmd, &report, s.received, !done)?;
                 sink.on_frames(t, link.take_captured())?;
                 last_time_us = Some(s.time_us);
                 last_cmd = Some((cmd, s.time_us));
@@ -830,7 +681,7 @@ impl Loop {
         self.tick_sent(start);
         self.stats.commands += 1;
         let report = ctl.report();
-        self.record(sink, t, dt, &s.state, &cmd, &report, s.received)?;
+        self.record(sink, t, dt, &s.state, &cmd, &report, s.received, true)?;
         sink.on_frames(t, link.take_captured())?;
         Ok(s.state.crashed.then_some(StopReason::Crashed))
     }
@@ -888,30 +739,5 @@ mod tests {
         // Slower than the rate: the stream sets the pace.
         assert_eq!(ticks(250.0, 200.0, 3), vec![0, 5000, 10000]);
         assert_eq!(min_state_step_us(250.0), 3500);
-    }
-
-    #[test]
-    fn histogram_quantiles_within_a_bin() {
-        let mut h = LogHistogram::default();
-        for i in 1..=1000 {
-            h.push(i as f64 * 1e-5); // 10 us .. 10 ms, uniform
-        }
-        for (q, want) in [(0.5, 5e-3), (0.99, 9.9e-3), (0.01, 1e-4)] {
-            let got = h.quantile(q);
-            assert!((got / want - 1.0).abs() < 0.025, "q{q}: {got} vs {want}");
-        }
-        assert!(LogHistogram::default().quantile(0.5).is_nan());
-    }
-
-    #[test]
-    fn running_stats_match_direct_formulas() {
-        let xs = [4.0, 4.1, 3.9, 4.0, 4.5];
-        let mut r = Running::default();
-        xs.iter().for_each(|&x| r.push(x));
-        let mean = xs.iter().sum::<f64>() / 5.0;
-        let var = xs.iter().map(|x| (x - mean).powi(2)).sum::<f64>() / 5.0;
-        assert!((r.mean() - mean).abs() < 1e-12);
-        assert!((r.std() - var.sqrt()).abs() < 1e-12);
-        assert_eq!((r.min, r.max, r.n), (3.9, 4.5, 5));
     }
 }

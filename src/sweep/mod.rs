@@ -1,10 +1,9 @@
 //! `ndscd sweep`: a grid of batch runs (controllers x tau x control rates x seeds x scenarios x
 //! switching x mapping x turbulence x Monte Carlo draws), in process, in parallel over the
 //! cores, with one CSV per run and `summary.csv` with one row per run. The figures and their
-//! definitions are in [`metrics`]; the file format in [`config`]; docs/REPRODUCTION.md uses it.
+//! definitions are in [`crate::metrics`] ([`SweepMetrics`]); the file format in [`config`]; docs/REPRODUCTION.md uses it.
 
 pub mod config;
-pub mod metrics;
 pub mod perturb;
 pub mod progress;
 
@@ -23,8 +22,8 @@ use crate::batch::{aircraft, nominal, Plant};
 use crate::control::{LawKind, LawParams};
 use crate::flight::CascadeConfig;
 
+pub use crate::metrics::{RunFigures, SweepMetrics};
 pub use config::{Case, SweepConfig};
-pub use metrics::{Metrics, RunFigures};
 pub use perturb::Perturbation;
 
 /// Arguments of `ndscd sweep`.
@@ -140,77 +139,187 @@ pub struct CaseResult {
     pub csv: Option<String>,
 }
 
-fn fmt_opt(v: Option<f64>) -> String {
-    v.map_or_else(|| "nan".into(), |x| format!("{x}"))
+/// One row of summary.csv: the fields are the columns, in [`SUMMARY_COLUMNS`] order (a test
+/// checks), written by the `csv` crate (RFC 4180 quoting). Numbers print as Rust's `Display`
+/// (shortest round-trip), `settle_s` as `nan` when the run never settled, booleans as 0/1, and
+/// `-` where a parameter does not apply.
+#[derive(Clone, Debug, serde::Serialize)]
+#[allow(missing_docs)]
+pub struct SummaryRow {
+    pub case: String,
+    pub plant: String,
+    pub scenario: String,
+    pub controller: String,
+    pub tau_s: Num,
+    pub rate_hz: Num,
+    pub switching: String,
+    pub derivative: String,
+    pub mapping: String,
+    pub turbulence: String,
+    pub seed: u64,
+    pub mc_sample: String,
+    pub mass_f: Num,
+    pub jx_f: Num,
+    pub jy_f: Num,
+    pub jz_f: Num,
+    pub aero_f_min: Num,
+    pub aero_f_max: Num,
+    pub wind_n: Num,
+    pub wind_e: Num,
+    pub duration_s: Num,
+    pub settle_s: OptNum,
+    pub rms3_m: Num,
+    pub max3_m: Num,
+    pub rms_pn: Num,
+    pub rms_pe: Num,
+    pub rms_pd: Num,
+    pub peak_pn: Num,
+    pub peak_pe: Num,
+    pub peak_pd: Num,
+    pub rms_vn: Num,
+    pub rms_ve: Num,
+    pub rms_vd: Num,
+    pub peak_vn: Num,
+    pub peak_ve: Num,
+    pub peak_vd: Num,
+    pub peak_un_n: Num,
+    pub peak_un_e: Num,
+    pub peak_un_d: Num,
+    pub tv_un_n: Num,
+    pub tv_un_e: Num,
+    pub tv_un_d: Num,
+    pub max_jerk: Num,
+    pub max_jerk_steady: Num,
+    pub spikes: u64,
+    pub spikes_steady: u64,
+    pub sat_un_share: Num,
+    pub sat_ail: Num,
+    pub sat_ele: Num,
+    pub sat_rud: Num,
+    pub sat_thr: Num,
+    pub eps_rate_peak: Num,
+    pub eta_broken_share: Num,
+    pub crashed: u8,
+    pub success: u8,
+    pub steady_from_s: Num,
+    pub spike_jerk_mps3: Num,
+    pub wall_s: Fixed3,
+    pub sim_duration_s: Num,
+    pub csv: String,
+}
+
+/// A number written with `Display` (`1`, not `1.0`; `NaN` as `NaN`).
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct Num(pub f64);
+
+impl serde::Serialize for Num {
+    fn serialize<S: serde::Serializer>(&self, s: S) -> Result<S::Ok, S::Error> {
+        s.collect_str(&self.0)
+    }
+}
+
+/// An optional number: `Display`, or `nan` when absent.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct OptNum(pub Option<f64>);
+
+impl serde::Serialize for OptNum {
+    fn serialize<S: serde::Serializer>(&self, s: S) -> Result<S::Ok, S::Error> {
+        match self.0 {
+            Some(x) => s.collect_str(&x),
+            None => s.serialize_str("nan"),
+        }
+    }
+}
+
+/// A number with three decimals (wall times [s]).
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct Fixed3(pub f64);
+
+impl serde::Serialize for Fixed3 {
+    fn serialize<S: serde::Serializer>(&self, s: S) -> Result<S::Ok, S::Error> {
+        s.collect_str(&format_args!("{:.3}", self.0))
+    }
 }
 
 impl CaseResult {
-    /// The summary.csv row, in [`SUMMARY_COLUMNS`] order.
-    pub fn row(&self, cfg: &SweepConfig) -> Vec<String> {
+    /// The summary.csv row.
+    pub fn row(&self, cfg: &SweepConfig) -> SummaryRow {
         let c = &self.case;
         let f = &self.figures;
         let p = self.perturbation.as_ref();
         let (amin, amax) = p.map_or((1.0, 1.0), |p| p.aero_range());
-        let mut r = vec![
-            c.id(),
-            match c.plant {
+        let [rms_pn, rms_pe, rms_pd] = f.rms_pos_m.map(Num);
+        let [peak_pn, peak_pe, peak_pd] = f.peak_pos_m.map(Num);
+        let [rms_vn, rms_ve, rms_vd] = f.rms_vel_mps.map(Num);
+        let [peak_vn, peak_ve, peak_vd] = f.peak_vel_mps.map(Num);
+        let [peak_un_n, peak_un_e, peak_un_d] = f.peak_un_mps2.map(Num);
+        let [tv_un_n, tv_un_e, tv_un_d] = f.tv_un_mps2.map(Num);
+        let [sat_ail, sat_ele, sat_rud, sat_thr] = f.sat_surf_share.map(Num);
+        SummaryRow {
+            case: c.id(),
+            plant: match c.plant {
                 Plant::Nominal => "nominal".into(),
                 Plant::Aircraft => "aircraft".into(),
             },
-            c.scenario.display().to_string(),
-            c.controller.to_string(),
-            format!("{}", self.tau_s),
-            format!("{}", c.rate_hz),
-            self.switching.clone(),
-            self.derivative.clone(),
-            self.mapping.clone(),
-            self.turbulence.clone(),
-            format!("{}", self.seed),
-            c.mc_sample.map_or_else(|| "-".into(), |i| i.to_string()),
-            format!("{}", p.map_or(1.0, |p| p.mass)),
-            format!("{}", p.map_or(1.0, |p| p.inertia[0])),
-            format!("{}", p.map_or(1.0, |p| p.inertia[1])),
-            format!("{}", p.map_or(1.0, |p| p.inertia[2])),
-            format!("{amin}"),
-            format!("{amax}"),
-            format!("{}", p.map_or(0.0, |p| p.wind_ned_mps[0])),
-            format!("{}", p.map_or(0.0, |p| p.wind_ned_mps[1])),
-            format!("{}", self.duration_s),
-            fmt_opt(f.settle_s),
-            format!("{}", f.rms3_m),
-            format!("{}", f.max3_m),
-        ];
-        for a in [
-            f.rms_pos_m,
-            f.peak_pos_m,
-            f.rms_vel_mps,
-            f.peak_vel_mps,
-            f.peak_un_mps2,
-            f.tv_un_mps2,
-        ] {
-            r.extend(a.iter().map(|x| format!("{x}")));
+            scenario: c.scenario.display().to_string(),
+            controller: c.controller.to_string(),
+            tau_s: Num(self.tau_s),
+            rate_hz: Num(c.rate_hz),
+            switching: self.switching.clone(),
+            derivative: self.derivative.clone(),
+            mapping: self.mapping.clone(),
+            turbulence: self.turbulence.clone(),
+            seed: self.seed,
+            mc_sample: c.mc_sample.map_or_else(|| "-".into(), |i| i.to_string()),
+            mass_f: Num(p.map_or(1.0, |p| p.mass)),
+            jx_f: Num(p.map_or(1.0, |p| p.inertia[0])),
+            jy_f: Num(p.map_or(1.0, |p| p.inertia[1])),
+            jz_f: Num(p.map_or(1.0, |p| p.inertia[2])),
+            aero_f_min: Num(amin),
+            aero_f_max: Num(amax),
+            wind_n: Num(p.map_or(0.0, |p| p.wind_ned_mps[0])),
+            wind_e: Num(p.map_or(0.0, |p| p.wind_ned_mps[1])),
+            duration_s: Num(self.duration_s),
+            settle_s: OptNum(f.settle_s),
+            rms3_m: Num(f.rms3_m),
+            max3_m: Num(f.max3_m),
+            rms_pn,
+            rms_pe,
+            rms_pd,
+            peak_pn,
+            peak_pe,
+            peak_pd,
+            rms_vn,
+            rms_ve,
+            rms_vd,
+            peak_vn,
+            peak_ve,
+            peak_vd,
+            peak_un_n,
+            peak_un_e,
+            peak_un_d,
+            tv_un_n,
+            tv_un_e,
+            tv_un_d,
+            max_jerk: Num(f.max_jerk_mps3),
+            max_jerk_steady: Num(f.max_jerk_steady_mps3),
+            spikes: f.spikes,
+            spikes_steady: f.spikes_steady,
+            sat_un_share: Num(f.sat_un_share),
+            sat_ail,
+            sat_ele,
+            sat_rud,
+            sat_thr,
+            eps_rate_peak: Num(f.eps_rate_peak),
+            eta_broken_share: Num(f.eta_broken_share),
+            crashed: f.crashed as u8,
+            success: f.success as u8,
+            steady_from_s: Num(cfg.steady_from_s),
+            spike_jerk_mps3: Num(cfg.spike_jerk_mps3),
+            wall_s: Fixed3(self.wall_s),
+            sim_duration_s: Num(f.duration_s),
+            csv: self.csv.clone().unwrap_or_else(|| "-".into()),
         }
-        r.extend([
-            format!("{}", f.max_jerk_mps3),
-            format!("{}", f.max_jerk_steady_mps3),
-            f.spikes.to_string(),
-            f.spikes_steady.to_string(),
-            format!("{}", f.sat_un_share),
-        ]);
-        r.extend(f.sat_surf_share.iter().map(|x| format!("{x}")));
-        r.extend([
-            format!("{}", f.eps_rate_peak),
-            format!("{}", f.eta_broken_share),
-            (f.crashed as u8).to_string(),
-            (f.success as u8).to_string(),
-            format!("{}", cfg.steady_from_s),
-            format!("{}", cfg.spike_jerk_mps3),
-            format!("{:.3}", self.wall_s),
-            format!("{}", f.duration_s),
-            self.csv.clone().unwrap_or_else(|| "-".into()),
-        ]);
-        debug_assert_eq!(r.len(), SUMMARY_COLUMNS.len());
-        r
     }
 }
 
@@ -240,7 +349,7 @@ pub fn run_case(
         }
     }
     let duration_s = cfg.duration_s.unwrap_or(scenario.duration_s);
-    let mut metrics = Metrics::new(cfg.steady_from_s, cfg.spike_jerk_mps3);
+    let mut metrics = SweepMetrics::new(cfg.steady_from_s, cfg.spike_jerk_mps3);
     let csv_rel = (log_rate_hz > 0.0).then(|| format!("runs/{}.csv", case.id()));
     let log_every = if log_rate_hz > 0.0 {
         ((case.rate_hz / log_rate_hz).round() as u64).max(1)
@@ -425,21 +534,24 @@ pub fn run_cases(
 /// Writes summary.csv.
 pub fn write_summary(path: &Path, cfg: &SweepConfig, results: &[CaseResult]) -> anyhow::Result<()> {
     let f = File::create(path).with_context(|| format!("creating {}", path.display()))?;
-    let mut w = BufWriter::new(f);
-    writeln!(w, "{}", SUMMARY_COLUMNS.join(","))?;
+    write_summary_to(BufWriter::new(f), cfg, results)
+        .with_context(|| format!("writing {}", path.display()))
+}
+
+/// Writes summary.csv's text to `out`: the header (always, even without rows), then one
+/// [`SummaryRow`] per result.
+pub fn write_summary_to<W: Write>(
+    out: W,
+    cfg: &SweepConfig,
+    results: &[CaseResult],
+) -> anyhow::Result<()> {
+    let mut w = ::csv::WriterBuilder::new()
+        .has_headers(false)
+        .terminator(::csv::Terminator::Any(b'\n'))
+        .from_writer(out);
+    w.write_record(SUMMARY_COLUMNS)?;
     for r in results {
-        let row = r.row(cfg);
-        let row: Vec<String> = row
-            .into_iter()
-            .map(|v| {
-                if v.contains(',') {
-                    format!("\"{v}\"")
-                } else {
-                    v
-                }
-            })
-            .collect();
-        writeln!(w, "{}", row.join(","))?;
+        w.serialize(r.row(cfg))?;
     }
     w.flush()?;
     Ok(())
@@ -489,4 +601,88 @@ pub fn run(args: SweepArgs) -> anyhow::Result<()> {
         summary.display()
     );
     Ok(())
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    fn result_with_scenario(scenario: &str) -> (SweepConfig, CaseResult) {
+        let cfg = SweepConfig::parse(
+            "name = \"t\"\nplant = \"nominal\"\nscenarios = [\"configs/scenarios/helix.toml\"]\n\
+             controllers = [\"ndsc\"]\nduration_s = 1.0\n",
+        )
+        .unwrap();
+        let mut case = cfg.cases().unwrap().remove(0);
+        case.scenario = PathBuf::from(scenario);
+        let r = CaseResult {
+            case,
+            tau_s: 0.05,
+            switching: "sat".into(),
+            derivative: "continuous".into(),
+            mapping: "-".into(),
+            turbulence: "-".into(),
+            seed: 7,
+            perturbation: None,
+            duration_s: 1.0,
+            figures: SweepMetrics::new(0.0, 1.0).finish(),
+            wall_s: 0.12345,
+            csv: None,
+        };
+        (cfg, r)
+    }
+
+    #[test]
+    fn the_row_struct_has_the_summary_columns_in_order() {
+        let (cfg, r) = result_with_scenario("configs/scenarios/helix.toml");
+        let mut w = ::csv::Writer::from_writer(Vec::new());
+        w.serialize(r.row(&cfg)).unwrap();
+        let text = String::from_utf8(w.into_inner().unwrap()).unwrap();
+        assert_eq!(text.lines().next().unwrap(), SUMMARY_COLUMNS.join(","));
+    }
+
+    #[test]
+    fn a_field_with_a_comma_and_a_quote_round_trips() {
+        let odd = "configs/scenarios/a,b \"quoted\".toml";
+        let (cfg, r) = result_with_scenario(odd);
+        let mut out = Vec::new();
+        write_summary_to(&mut out, &cfg, std::slice::from_ref(&r)).unwrap();
+        let text = String::from_utf8(out.clone()).unwrap();
+        // RFC 4180: the field quoted, its quotes doubled.
+        assert!(
+            text.contains(",\"configs/scenarios/a,b \"\"quoted\"\".toml\","),
+            "{text}"
+        );
+        let mut rd = ::csv::Reader::from_reader(out.as_slice());
+        let header: Vec<String> = rd.headers().unwrap().iter().map(String::from).collect();
+        assert_eq!(header, SUMMARY_COLUMNS);
+        let rows: Vec<::csv::StringRecord> = rd.records().map(|r| r.unwrap()).collect();
+        assert_eq!(rows.len(), 1);
+        let row = &rows[0];
+        assert_eq!(row.len(), SUMMARY_COLUMNS.len());
+        let col = |name: &str| {
+            let i = SUMMARY_COLUMNS.iter().position(|c| *c == name).unwrap();
+            row.get(i).unwrap().to_string()
+        };
+        assert_eq!(col("scenario"), odd);
+        // Numbers as before: Display, `nan` for a run that never settled, 3 decimals of wall.
+        assert_eq!(col("tau_s"), "0.05");
+        assert_eq!(col("mass_f"), "1");
+        assert_eq!(col("settle_s"), "nan");
+        assert_eq!(col("rms3_m"), "NaN");
+        assert_eq!(col("wall_s"), "0.123");
+        assert_eq!(col("csv"), "-");
+        assert_eq!(col("success"), "0");
+    }
+
+    #[test]
+    fn the_header_is_written_without_rows() {
+        let (cfg, _) = result_with_scenario("x.toml");
+        let mut out = Vec::new();
+        write_summary_to(&mut out, &cfg, &[]).unwrap();
+        assert_eq!(
+            String::from_utf8(out).unwrap(),
+            format!("{}\n", SUMMARY_COLUMNS.join(","))
+        );
+    }
 }
