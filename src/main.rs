@@ -30,6 +30,8 @@ enum Cmd {
 
 fn main() -> anyhow::Result<()> {
     let cli = Cli::parse();
+    // Diagnostics (tracing) to stderr, warnings by default, `RUST_LOG` to change.
+    ndsc_sim::diag::install_subscriber();
     match cli.cmd {
         Cmd::Up(args) => ndscd::up::run(args),
         Cmd::Run(args) => ndscd::up::run_daemon(args),

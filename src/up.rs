@@ -393,7 +393,7 @@ async fn ground_controller(
     let params_path = cfg.state.dir.join("params.toml");
     let (store, issues) = load_startup(&controller, Some(&params_path));
     for i in issues {
-        eprintln!("ndscd: parameters: {i}");
+        tracing::warn!("parameters: {i}");
     }
     let origin = GeoOrigin::default();
     let ctx = MissionContext {
@@ -510,8 +510,8 @@ fn fly(f: Flight) -> anyhow::Result<(StopReason, LoopStats)> {
     };
     if cfg.control_loop.rt_priority > 0 {
         if let Err(e) = ndsc_sim::rt::set_fifo_priority(cfg.control_loop.rt_priority) {
-            eprintln!(
-                "ndscd: SCHED_FIFO priority {} refused ({e}); running with ordinary scheduling",
+            tracing::warn!(
+                "SCHED_FIFO priority {} refused ({e}); running with ordinary scheduling",
                 cfg.control_loop.rt_priority
             );
         }

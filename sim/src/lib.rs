@@ -8,6 +8,7 @@ pub mod actuators;
 pub mod aero;
 pub mod airframe;
 pub mod atmosphere;
+pub mod diag;
 pub mod integrator;
 pub mod mavudp;
 pub mod model;

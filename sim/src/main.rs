@@ -27,6 +27,7 @@ enum Cmd {
 
 fn main() -> anyhow::Result<()> {
     let cli = Cli::parse();
+    ndsc_sim::diag::install_subscriber();
     match cli.cmd {
         Some(Cmd::Run(args)) => ndsc_sim::shell::run(args),
         Some(Cmd::Trim(args)) => ndsc_sim::trim::run_cli(args),

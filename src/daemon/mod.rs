@@ -473,10 +473,12 @@ impl Loop {
                 let dt = last_time_us.map_or(nominal_dt, |t| (s.time_us - t) as f64 * 1e-6);
                 if !warned_period && last_time_us.is_some() && (dt - nominal_dt).abs() > 1e-6 {
                     warned_period = true;
-                    eprintln!(
-                        "ndscd: the simulator steps {:.6} s per command, the loop is set to {:.6} s \
+                    tracing::warn!(
+                        "the simulator steps {:.6} s per command, the loop is set to {:.6} s \
                          (start ndsc-sim with --control-rate-hz {}); using the simulator's",
-                        dt, nominal_dt, p.rate_hz
+                        dt,
+                        nominal_dt,
+                        p.rate_hz
                     );
                 }
                 clock.advance_to(s.state.time_s);

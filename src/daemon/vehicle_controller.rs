@@ -128,7 +128,7 @@ impl VehicleController {
                         let _ = std::fs::create_dir_all(dir);
                     }
                     if let Err(e) = p.save_if_changed(&store) {
-                        eprintln!("ndscd: saving parameters to {}: {e}", p.path().display());
+                        tracing::error!("saving parameters to {}: {e}", p.path().display());
                     }
                 }
             });

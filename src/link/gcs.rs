@@ -143,8 +143,8 @@ async fn bind_or_ephemeral(addr: SocketAddr, what: &str) -> io::Result<UdpSocket
             let mut any = addr;
             any.set_port(0);
             let s = UdpSocket::bind(any).await?;
-            eprintln!(
-                "ndscd: {what} address {addr} is in use (another ndscd?); bound {} instead",
+            tracing::warn!(
+                "{what} address {addr} is in use (another ndscd?); bound {} instead",
                 s.local_addr()?
             );
             Ok(s)

@@ -152,8 +152,8 @@ pub fn run(args: RunArgs) -> anyhow::Result<()> {
     let mut shell = Shell::new(sim, sock, &scenario, &args);
     if args.rt_priority > 0 {
         if let Err(e) = crate::rt::set_fifo_priority(args.rt_priority) {
-            eprintln!(
-                "ndsc-sim: SCHED_FIFO priority {} refused ({e}); running with ordinary scheduling",
+            tracing::warn!(
+                "SCHED_FIFO priority {} refused ({e}); running with ordinary scheduling",
                 args.rt_priority
             );
         }
@@ -339,7 +339,7 @@ impl Shell {
                     "ndsc-sim: cmd out of range, clamped (n={})",
                     self.out_of_range
                 );
-                eprintln!("{text}: {c:?}");
+                tracing::warn!("{text}: {c:?}");
                 self.send_status(mav::MavSeverity::MAV_SEVERITY_WARNING, &text);
             }
         }
@@ -353,9 +353,11 @@ impl Shell {
         if s.crashed && !self.crash_reported {
             self.crash_reported = true;
             let text = format!("ndsc-sim: CRASHED t={:.2}s ground contact", s.time_s);
-            eprintln!(
+            tracing::warn!(
                 "{text} at NED [{:.1}, {:.1}, {:.1}] m",
-                s.body.pos_ned_m.x, s.body.pos_ned_m.y, s.body.pos_ned_m.z
+                s.body.pos_ned_m.x,
+                s.body.pos_ned_m.y,
+                s.body.pos_ned_m.z
             );
             self.send_status(mav::MavSeverity::MAV_SEVERITY_CRITICAL, &text);
         }
