@@ -96,7 +96,9 @@ struct Seen(Arc<Mutex<Vec<(f64, SimState, ActuatorCommand)>>>);
 
 impl TickSink for Seen {
     fn on_tick(&mut self, rec: &TickRecord) -> anyhow::Result<()> {
-        let v = rec.vehicle.expect("the daemon loop gives its state and command");
+        let v = rec
+            .vehicle
+            .expect("the daemon loop gives its state and command");
         self.0.lock().unwrap().push((rec.t_s, *v.state, *v.cmd));
         Ok(())
     }
