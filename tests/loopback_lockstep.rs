@@ -96,7 +96,10 @@ struct Seen(Arc<Mutex<Vec<(f64, SimState, ActuatorCommand)>>>);
 
 impl TickSink for Seen {
     fn on_tick(&mut self, rec: &TickRecord) -> anyhow::Result<()> {
-        self.0.lock().unwrap().push((rec.t_s, *rec.state, *rec.cmd));
+        let v = rec
+            .vehicle
+            .expect("the daemon loop gives its state and command");
+        self.0.lock().unwrap().push((rec.t_s, *v.state, *v.cmd));
         Ok(())
     }
 }
@@ -197,7 +200,7 @@ struct Track(Vec<(f64, nalgebra::Vector3<f64>)>);
 
 impl TickSink for Track {
     fn on_tick(&mut self, rec: &TickRecord) -> anyhow::Result<()> {
-        self.0.push((rec.t_s, rec.state.body.pos_ned_m));
+        self.0.push((rec.t_s, rec.base.pos_ned_m));
         Ok(())
     }
 }
