@@ -18,7 +18,7 @@ enum Cmd {
     /// Start the bundled simulator and the daemon; fly the scenario; ground tools can connect.
     Up(ndscd::up::UpArgs),
     /// The daemon alone, against a simulator at an address.
-    Run(ndscd::up::RunArgs),
+    Run(ndscd::up::RunDaemonArgs),
     /// Headless run writing CSV and a one-line summary.
     Batch(ndscd::batch::BatchArgs),
     /// A grid of batch runs in parallel: one CSV per run and summary.csv (docs/REPRODUCTION.md).

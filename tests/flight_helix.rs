@@ -19,6 +19,7 @@ fn run(law: LawKind, duration_s: f64) -> AircraftSummary {
         rate_hz: 250.0,
         duration_s,
         nominal_airframe: None,
+        mission: None,
     };
     simulate::<std::io::Sink>(&scenario, airframe, &run, None).unwrap()
 }

@@ -41,6 +41,7 @@ fn run(law: LawKind, mismatch: bool) -> AircraftSummary {
         rate_hz: 250.0,
         duration_s: 300.0,
         nominal_airframe: mismatch.then(|| perturbed(&airframe)),
+        mission: None,
     };
     simulate::<std::io::Sink>(&scenario, airframe, &run, None).unwrap()
 }

@@ -212,9 +212,7 @@ fn lockstep_over_udp_agrees_with_batch_within_5_cm_rms_and_captures_the_helix() 
     let config = ndscd::flight::CascadeConfig::default();
 
     // Batch: the same scenario, simulator and cascade in one process.
-    let mut csv =
-        ndscd::batch::csv::CsvWriter::new(Vec::new(), &ndscd::batch::aircraft::EXTRA_COLUMNS)
-            .unwrap();
+    let mut csv = ndscd::batch::aircraft::csv_writer(Vec::new()).unwrap();
     let run = ndscd::batch::aircraft::AircraftRun {
         config: config.clone(),
         law: None,
@@ -222,6 +220,7 @@ fn lockstep_over_udp_agrees_with_batch_within_5_cm_rms_and_captures_the_helix() 
         rate_hz: 250.0,
         duration_s: duration,
         nominal_airframe: None,
+        mission: None,
     };
     ndscd::batch::aircraft::simulate(&scenario, airframe.clone(), &run, Some(&mut csv)).unwrap();
     let text = String::from_utf8(csv.finish().unwrap()).unwrap();

@@ -111,20 +111,36 @@ fn up_from_another_directory_with_the_bundled_config() {
 }
 
 #[test]
-fn mission_flags_load_and_validate_then_say_not_yet_wired() {
+fn mission_flags_fly_the_file_and_refuse_a_bad_one() {
     let dir = scratch("paths-mission");
     let plan = root().join("configs/missions/square.plan");
-    for sub in ["batch", "up"] {
-        let err = fails(
-            ndscd_in(&dir)
-                .args([sub, "--scenario", &helix(), "--duration", "1", "--mission"])
-                .arg(&plan),
-        );
-        assert!(
-            err.contains("6 items read and validated") && err.contains("not yet wired"),
-            "{sub}: {err}"
-        );
-    }
+    ok(ndscd_in(&dir)
+        .args(["batch", "--scenario", &helix(), "--duration", "1"])
+        .args(["--out", "m.csv", "--mission"])
+        .arg(&plan));
+    let csv = std::fs::read_to_string(dir.join("m.csv")).unwrap();
+    assert!(csv.lines().nth(1).unwrap().ends_with(",AUTO.MISSION,0,-1"));
+    let out = ok(ndscd_in(&dir)
+        .args([
+            "up",
+            "--scenario",
+            &helix(),
+            "--duration",
+            "1",
+            "--speed",
+            "0",
+        ])
+        .args([
+            "--quiet",
+            "--no-gcs",
+            "--log-dir",
+            "logs",
+            "--state-dir",
+            "state",
+        ])
+        .arg("--mission")
+        .arg(&plan));
+    assert!(out.contains("stopped (Duration): ticks=251"), "{out}");
     // A bad file: the error names the file and the item; nothing runs.
     let bad = dir.join("bad.plan");
     let text = std::fs::read_to_string(&plan)
@@ -155,16 +171,27 @@ fn mission_flags_load_and_validate_then_say_not_yet_wired() {
         &sweep,
         format!(
             "name = \"m\"\nplant = \"aircraft\"\nscenarios = [{:?}]\ncontrollers = [\"ndsc\"]\n\
-             mission = \"m.plan\"\n",
+             mission = \"m.plan\"\nduration_s = 2.0\n",
             helix()
         ),
     )
     .unwrap();
+    ok(ndscd_in(&root())
+        .args(["sweep", "--config"])
+        .arg(&sweep)
+        .arg("--out")
+        .arg(dir.join("sweep")));
+    let runs: Vec<_> = std::fs::read_dir(dir.join("sweep/runs"))
+        .unwrap()
+        .map(|e| e.unwrap().path())
+        .collect();
+    assert_eq!(runs.len(), 1, "{runs:?}");
+    let csv = std::fs::read_to_string(&runs[0]).unwrap();
+    assert!(csv.lines().nth(1).unwrap().contains(",AUTO.MISSION,0,"));
+    // A missing sweep mission file: named, nothing run.
+    std::fs::remove_file(dir.join("m.plan")).unwrap();
     let err = fails(ndscd_in(&root()).args(["sweep", "--config"]).arg(&sweep));
-    assert!(
-        err.contains("m.plan") && err.contains("not yet wired"),
-        "{err}"
-    );
+    assert!(err.contains("m.plan"), "{err}");
     std::fs::remove_dir_all(&dir).unwrap();
 }
 

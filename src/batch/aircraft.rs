@@ -1,6 +1,6 @@
 //! `ndscd batch --plant aircraft`: the 6-DOF simulator and the daemon's pilot (the autopilot
-//! core flying the scenario's trajectory in OFFBOARD, armed, and the flight cascade) in one
-//! process, no sockets. Physics at the simulator's 1 kHz step (the simulator is stepped by the
+//! core flying the scenario's trajectory in OFFBOARD, armed, or with `--mission` the mission in
+//! AUTO.MISSION, and the flight cascade) in one process, no sockets. Physics at the simulator's 1 kHz step (the simulator is stepped by the
 //! control period), control at `--rate`, CSV at 50 Hz, and a one-line summary.
 
 use std::fs::File;
@@ -14,17 +14,19 @@ use ndsc_sim::{Airframe, Scenario, SimState, Simulator};
 use crate::airframe_model::NominalAirframe;
 use crate::control::LawKind;
 use crate::flight::{ActuatorSetpoint, Cascade, CascadeConfig, CascadeInternals, VehicleState};
+use crate::guidance::mission::MissionEvent;
 use crate::guidance::path::PosVel;
 use crate::guidance::TrajectoryReference;
+use crate::vehicle::mission::MissionItem;
 use crate::vehicle::params::ParamStore;
-use crate::vehicle::{Autopilot, Frame, Observation, Pilot};
+use crate::vehicle::{Autopilot, Event, Frame, Observation, Pilot};
 
 use super::csv::{BaseRow, CsvWriter};
 use crate::metrics::AircraftMetrics;
 pub use crate::metrics::{AircraftSummary, CAPTURE_BAND_M, STEADY_FROM_S};
 use crate::record::{NoSink, TickRecord, TickSink};
 
-/// Columns after the foundation's base columns (issue 4). `ail, ele, rud` are the normalised
+/// Columns after the base columns. `ail, ele, rud` are the normalised
 /// commands sent (PX4 roll, pitch, yaw in [-1, 1]), `thr` the throttle command [0, 1]; angles in
 /// rad, rates in rad/s; `s_*` the position loop's `s` per NED axis; `crashed` 0/1. Then ours:
 /// the commanded bank and alpha [rad], the 3-D position error [m] and the attitude error `|e|`
@@ -53,6 +55,16 @@ pub const EXTRA_COLUMNS: [&str; 21] = [
     "att_err",
 ];
 
+/// The text columns after [`EXTRA_COLUMNS`]: the mode flown (PX4's name, as the status line
+/// shows it), the mission's current item (-1: no mission) and the last item reached (-1: none
+/// yet).
+pub const MISSION_COLUMNS: [&str; 3] = ["mode", "mission_seq", "reached"];
+
+/// A CSV writer with the aircraft batch's header ([`EXTRA_COLUMNS`], [`MISSION_COLUMNS`]).
+pub fn csv_writer<W: Write>(out: W) -> std::io::Result<CsvWriter<W>> {
+    CsvWriter::with_text(out, &EXTRA_COLUMNS, &MISSION_COLUMNS)
+}
+
 /// Logging rate of the CSV [Hz].
 pub const LOG_RATE_HZ: f64 = 50.0;
 
@@ -72,6 +84,22 @@ pub struct AircraftRun {
     /// The airframe the cascade believes it flies (None: the simulated one). A different file is
     /// the robustness test of CONTROL.md: nominal `f_2`, thrust and lift models off the truth.
     pub nominal_airframe: Option<Airframe>,
+    /// A mission to fly from t = 0 in AUTO.MISSION (None: the scenario's trajectory in
+    /// OFFBOARD).
+    pub mission: Option<Vec<MissionItem>>,
+}
+
+/// The autopilot's observation of the simulator's state `s`.
+pub fn observation(s: &SimState) -> Observation {
+    Observation {
+        pv: PosVel {
+            pos_ned_m: s.body.pos_ned_m,
+            vel_ned_mps: s.vel_ned_mps,
+        },
+        sample_time_s: s.time_s,
+        finite: VehicleState::from(s).is_finite(),
+        crashed: s.crashed,
+    }
 }
 
 /// Runs one aircraft batch; logs to `csv` when given. Returns the summary.
@@ -108,13 +136,20 @@ pub fn simulate_observed<W: Write>(
     let model = NominalAirframe::new(nominal.clone(), &run.config.limits);
     let cascade = Cascade::with_overrides(&run.config, model, run.law, run.tau_s)
         .context("building the cascade")?;
-    // The daemon's pilot: the scenario's trajectory in OFFBOARD, armed, nobody commanding.
-    let autopilot = Autopilot::new(
+    // The daemon's pilot: the scenario's trajectory in OFFBOARD, armed, nobody commanding; or
+    // the mission, stored as if uploaded and flown in AUTO.MISSION from t = 0.
+    let mut autopilot = Autopilot::new(
         TrajectoryReference::from(&scenario.trajectory),
-        Frame::default(),
+        Frame::at(crate::up::scenario_origin(scenario)),
         ParamStore::from_cascade_config(&run.config).0,
     );
+    if let Some(items) = &run.mission {
+        autopilot
+            .start_on_mission(items.clone(), &observation(sim.state()), 0.0)
+            .context("starting on the mission")?;
+    }
     let mut pilot = Pilot::with_cascade(autopilot, cascade, nominal);
+    let mut reached: i64 = -1;
     let dt = 1.0 / run.rate_hz;
     let n_ticks = (run.duration_s * run.rate_hz).round() as u64;
     anyhow::ensure!(
@@ -136,19 +171,24 @@ pub fn simulate_observed<W: Write>(
         let t = k as f64 * dt;
         let s = *sim.state();
         let vs = VehicleState::from(&s);
-        pilot.autopilot_mut().observe(
-            t,
-            &Observation {
-                pv: PosVel {
-                    pos_ned_m: s.body.pos_ned_m,
-                    vel_ned_mps: s.vel_ned_mps,
-                },
-                sample_time_s: s.time_s,
-                finite: vs.is_finite(),
-                crashed: s.crashed,
-            },
-        );
+        pilot.autopilot_mut().observe(t, &observation(&s));
         let tick = pilot.step(t, &vs, dt);
+        for ev in &tick.events {
+            if let Event::Mission(MissionEvent::ItemReached(seq)) = ev {
+                reached = i64::from(*seq);
+            }
+        }
+        let ap = pilot.autopilot();
+        let mission_seq = if ap.mission().is_empty() {
+            -1
+        } else {
+            i64::from(ap.mission().current())
+        };
+        let progress = Progress {
+            mode: ap.mode().name(),
+            mission_seq,
+            reached,
+        };
         let (r, cmd, inn) = (tick.reference, tick.cmd, tick.internals);
         let err = (s.body.pos_ned_m - r.pos_ned_m).norm();
         let last = k == n_ticks || s.crashed;
@@ -181,7 +221,7 @@ pub fn simulate_observed<W: Write>(
             observe(observer, &inn)?;
             if let Some(w) = csv.as_deref_mut() {
                 if k % log_every == 0 || s.crashed {
-                    log_row(w, &s, &r, &cmd, &inn, err)?;
+                    log_row(w, &s, &r, &cmd, &inn, err, &progress)?;
                 }
             }
             break;
@@ -189,12 +229,19 @@ pub fn simulate_observed<W: Write>(
         observe(observer, &inn)?;
         if let Some(w) = csv.as_deref_mut() {
             if k % log_every == 0 {
-                log_row(w, &s, &r, &cmd, &inn, err)?;
+                log_row(w, &s, &r, &cmd, &inn, err, &progress)?;
             }
         }
         sim.step(&cmd.into(), dt);
     }
     Ok(metrics.finish())
+}
+
+/// The [`MISSION_COLUMNS`] of one row.
+struct Progress {
+    mode: &'static str,
+    mission_seq: i64,
+    reached: i64,
 }
 
 fn log_row<W: Write>(
@@ -204,6 +251,7 @@ fn log_row<W: Write>(
     cmd: &ActuatorSetpoint,
     inn: &CascadeInternals,
     err: f64,
+    progress: &Progress,
 ) -> anyhow::Result<()> {
     let (phi, theta, psi) = s.body.q_nb.euler_angles();
     let w_b: Vector3<f64> = s.body.omega_body_radps;
@@ -215,7 +263,11 @@ fn log_row<W: Write>(
         vel_ref_ned_mps: r.vel_ned_mps,
         u_n_ned_mps2: inn.u_n_mps2,
     };
-    w.row(
+    let (seq, reached) = (
+        progress.mission_seq.to_string(),
+        progress.reached.to_string(),
+    );
+    w.row_with_text(
         &base,
         &[
             phi,
@@ -240,6 +292,7 @@ fn log_row<W: Write>(
             err,
             inn.att_error_rad.norm(),
         ],
+        &[progress.mode, &seq, &reached],
     )?;
     Ok(())
 }
@@ -310,13 +363,17 @@ pub fn run_cli(args: &super::BatchArgs, scenario: &Scenario) -> anyhow::Result<(
         rate_hz: args.rate,
         duration_s: args.duration.unwrap_or(scenario.duration_s),
         nominal_airframe: None,
+        mission: match &args.mission {
+            Some(p) => Some(super::load_mission(p)?),
+            None => None,
+        },
     };
     let out = args
         .out
         .clone()
         .unwrap_or_else(|| PathBuf::from(format!("batch_aircraft_{}.csv", args.controller)));
     let file = File::create(&out).with_context(|| format!("creating {}", out.display()))?;
-    let mut csv = CsvWriter::new(BufWriter::new(file), &EXTRA_COLUMNS)?;
+    let mut csv = csv_writer(BufWriter::new(file))?;
     let wall = std::time::Instant::now();
     let s = simulate(scenario, airframe, &run, Some(&mut csv))?;
     csv.finish()?;

@@ -48,7 +48,8 @@ pub struct BatchArgs {
     /// CSV output file (default batch_<plant>_<controller>.csv).
     #[arg(long)]
     pub out: Option<PathBuf>,
-    /// Mission file to fly (QGroundControl `.plan` or `QGC WPL 110`), loaded and validated.
+    /// Mission file to fly from t = 0 in AUTO.MISSION (QGroundControl `.plan` or `QGC WPL 110`),
+    /// stored as if uploaded; `plannedHomePosition` sets nothing (PX4).
     #[arg(long, value_name = "FILE")]
     pub mission: Option<PathBuf>,
     /// Overrides of the loop parameters and the cascade's config file (boxed: keeps the CLI
@@ -156,29 +157,15 @@ pub fn load_mission(path: &Path) -> anyhow::Result<Vec<MissionItem>> {
     Ok(crate::vehicle::mission::plan_file::load(path)?)
 }
 
-/// What a run given a mission does until the vehicle can be given a mission before t = 0: stop,
-/// saying so, rather than fly something else.
-pub fn mission_not_wired(path: &Path, items: &[MissionItem]) -> anyhow::Error {
-    anyhow::anyhow!(
-        "mission {}: {} items read and validated, but flying a mission from a file is not yet \
-         wired (the vehicle cannot yet be given a mission before t = 0); nothing was flown",
-        path.display(),
-        items.len()
-    )
-}
-
 /// Runs `ndscd batch`.
 pub fn run(args: BatchArgs) -> anyhow::Result<()> {
     let scenario = Scenario::load(&args.scenario)
         .with_context(|| format!("loading {}", args.scenario.display()))?;
-    if let Some(p) = &args.mission {
-        anyhow::ensure!(
-            args.plant == Plant::Aircraft,
-            "--mission flies the aircraft plant only"
-        );
-        let items = load_mission(p)?;
-        return Err(mission_not_wired(p, &items));
-    }
+    // A mission is read and checked by aircraft::run_cli before anything is flown or written.
+    anyhow::ensure!(
+        args.mission.is_none() || args.plant == Plant::Aircraft,
+        "--mission flies the aircraft plant only"
+    );
     match args.plant {
         Plant::Nominal => run_nominal(&args, &scenario),
         Plant::Aircraft => aircraft::run_cli(&args, &scenario),

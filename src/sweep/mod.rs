@@ -356,17 +356,18 @@ pub fn run_case(
     } else {
         1
     };
-    let open = |extra: &[&str]| -> anyhow::Result<Option<CsvWriter<BufWriter<File>>>> {
-        match &csv_rel {
-            None => Ok(None),
-            Some(rel) => {
-                let path = out.join(rel);
-                let f =
-                    File::create(&path).with_context(|| format!("creating {}", path.display()))?;
-                Ok(Some(CsvWriter::new(BufWriter::new(f), extra)?))
+    let open =
+        |extra: &[&str], text: &[&str]| -> anyhow::Result<Option<CsvWriter<BufWriter<File>>>> {
+            match &csv_rel {
+                None => Ok(None),
+                Some(rel) => {
+                    let path = out.join(rel);
+                    let f = File::create(&path)
+                        .with_context(|| format!("creating {}", path.display()))?;
+                    Ok(Some(CsvWriter::with_text(BufWriter::new(f), extra, text)?))
+                }
             }
-        }
-    };
+        };
     let nondefault = |law: LawKind, s: String| if law == LawKind::Ndsc { s } else { "-".into() };
     let filtered = |s: String| {
         if case.controller == LawKind::Bsc {
@@ -388,7 +389,7 @@ pub fn run_case(
                 params.derivative = d;
             }
             params.validate().context("position-loop parameters")?;
-            let mut csv = open(&nominal::EXTRA_COLUMNS)?;
+            let mut csv = open(&nominal::EXTRA_COLUMNS, &[])?;
             nominal::simulate_observed(
                 &scenario,
                 case.controller,
@@ -439,8 +440,12 @@ pub fn run_case(
                 rate_hz: case.rate_hz,
                 duration_s,
                 nominal_airframe: believed,
+                mission: match &cfg.mission {
+                    Some(p) => Some(crate::batch::load_mission(p)?),
+                    None => None,
+                },
             };
-            let mut csv = open(&aircraft::EXTRA_COLUMNS)?;
+            let mut csv = open(&aircraft::EXTRA_COLUMNS, &aircraft::MISSION_COLUMNS)?;
             aircraft::simulate_observed(
                 &scenario,
                 truth,
@@ -561,8 +566,8 @@ pub fn write_summary_to<W: Write>(
 pub fn run(args: SweepArgs) -> anyhow::Result<()> {
     let (cfg, text) = SweepConfig::load(&args.config)?;
     if let Some(p) = &cfg.mission {
-        let items = crate::batch::load_mission(p)?;
-        return Err(crate::batch::mission_not_wired(p, &items));
+        // Read and checked once before any case runs (each case reads it again).
+        crate::batch::load_mission(p)?;
     }
     let mut cases = cfg.cases()?;
     if let Some(only) = &args.only {

@@ -16,7 +16,7 @@ use crate::vehicle::arming::Health;
 use crate::vehicle::commander::{Commander, Refusal, VehicleCommand};
 use crate::vehicle::failsafe::{LinkChange, LinkFailsafe, Observation, StateFailsafe};
 use crate::vehicle::frame::Frame;
-use crate::vehicle::mission::MissionStore;
+use crate::vehicle::mission::{ItemError, MissionItem, MissionStore};
 use crate::vehicle::modes::FlightMode;
 use crate::vehicle::navigator::{nav_params, Navigator};
 use crate::vehicle::params::{DatalinkLossAction, ParamStore};
@@ -41,6 +41,17 @@ pub enum Event {
 
 fn info(t: impl Into<String>) -> Event {
     Event::Text(Severity::Info, t.into())
+}
+
+/// Why a flight could not start on a mission ([`Autopilot::start_on_mission`]).
+#[derive(Clone, Debug, PartialEq, thiserror::Error)]
+pub enum MissionStartError {
+    /// The mission failed the upload's validation.
+    #[error("mission refused: {0}")]
+    Invalid(#[from] ItemError),
+    /// AUTO.MISSION was refused.
+    #[error("AUTO.MISSION refused: {0}")]
+    Refused(#[from] Refusal),
 }
 
 /// Whether the shell replaces the laws' output.
@@ -320,6 +331,35 @@ impl Autopilot {
             ];
         }
         Vec::new()
+    }
+
+    /// A mission given to the vehicle outside the mission protocol (a mission file before the
+    /// flight, as if uploaded): stored through the same whole-mission replace and validation as
+    /// an upload (current item 0), then handled as any replaced mission
+    /// ([`Autopilot::mission_replaced`]). A refused mission leaves the store as it was.
+    pub fn load_mission(
+        &mut self,
+        items: Vec<MissionItem>,
+        now_s: f64,
+    ) -> Result<Vec<Event>, ItemError> {
+        self.mission.replace(items, 0)?;
+        Ok(self.mission_replaced(now_s))
+    }
+
+    /// Starts the flight on `items`: the aircraft's state at the start `start` is observed at
+    /// `now_s` [s], the mission loaded ([`Autopilot::load_mission`]) and AUTO.MISSION entered
+    /// from there (`apply(SetMode(Mission))`), armed as the vehicle starts. What `ndscd batch
+    /// --mission` and `ndscd up --mission` do before t = 0.
+    pub fn start_on_mission(
+        &mut self,
+        items: Vec<MissionItem>,
+        start: &Observation,
+        now_s: f64,
+    ) -> Result<Vec<Event>, MissionStartError> {
+        let mut events = self.observe(now_s, start);
+        events.extend(self.load_mission(items, now_s)?);
+        events.extend(self.apply(VehicleCommand::SetMode(FlightMode::Mission), now_s)?);
+        Ok(events)
     }
 
     /// The ground set the store's current item: the mission flown goes there.

@@ -13,7 +13,7 @@ pub mod navigator;
 pub mod params;
 pub mod pilot;
 
-pub use autopilot::{Autopilot, Event, Override, Step};
+pub use autopilot::{Autopilot, Event, MissionStartError, Override, Step};
 pub use failsafe::Observation;
 pub use frame::Frame;
 pub use pilot::{Pilot, PilotStep};

@@ -50,6 +50,17 @@ impl Gs {
 
     /// `ndscd up --speed SPEED --duration DURATION_S`, otherwise as `start`.
     pub fn launch(name: &str, state_dir: Option<PathBuf>, speed: &str, duration_s: &str) -> Self {
+        Self::launch_with(name, state_dir, speed, duration_s, &[])
+    }
+
+    /// As `launch`, with `extra` arguments for `up` (e.g. `--mission FILE`).
+    pub fn launch_with(
+        name: &str,
+        state_dir: Option<PathBuf>,
+        speed: &str,
+        duration_s: &str,
+        extra: &[&str],
+    ) -> Self {
         let sock = UdpSocket::bind("127.0.0.1:0").unwrap();
         let api = UdpSocket::bind("127.0.0.1:0").unwrap(); // an API remote nobody reads
         let dir = scratch(name);
@@ -65,6 +76,7 @@ impl Gs {
             .arg(&state)
             .arg("--log-dir")
             .arg(dir.join("logs"))
+            .args(extra)
             .stdout(Stdio::piped())
             .stderr(Stdio::inherit())
             .spawn()
