@@ -752,6 +752,48 @@ mod tests {
         assert!(a.observe(0.020, &o).is_empty());
     }
 
+    fn mission_item(command: u16, params: [f32; 4]) -> MissionItem {
+        use crate::vehicle::mission::item::FRAME_GLOBAL_RELATIVE_ALT;
+        use crate::vehicle::mission::ItemFields;
+        MissionItem::decode(ItemFields {
+            command,
+            frame: FRAME_GLOBAL_RELATIVE_ALT,
+            autocontinue: true,
+            params,
+            x: 474_049_376,
+            y: 85_561_915,
+            z: 100.0,
+        })
+        .unwrap()
+    }
+
+    /// A mission given before the flight goes through the upload's validation: refused, the
+    /// store and the mode stay; accepted, AUTO.MISSION from the given state.
+    #[test]
+    fn start_on_mission_validates_like_an_upload_then_flies_auto_mission() {
+        use crate::vehicle::mission::item::{CMD_DO_JUMP, CMD_WAYPOINT};
+        let mut a = autopilot();
+        let start = obs(PosVel::default(), 0.0);
+        let bad = vec![
+            mission_item(CMD_WAYPOINT, [0.0; 4]),
+            mission_item(CMD_DO_JUMP, [5.0, 1.0, 0.0, 0.0]),
+        ];
+        assert!(matches!(
+            a.start_on_mission(bad, &start, 0.0),
+            Err(MissionStartError::Invalid(
+                ItemError::JumpOutOfMission { .. }
+            ))
+        ));
+        assert!(a.mission().is_empty());
+        assert_eq!(a.mode(), FlightMode::Offboard);
+        let good = vec![mission_item(CMD_WAYPOINT, [0.0; 4])];
+        let ev = a.start_on_mission(good.clone(), &start, 0.0).unwrap();
+        assert_eq!(ev, vec![Event::ModeChanged(FlightMode::Mission)]);
+        assert_eq!(a.mission().items(), &good[..]);
+        assert!(a.armed());
+        assert_eq!(a.step(0.0).output, Override::None);
+    }
+
     #[test]
     fn set_home_moves_home_in_the_frame_and_says_so() {
         let mut a = autopilot();
