@@ -358,11 +358,12 @@ pub fn split_frames(mut buf: &[u8]) -> impl Iterator<Item = &[u8]> {
     clippy::indexing_slicing,
     clippy::panic
 )]
-mod tests {
+pub(crate) mod tests {
     use super::*;
     use crate::mav;
 
-    fn heartbeat() -> MavMessage {
+    /// A PX4 fixed-wing heartbeat (the test modules of this crate share it).
+    pub(crate) fn heartbeat() -> MavMessage {
         MavMessage::HEARTBEAT(mav::HEARTBEAT_DATA {
             custom_mode: 7,
             mavtype: mav::MavType::MAV_TYPE_FIXED_WING,

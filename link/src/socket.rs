@@ -383,18 +383,7 @@ impl AsyncMavSocket {
 mod tests {
     use super::*;
     use crate::codec::split_frames;
-    use crate::mav;
-
-    fn heartbeat() -> MavMessage {
-        MavMessage::HEARTBEAT(mav::HEARTBEAT_DATA {
-            custom_mode: 7,
-            mavtype: mav::MavType::MAV_TYPE_FIXED_WING,
-            autopilot: mav::MavAutopilot::MAV_AUTOPILOT_PX4,
-            base_mode: mav::MavModeFlag::empty(),
-            system_status: mav::MavState::MAV_STATE_ACTIVE,
-            mavlink_version: 3,
-        })
-    }
+    use crate::codec::tests::heartbeat;
 
     #[test]
     fn recv_into_clears_and_reuses_the_callers_vector() {
