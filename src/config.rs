@@ -4,7 +4,7 @@
 //! table belongs to the flight cascade (`crate::flight::CascadeConfig::from_toml` reads it from
 //! the same text); here it is kept as an opaque TOML value so the cascade can grow without this
 //! file changing.
-// Untrusted bytes (network, files) must never panic here (DESIGN.md, Bad input and faults).
+// Untrusted bytes (network, files) must never panic here: a bad file is an error, not a crash.
 #![deny(
     clippy::unwrap_used,
     clippy::expect_used,
@@ -19,7 +19,7 @@ use serde::Deserialize;
 
 /// Errors reading the daemon configuration.
 #[derive(Debug, thiserror::Error)]
-pub enum ConfigError {
+pub enum DaemonConfigError {
     /// The file could not be read.
     #[error("cannot read {path}: {source}")]
     Io {
@@ -46,7 +46,7 @@ pub enum ConfigError {
     },
 }
 
-/// How the daemon keeps time (DESIGN.md, Time).
+/// How the daemon keeps time: lockstep with the simulator, or the monotonic clock.
 #[derive(Clone, Copy, Debug, Default, Deserialize, PartialEq, Eq, clap::ValueEnum)]
 #[serde(rename_all = "lowercase")]
 pub enum TimeMode {
@@ -210,7 +210,7 @@ impl Default for SimLinkConfig {
     }
 }
 
-/// `[gcs_link]`: the ground links (DESIGN.md, Processes and links). Each also answers any peer
+/// `[gcs_link]`: the ground links (the GCS link and the API link). Each also answers any peer
 /// that sends it a valid frame.
 #[derive(Clone, Copy, Debug, Deserialize, PartialEq)]
 #[serde(default, deny_unknown_fields)]
@@ -282,8 +282,8 @@ impl Default for LogsConfig {
 
 impl DaemonConfig {
     /// Parses and checks configuration text.
-    pub fn parse(text: &str) -> Result<Self, ConfigError> {
-        let c: Self = toml::from_str(text).map_err(|source| ConfigError::Parse {
+    pub fn parse(text: &str) -> Result<Self, DaemonConfigError> {
+        let c: Self = toml::from_str(text).map_err(|source| DaemonConfigError::Parse {
             path: PathBuf::new(),
             source,
         })?;
@@ -295,13 +295,13 @@ impl DaemonConfig {
     /// `[logs] dir`, `[signing] key_file`) are resolved against the file's directory
     /// ([`ndsc_sim::paths`]); a field the file leaves out keeps its default, relative to the
     /// current directory.
-    pub fn load(path: &Path) -> Result<Self, ConfigError> {
-        let text = std::fs::read_to_string(path).map_err(|source| ConfigError::Io {
+    pub fn load(path: &Path) -> Result<Self, DaemonConfigError> {
+        let text = std::fs::read_to_string(path).map_err(|source| DaemonConfigError::Io {
             path: path.to_path_buf(),
             source,
         })?;
         let mut c = Self::parse(&text).map_err(|e| match e {
-            ConfigError::Parse { source, .. } => ConfigError::Parse {
+            DaemonConfigError::Parse { source, .. } => DaemonConfigError::Parse {
                 path: path.to_path_buf(),
                 source,
             },
@@ -338,9 +338,9 @@ impl DaemonConfig {
     }
 
     /// Range checks.
-    pub fn validate(&self) -> Result<(), ConfigError> {
+    pub fn validate(&self) -> Result<(), DaemonConfigError> {
         let bad = |field, rule: &str| {
-            Err(ConfigError::Invalid {
+            Err(DaemonConfigError::Invalid {
                 field,
                 rule: rule.to_string(),
             })
@@ -474,7 +474,7 @@ mod tests {
     fn unknown_field_is_refused() {
         assert!(matches!(
             DaemonConfig::parse("[loop]\nrate = 250\n"),
-            Err(ConfigError::Parse { .. })
+            Err(DaemonConfigError::Parse { .. })
         ));
     }
 }

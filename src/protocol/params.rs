@@ -1,10 +1,10 @@
 //! The MAVLink parameter protocol (PARAM_REQUEST_LIST, PARAM_REQUEST_READ, PARAM_SET ->
-//! PARAM_VALUE), pure, in project types (STYLE.md 4, 8). `src/link` decodes the messages into
+//! PARAM_VALUE), pure, in project types (no rust-mavlink types, no I/O). `src/link` decodes the messages into
 //! [`ParamEvent`]s and encodes [`ParamOutgoing`]s; the registry is
 //! [`crate::vehicle::params`].
 //!
 //! Behaviour, after PX4's `MavlinkParametersManager` (src/modules/mavlink/mavlink_parameters.cpp)
-//! and what QGroundControl expects (DESIGN.md):
+//! and what QGroundControl expects:
 //! - addressing: a request is for us when [`targets_us`] (target system 1 or 0, component 1
 //!   or 0); anything else is ignored, silently;
 //! - request-list starts one transfer of every value, index 0..count, paced by [`Pacing`]
@@ -27,7 +27,7 @@ use crate::vehicle::params::value::{
     MAV_PARAM_TYPE_INT16, MAV_PARAM_TYPE_INT32, MAV_PARAM_TYPE_INT8, MAV_PARAM_TYPE_REAL32,
     MAV_PARAM_TYPE_UINT16, MAV_PARAM_TYPE_UINT32, MAV_PARAM_TYPE_UINT8,
 };
-use crate::vehicle::params::{ParamError, ParamStore, ParamValue, PARAMS};
+use crate::vehicle::params::{ParamStore, ParamValue, StoreError, PARAMS};
 
 use super::{targets_us, Endpoint, Severity, StatusText};
 
@@ -249,7 +249,7 @@ impl ParamProtocol {
                         Some(v) => vec![ParamOutgoing::Value(v)],
                         None => vec![status(
                             Severity::Info,
-                            ParamError::UnknownIndex(i).to_string(),
+                            StoreError::UnknownIndex(i).to_string(),
                         )],
                     }
                 } else {
@@ -270,12 +270,12 @@ impl ParamProtocol {
                 let Some(index) = store.index_of(name) else {
                     return vec![status(
                         Severity::Error,
-                        ParamError::Unknown(name.chars().take(PARAM_ID_LEN).collect()).to_string(),
+                        StoreError::Unknown(name.chars().take(PARAM_ID_LEN).collect()).to_string(),
                     )];
                 };
                 let result = match decode_set_value(s.value_bits, s.param_type) {
                     Some(v) => store.set_index(index, v),
-                    None => Err(ParamError::Type {
+                    None => Err(StoreError::Type {
                         name: PARAMS[index].name,
                         got: s.param_type,
                         expected: PARAMS[index].ty.as_str(),

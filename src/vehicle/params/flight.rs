@@ -1,13 +1,13 @@
 //! Mapping between the parameters and the configuration of the pure code: the flight
 //! cascade's [`CascadeConfig`], the guidance and the failsafe settings. The daemon builds a
 //! snapshot when [`ParamStore::generation`] changes and hands it to the cascade on its next
-//! tick (STYLE.md 2).
+//! tick (the cascade never reads the store itself).
 
 use crate::flight::config::{LoopGains, ThrustGains};
 use crate::flight::{CascadeConfig, LimitsConfig, MappingKind};
 
 use super::decl::{DERIVATIVE_VALUES, LAW_VALUES, SWITCHING_VALUES};
-use super::store::{ParamError, ParamStore};
+use super::store::{ParamStore, StoreError};
 use super::value::ParamValue;
 
 fn label(values: &'static [(i32, &'static str)], v: i32) -> &'static str {
@@ -185,7 +185,7 @@ impl ParamStore {
     /// Seeds the values from a `[controller]` section (configs/ndscd.toml) as one batch.
     /// Returns what could not be represented or was refused (e.g. an infinite
     /// `integral_limit`, a name that is not a law); those keep their defaults.
-    pub fn load_cascade_config(&mut self, c: &CascadeConfig) -> Vec<ParamError> {
+    pub fn load_cascade_config(&mut self, c: &CascadeConfig) -> Vec<StoreError> {
         let (items, mut errors) = cascade_items(c);
         errors.extend(self.set_batch(&items));
         errors
@@ -193,7 +193,7 @@ impl ParamStore {
 
     /// The store with the declared defaults overlaid by `c` (see
     /// [`load_cascade_config`](Self::load_cascade_config)).
-    pub fn from_cascade_config(c: &CascadeConfig) -> (Self, Vec<ParamError>) {
+    pub fn from_cascade_config(c: &CascadeConfig) -> (Self, Vec<StoreError>) {
         let mut s = Self::new();
         let e = s.load_cascade_config(c);
         (s, e)
@@ -217,7 +217,7 @@ pub(crate) fn default_items() -> Vec<(String, ParamValue)> {
 }
 
 /// `(name, value)` of every controller parameter in `c`; lists of one entry broadcast.
-fn cascade_items(c: &CascadeConfig) -> (Vec<(String, ParamValue)>, Vec<ParamError>) {
+fn cascade_items(c: &CascadeConfig) -> (Vec<(String, ParamValue)>, Vec<StoreError>) {
     let mut items = Vec::new();
     let mut errors = Vec::new();
     let mut enumerated = |items: &mut Vec<_>,
@@ -226,7 +226,7 @@ fn cascade_items(c: &CascadeConfig) -> (Vec<(String, ParamValue)>, Vec<ParamErro
                           l: &str| {
         match code(values, l) {
             Some(v) => items.push(int(name, v as i64)),
-            None => errors.push(ParamError::Cross {
+            None => errors.push(StoreError::Cross {
                 name,
                 value: l.to_string(),
                 rule: "not a known name in [controller]".into(),

@@ -1,6 +1,6 @@
 //! The parameter registry (pure except [`persist`]'s two file functions): every gain and
 //! limit of the controller, guidance and failsafes, plus the read-only PX4 parameters ground
-//! stations check, each declared once in [`decl::PARAMS`] (STYLE.md 5).
+//! stations check, each declared once in [`decl::PARAMS`].
 //!
 //! - [`value`]: INT32 / REAL32 values and MAVLink's bytewise encoding;
 //! - [`decl`]: the declarations;
@@ -22,5 +22,5 @@ pub use decl::{find, Group, ParamDecl, PARAMS};
 pub use doc::reference_markdown;
 pub use flight::{DatalinkLossAction, FailsafeParams, GuidanceParams};
 pub use persist::{load_file, load_startup, save_file, LoadIssue, Persister};
-pub use store::{ParamError, ParamStore};
+pub use store::{ParamStore, StoreError};
 pub use value::{ParamType, ParamValue};

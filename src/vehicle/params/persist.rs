@@ -10,7 +10,7 @@
 //!
 //! The text functions are pure; [`load_file`] and [`save_file`] are the only I/O, to be
 //! called by the daemon outside the control tick.
-// Untrusted bytes (network, files) must never panic here (DESIGN.md, Bad input and faults).
+// Untrusted bytes (network, files) must never panic here: a bad file is an error, not a crash.
 #![deny(
     clippy::unwrap_used,
     clippy::expect_used,
@@ -22,7 +22,7 @@ use std::fs;
 use std::io::{self, Write};
 use std::path::Path;
 
-use super::store::{ParamError, ParamStore};
+use super::store::{ParamStore, StoreError};
 use super::value::ParamValue;
 
 /// First lines of the file.
@@ -55,7 +55,7 @@ pub enum LoadIssue {
     NotUtf8,
     /// Unknown name or refused value.
     #[error("parameter file: {0}")]
-    Refused(ParamError),
+    Refused(StoreError),
 }
 
 /// The file's text for `store`: only values that differ from their defaults, in table order.

@@ -11,7 +11,7 @@ use super::value::{ParamType, ParamValue};
 /// A refused set or an unknown name. Every variant names the parameter and the rule; the
 /// texts are short enough for one STATUSTEXT (50 characters) in the common cases.
 #[derive(Debug, Clone, PartialEq, thiserror::Error)]
-pub enum ParamError {
+pub enum StoreError {
     /// No such parameter.
     #[error("unknown param: {0}")]
     Unknown(String),
@@ -212,20 +212,20 @@ impl ParamStore {
     }
 
     /// Sets `name`; returns the value now held (after type coercion).
-    pub fn set(&mut self, name: &str, value: ParamValue) -> Result<ParamValue, ParamError> {
+    pub fn set(&mut self, name: &str, value: ParamValue) -> Result<ParamValue, StoreError> {
         let index = self
             .index_of(name)
-            .ok_or_else(|| ParamError::Unknown(name.to_string()))?;
+            .ok_or_else(|| StoreError::Unknown(name.to_string()))?;
         self.set_index(index, value)
     }
 
     /// Sets the parameter at `index`; returns the value now held.
-    pub fn set_index(&mut self, index: usize, value: ParamValue) -> Result<ParamValue, ParamError> {
-        let decl = PARAMS.get(index).ok_or(ParamError::UnknownIndex(index))?;
+    pub fn set_index(&mut self, index: usize, value: ParamValue) -> Result<ParamValue, StoreError> {
+        let decl = PARAMS.get(index).ok_or(StoreError::UnknownIndex(index))?;
         let v = check_single(decl, value)?;
         let mut candidate = self.values.clone();
         candidate[index] = v;
-        check_cross(&candidate, self).map_err(|rule| ParamError::Cross {
+        check_cross(&candidate, self).map_err(|rule| StoreError::Cross {
             name: decl.name,
             value: v.to_string(),
             rule,
@@ -242,12 +242,12 @@ impl ParamStore {
     /// p/q = 5/3 (unreachable one value at a time from 9/7) can be loaded. When the whole set
     /// breaks a cross rule, the values are tried one at a time, repeatedly while progress is
     /// made. Returns the refusals (the rest is applied).
-    pub fn set_batch(&mut self, items: &[(String, ParamValue)]) -> Vec<ParamError> {
+    pub fn set_batch(&mut self, items: &[(String, ParamValue)]) -> Vec<StoreError> {
         let mut errors = Vec::new();
         let mut ok: Vec<(usize, ParamValue)> = Vec::new();
         for (name, value) in items {
             let Some(index) = self.index_of(name) else {
-                errors.push(ParamError::Unknown(name.clone()));
+                errors.push(StoreError::Unknown(name.clone()));
                 continue;
             };
             match check_single(&PARAMS[index], *value) {
@@ -301,14 +301,14 @@ fn value_text(v: f64) -> String {
 /// Type coercion and the rules of one declaration. INT32 parameters accept a REAL32 message
 /// holding an integral value (pymavlink's `param_set_send` defaults to REAL32); REAL32
 /// parameters accept an integer.
-pub fn check_single(d: &'static ParamDecl, value: ParamValue) -> Result<ParamValue, ParamError> {
+pub fn check_single(d: &'static ParamDecl, value: ParamValue) -> Result<ParamValue, StoreError> {
     if d.read_only {
-        return Err(ParamError::ReadOnly { name: d.name });
+        return Err(StoreError::ReadOnly { name: d.name });
     }
     let v = match (d.ty, value) {
         (ParamType::Real32, ParamValue::Real32(x)) => {
             if !x.is_finite() {
-                return Err(ParamError::NotFinite {
+                return Err(StoreError::NotFinite {
                     name: d.name,
                     value: x.to_string(),
                 });
@@ -319,13 +319,13 @@ pub fn check_single(d: &'static ParamDecl, value: ParamValue) -> Result<ParamVal
         (ParamType::Int32, ParamValue::Int32(i)) => ParamValue::Int32(i),
         (ParamType::Int32, ParamValue::Real32(x)) => {
             if !x.is_finite() {
-                return Err(ParamError::NotFinite {
+                return Err(StoreError::NotFinite {
                     name: d.name,
                     value: x.to_string(),
                 });
             }
             if x.fract() != 0.0 || x.abs() > i32::MAX as f32 {
-                return Err(ParamError::NotInteger {
+                return Err(StoreError::NotInteger {
                     name: d.name,
                     value: x.to_string(),
                 });
@@ -335,7 +335,7 @@ pub fn check_single(d: &'static ParamDecl, value: ParamValue) -> Result<ParamVal
     };
     let x = v.as_f64();
     if !(d.min..=d.max).contains(&x) {
-        return Err(ParamError::Range {
+        return Err(StoreError::Range {
             name: d.name,
             value: value_text(x),
             min: d.min,
@@ -344,13 +344,13 @@ pub fn check_single(d: &'static ParamDecl, value: ParamValue) -> Result<ParamVal
     }
     if let ParamValue::Int32(i) = v {
         if d.odd && i.rem_euclid(2) != 1 {
-            return Err(ParamError::NotOdd {
+            return Err(StoreError::NotOdd {
                 name: d.name,
                 value: i,
             });
         }
         if !d.values.is_empty() && !d.values.iter().any(|(e, _)| *e == i) {
-            return Err(ParamError::NotAllowed {
+            return Err(StoreError::NotAllowed {
                 name: d.name,
                 value: i,
                 allowed: d
@@ -375,7 +375,7 @@ fn check_cross(candidate: &[ParamValue], like: &ParamStore) -> Result<(), String
     };
     for (pn, qn) in [("NDSC_POS_P", "NDSC_POS_Q"), ("NDSC_ATT_P", "NDSC_ATT_Q")] {
         let (p, q) = (s.i(pn), s.i(qn));
-        // CONTROL.md / the paper's condition on the exponent: 1 < p/q < 2.
+        // The paper's condition on the exponent: 1 < p/q < 2.
         if !(p > q && p < 2 * q) {
             return Err(format!("p/q={p}/{q} not in (1,2)"));
         }
@@ -426,7 +426,7 @@ mod tests {
         assert!(
             matches!(
                 e,
-                ParamError::NotFinite {
+                StoreError::NotFinite {
                     name: "POS_TAU",
                     ..
                 }
@@ -449,12 +449,12 @@ mod tests {
         let e = s.set("SYS_AUTOSTART", ParamValue::Int32(1)).unwrap_err();
         assert_eq!(
             e,
-            ParamError::ReadOnly {
+            StoreError::ReadOnly {
                 name: "SYS_AUTOSTART"
             }
         );
         let e = s.set("NOPE", ParamValue::Int32(1)).unwrap_err();
-        assert_eq!(e, ParamError::Unknown("NOPE".into()));
+        assert_eq!(e, StoreError::Unknown("NOPE".into()));
         assert_eq!(s, before, "refused sets changed the store");
         assert_eq!(s.generation(), before.generation());
     }
@@ -506,7 +506,7 @@ mod tests {
             Ok(ParamValue::Int32(2))
         );
         let e = s.set("NAV_DLL_ACT", ParamValue::Real32(1.5)).unwrap_err();
-        assert!(matches!(e, ParamError::NotInteger { .. }), "{e}");
+        assert!(matches!(e, StoreError::NotInteger { .. }), "{e}");
         assert_eq!(
             s.set("NAV_ACC_RAD", ParamValue::Int32(60)),
             Ok(ParamValue::Real32(60.0))
