@@ -3,6 +3,12 @@
 //! local NED frame's origin with the conversions between the two on the tangent plane there.
 //!
 //! Pure: no I/O, no clock, no globals beyond the constants.
+//!
+//! Files, one idea each:
+//!
+//! | file | what |
+//! |---|---|
+//! | `lib.rs` | [`G0_MPS2`], [`WGS84_A_M`], [`WGS84_E2`] and [`GeoOrigin`] with its NED <-> geodetic conversions |
 
 use nalgebra::Vector3;
 

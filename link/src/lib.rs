@@ -1,13 +1,15 @@
 //! `ndsc-link`: MAVLink over UDP for both processes, the daemon (`ndscd`) and the simulator's
 //! shell (`ndsc-sim`).
 //!
-//! - [`codec`]: one datagram in, its frames out (no parser state between datagrams); one
-//!   MAVLink 2 encoder;
-//! - [`crc`]: MAVLink's checksum, table-driven;
-//! - [`stats`]: the counters of a link (malformed, bad CRC, unknown, ...);
-//! - [`socket`]: a blocking and a tokio UDP socket around the same receive path;
-//! - [`rt`]: real-time helpers for the loop threads (precise wait on a socket, timer slack,
-//!   SCHED_FIFO).
+//! Files, one idea each:
+//!
+//! | file | what |
+//! |---|---|
+//! | `codec.rs` | MAVLink 2 framing one datagram at a time (no parser state between datagrams): the decoder and the encoder |
+//! | `crc.rs` | MAVLink's checksum (CRC-16/MCRF4XX), table-driven |
+//! | `stats.rs` | [`LinkStats`]: what the decoder threw away and why, what the socket sent |
+//! | `socket.rs` | [`MavSocket`] (blocking) and [`AsyncMavSocket`] (tokio) around one receive path; the [`Peers`] a socket answers |
+//! | `rt.rs` | real-time helpers for the loop threads: a precise wait on a socket, timer slack, SCHED_FIFO |
 //!
 //! The message types are rust-mavlink's common dialect, re-exported as [`mav`], built with the
 //! MAVLink 2 extension fields.

@@ -1,5 +1,14 @@
 //! Headless runs writing CSV and a one-line summary (`ndscd batch`). The nominal plant of
 //! eq. (19) lives in [`nominal`]; the aircraft plant comes with the flight cascade.
+//!
+//! Files, one idea each:
+//!
+//! | file | what |
+//! |---|---|
+//! | `mod.rs` | [`BatchArgs`], [`Plant`], [`LawOverrides`] and [`run`]: the command line, the mission file, the run and its summary line |
+//! | `nominal.rs` | the paper's nominal system, eq. (19), under NDSC, DSC or BSC |
+//! | `aircraft.rs` | the 6-DOF simulator and the daemon's pilot in one process, no sockets |
+//! | `csv.rs` | the batch CSV: the leading columns every batch shares ([`csv::BaseRow`]), then per-run extras |
 
 pub mod aircraft;
 pub mod csv;
@@ -67,7 +76,7 @@ pub struct LawOverrides {
     /// Boundary layer phi of sat/tanh [m/s].
     #[arg(long, allow_negative_numbers = true)]
     pub phi: Option<f64>,
-    /// Filter derivative estimate: continuous (CONTROL.md) or sample (ours).
+    /// Filter derivative estimate: continuous (the paper's) or sample (ours).
     #[arg(long)]
     pub derivative: Option<DerivativeEstimate>,
     /// BSC/DSC gains k_1,k_2 (comma separated; one value broadcasts).

@@ -1,8 +1,18 @@
 //! Reference generators (pure): everything the aircraft is asked to fly becomes a smooth
 //! [`Reference`] `p_d(t)` with its first three derivatives, tracked by one position law.
 //!
-//! - [`helix`]: the paper's section-4 helix;
-//! - [`loiter`]: a circle at constant altitude.
+//! Files, one idea each:
+//!
+//! | file | what |
+//! |---|---|
+//! | `mod.rs` | [`Reference`], the [`ReferenceGenerator`] trait, [`TrajectoryReference`] (a scenario's trajectory) |
+//! | `helix.rs` | [`Helix`]: the paper's section-4 helix |
+//! | `loiter.rs` | [`Loiter`]: a circle at constant altitude and ground speed |
+//! | `path.rs` | the path follower behind the navigation references: a virtual leader flown along lines and orbits by a vector field |
+//! | `mission.rs` | AUTO.MISSION: the stored mission flown item by item on the path follower |
+//! | `rtl.rs` | AUTO.RTL: home at the return altitude, then a loiter over it |
+//! | `takeoff.rs` | AUTO.TAKEOFF for an air start: the climb-out on the course, then a loiter |
+//! | `geo.rs` | `ndsc-geo`'s local NED <-> geodetic conversions, re-exported under the path guidance uses |
 
 pub mod geo;
 pub mod helix;

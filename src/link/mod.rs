@@ -2,9 +2,15 @@
 //! MAVLink types live in the daemon; the codec and sockets are the `ndsc-link` crate, shared
 //! with the simulator's shell).
 //!
-//! - [`sim_link`]: to the simulator (HIL_ACTUATOR_CONTROLS out, state in).
-//! - [`gcs`]: the GCS and API links (one task, two sockets, bounded queues to the loop);
-//! - [`translate`]: MAVLink <-> the ground router's types (`crate::protocol::router`).
+//! Files, one idea each:
+//!
+//! | file | what |
+//! |---|---|
+//! | `sim_link.rs` | [`SimLink`]: HIL_ACTUATOR_CONTROLS out, the state in as [`SimSample`]s ([`Assembler`], [`AssemblyStats`]) |
+//! | `gcs.rs` | the ground links' task: the GCS and API sockets, bounded queues to and from the loop |
+//! | `signing.rs` | MAVLink 2 message signing on the ground links: the key file and the check of incoming frames |
+//! | `translate.rs` | MAVLink <-> the ground router's types (`crate::protocol::router`) |
+//! | `translate_streams.rs` | the telemetry streams as MAVLink frames |
 // Untrusted bytes (network, files) must never panic here.
 #![deny(
     clippy::unwrap_used,

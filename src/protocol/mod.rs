@@ -1,8 +1,21 @@
-//! MAVLink-facing state machines, pure (STYLE.md 8): parameters, missions, commands, streams.
+//! MAVLink-facing state machines, pure (no sockets, clock or files): parameters, missions,
+//! commands, streams.
 //!
-//! They speak the project's own types, not rust-mavlink's: `src/link` translates at the edge
-//! (STYLE.md 4). Each is written as `handle(event, now_s) -> Vec<Outgoing>` with named timeouts
-//! in seconds of the daemon's one clock (simulated time in lockstep and batch).
+//! They speak the project's own types, not rust-mavlink's: `src/link` translates at the edge.
+//! Each is written as `handle(event, now_s) -> Vec<Outgoing>` with named timeouts in seconds of
+//! the daemon's one clock (simulated time in lockstep and batch).
+//!
+//! Files, one idea each:
+//!
+//! | file | what |
+//! |---|---|
+//! | `mod.rs` | [`Endpoint`], our own ([`OURS`]), [`targets_us`], [`StatusText`] and its [`Severity`] |
+//! | `identity.rs` | who ndscd says it is: PX4's identity and its mode encoding in HEARTBEAT.custom_mode |
+//! | `commands.rs` | COMMAND_LONG / COMMAND_INT / SET_MODE decoded into what the vehicle or the link must do, one ack each |
+//! | `params.rs` | the parameter protocol: list, read and set over the vehicle's registry |
+//! | `mission/` | the mission protocol: upload, download, clear, set current, progress to the ground |
+//! | `streams.rs` | the telemetry streams: which message is due when |
+//! | `router.rs` | the ground router: every ground message to its machine or the autopilot, every reply to its link |
 
 pub mod commands;
 pub mod identity;
@@ -20,7 +33,7 @@ pub struct Endpoint {
     pub component_id: u8,
 }
 
-/// ndscd's own identity on the ground links (DESIGN.md: sysid 1, compid 1, like PX4).
+/// ndscd's own identity on the ground links: sysid 1, compid 1, like PX4.
 pub const OURS: Endpoint = Endpoint {
     system_id: 1,
     component_id: 1,

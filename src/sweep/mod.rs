@@ -1,7 +1,17 @@
 //! `ndscd sweep`: a grid of batch runs (controllers x tau x control rates x seeds x scenarios x
 //! switching x mapping x turbulence x Monte Carlo draws), in process, in parallel over the
 //! cores, with one CSV per run and `summary.csv` with one row per run. The figures and their
-//! definitions are in [`crate::metrics`] ([`SweepMetrics`]); the file format in [`config`]; docs/REPRODUCTION.md uses it.
+//! definitions are in [`crate::metrics`] ([`SweepMetrics`]); the file format in [`config`];
+//! docs/REPRODUCTION.md uses it.
+//!
+//! Files, one idea each:
+//!
+//! | file | what |
+//! |---|---|
+//! | `mod.rs` | [`SweepArgs`], [`run_case`], [`run_cases`] (in parallel), `summary.csv` ([`SUMMARY_COLUMNS`], [`write_summary`]) |
+//! | `config.rs` | the sweep file (`configs/sweeps/*.toml`) and its expansion into [`Case`]s |
+//! | `perturb.rs` | [`Perturbation`]: the Monte Carlo draws of the simulated airframe and a steady wind |
+//! | `progress.rs` | the progress line on stderr |
 
 pub mod config;
 pub mod perturb;
