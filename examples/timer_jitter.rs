@@ -1,7 +1,7 @@
 //! Period jitter of a bare 250 Hz loop on this machine, with nothing in it: the limit the
 //! real-time control loop's jitter is compared with (docs/PERFORMANCE.md, `tools/bench.sh`).
 //!
-//! Three timers, `--seconds` each: tokio's `interval` (what the daemon's real-time loop used before src/daemon/tick.rs; its
+//! Three timers, `--seconds` each: tokio's `interval` (what the daemon's real-time loop used before src/daemon/ticker.rs; its
 //! timer works at millisecond granularity, tokio::time::sleep's documentation),
 //! `std::thread::sleep` to an absolute deadline on the monotonic clock (a high-resolution
 //! nanosleep), and two ways a tokio loop could get the latter: tokio's `sleep_until` to 2 ms
@@ -117,7 +117,7 @@ fn main() {
     }
     println!("{}", summary("thread_sleep_absolute", period, &ticks));
 
-    // The path the daemon's state trigger takes (src/daemon/mod.rs): a sender thread sleeping to
+    // The path the daemon's state trigger takes (src/daemon/realtime.rs): a sender thread sleeping to
     // absolute deadlines sends a 320 B datagram (the simulator's state), a tokio UDP socket
     // receives it; the period is measured between arrivals. Two wake-ups in series, no work.
     let rx = std::net::UdpSocket::bind("127.0.0.1:0").expect("bind");

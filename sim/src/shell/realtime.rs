@@ -27,7 +27,7 @@ const MAX_DRAIN: usize = 256;
 /// Longest wait without a state due, so housekeeping (heartbeats, stop flag) keeps running.
 const MAX_WAIT: Duration = Duration::from_millis(50);
 /// How long before a state's deadline the socket wait ends and a plain sleep takes over (as the
-/// daemon's timer does, src/daemon/tick.rs).
+/// daemon's timer does, src/daemon/ticker.rs).
 const LEAD: Duration = Duration::from_micros(300);
 /// The last stretch before a state's deadline is a busy wait: 100 us per 4 ms period, 1.5 % of
 /// a core; it took the daemon's jitter p99 from 354-950 to 219-318 us in three paired 20 s
