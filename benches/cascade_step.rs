@@ -1,5 +1,5 @@
 //! One full cascade step (position loop, coordinated mapping, thrust loop, attitude loop,
-//! allocation) on the bundled Cessna 182 near the helix, for NDSC, DSC and BSC (issue 4 target:
+//! allocation) on the bundled Cessna 182 near the helix, for NDSC, DSC and BSC (target:
 //! under 2 us).
 
 use std::path::Path;

@@ -1,4 +1,4 @@
-//! One clock for the daemon (DESIGN.md, Time; STYLE.md 7): every timer reads a [`Clock`].
+//! One clock for the daemon, passed in, never read from the system: every timer reads a [`Clock`].
 //!
 //! - [`SimulatedClock`]: lockstep and batch; time is what the simulator's state stamps say, so a
 //!   run at 10x real time behaves exactly like one at 1x and tests never depend on the

@@ -3,7 +3,7 @@
 //! Theory and Practice", ch. 4 and the supplement of their public repository
 //! `randybeard/mavsim_public`), propulsion and actuator limits. Every number lives in the file
 //! with its source; this module only reads, checks and exposes them.
-// Untrusted bytes (network, files) must never panic here (DESIGN.md, Bad input and faults).
+// Untrusted bytes (network, files) must never panic here.
 #![deny(
     clippy::unwrap_used,
     clippy::expect_used,

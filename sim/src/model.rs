@@ -1,5 +1,5 @@
 //! Model services for a controller: pure functions of the airframe that use the very equations
-//! the physics integrates (`aero`, `propulsion`), so a model-based law (CONTROL.md: thrust loop,
+//! the physics integrates (`aero`, `propulsion`), so a model-based law (the cascade's thrust loop,
 //! attitude loop f_2, allocation) sees the nominal model the simulator flies.
 //!
 //! Surface signs are Beard & McLain's: positive elevator is trailing edge down (nose down),

@@ -1,7 +1,7 @@
 //! Scenario files (`configs/scenarios/*.toml`): initial state, wind, sensors, trajectory,
 //! duration and seed. Read by the simulator (initial state, wind, noise) and by the daemon
 //! (trajectory, duration), so both sides of a run agree on one file.
-// Untrusted bytes (network, files) must never panic here (DESIGN.md, Bad input and faults).
+// Untrusted bytes (network, files) must never panic here.
 #![deny(
     clippy::unwrap_used,
     clippy::expect_used,

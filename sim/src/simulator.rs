@@ -12,7 +12,7 @@ use crate::trim::{self, TrimRequest, TrimResult};
 use crate::wind::Dryden;
 use crate::{ActuatorCommand, Airframe, Scenario, SimState};
 
-/// Default physics step [s] (1 kHz, DESIGN.md).
+/// Default physics step [s] (1 kHz).
 pub const DEFAULT_STEP_S: f64 = 1e-3;
 
 /// Errors building or running a simulator.

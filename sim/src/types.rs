@@ -1,8 +1,8 @@
-//! The data that flows in and out of the simulator: one typed struct per flow (STYLE.md 3).
+//! The data that flows in and out of the simulator: one typed struct per flow.
 //!
 //! Frames: inertial NED, body FRD, attitude quaternion `q_nb` (body to NED, Hamilton, scalar
-//! first), as in CONTROL.md. These types are the contract between the physics, the simulator's
-//! MAVLink shell and the daemon's batch mode; MAVLink types never appear here.
+//! first), as in the daemon's control laws. These types are the contract between the physics,
+//! the simulator's MAVLink shell and the daemon's batch mode; MAVLink types never appear here.
 
 use nalgebra::{UnitQuaternion, Vector3};
 

@@ -8,7 +8,7 @@ use nalgebra::SVector;
 /// How the derivative `Phihat'` is estimated from the filter.
 #[derive(Clone, Copy, Debug, PartialEq, Eq, Default)]
 pub enum DerivativeEstimate {
-    /// CONTROL.md / the paper: `Phihat' = (Phi - Phihat)/tau`. With a sampled input it
+    /// The paper's: `Phihat' = (Phi - Phihat)/tau`. With a sampled input it
     /// over-estimates a ramp's slope by `(dt/tau)/(1 - exp(-dt/tau)) ~ 1 + dt/(2 tau)`.
     #[default]
     Continuous,

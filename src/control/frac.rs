@@ -1,4 +1,4 @@
-//! Fractional powers of CONTROL.md's notation: `sig(x, a) = sign(x) |x|^a`, and the odd-integer
+//! Fractional powers in the laws' notation: `sig(x, a) = sign(x) |x|^a`, and the odd-integer
 //! ratio `p/q` whose powers are real for negative arguments (`x^(p/q)` is an odd root).
 
 /// `sign(x)` with `sign(0) = 0` (`f64::signum` returns 1 for +0, which would bias every law at

@@ -1,6 +1,7 @@
 //! The strict-feedback tracking law of eq. (3) for an N-th order chain of D-vectors: one struct
-//! running BSC (eq. 5), DSC (eq. 6) or NDSC (eqs. 7-8), with anti-windup, output limits, the
-//! non-finite guard of STYLE.md 6, and its internals exposed for logging. No allocation in `step`.
+//! running BSC (eq. 5), DSC (eq. 6) or NDSC (eqs. 7-8), with anti-windup, output limits, a
+//! guard against non-finite input and output, and its internals exposed for logging. No
+//! allocation in `step`.
 
 use nalgebra::SVector;
 
@@ -67,7 +68,7 @@ pub struct Internals<const N: usize, const D: usize> {
     /// The largest `eps_rate_max` since the last reset.
     pub eps_rate_peak: f64,
     /// `eps_rate_max > eta`: Assumption 1 broken on this step (tau too large, or the
-    /// `|I|^((p-2q)/q)` spike of `i_i'`, CONTROL.md).
+    /// `|I|^((p-2q)/q)` spike of `i_i'` at `I = 0`).
     pub eta_exceeded: bool,
     /// Steps on which Assumption 1 was broken since the last reset.
     pub eta_exceeded_steps: u64,

@@ -1,4 +1,4 @@
-//! Nonsingular dynamic surface control, eqs. (7)-(8), read as CONTROL.md fixes them:
+//! Nonsingular dynamic surface control, eqs. (7)-(8), read as docs/CONTROL_LAWS.md does:
 //! `l_i = -gamma sig(I_i, p/q)` with `I_i = integral z_i dt`, and
 //! `i_i = l_i' = -gamma (p/q) |I_i|^((p-q)/q) z_i` (bounded: the exponent is positive).
 

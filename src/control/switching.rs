@@ -1,5 +1,5 @@
 //! Switching functions `sw(s)` for the robust term of eq. (8): the paper's `sign`, and the
-//! boundary-layer variants `sat(s/phi)` and `tanh(s/phi)` (CONTROL.md).
+//! boundary-layer variants `sat(s/phi)` and `tanh(s/phi)` (not the paper's).
 
 use std::fmt;
 use std::str::FromStr;

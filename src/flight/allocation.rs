@@ -1,4 +1,4 @@
-//! Allocation (CONTROL.md, step 5): the torque beyond the model's own zero-deflection moment goes
+//! Allocation (cascade step 5): the torque beyond the model's own zero-deflection moment goes
 //! to aileron, elevator and rudder by solving the 3x3 control-effectiveness system at the current
 //! dynamic pressure, saturated at the surface limits.
 

@@ -1,4 +1,4 @@
-//! Attitude loop (CONTROL.md, step 4): rigid-body rotation `J w' = M - w x J w + A u_2` (eq. 1)
+//! Attitude loop (step 4 of the cascade): rigid-body rotation `J w' = M - w x J w + A u_2` (eq. 1)
 //! in the strict-feedback form of eq. (3) with N = 2 per body axis:
 //!
 //! - `x_1 = e` (attitude error of [`attitude_error`], `x_d = 0`), `f_1 = -R_bd w^d`;

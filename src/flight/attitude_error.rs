@@ -1,4 +1,4 @@
-//! Attitude error from `q_dn (x) q_nb` (CONTROL.md, attitude loop), shortest rotation.
+//! Attitude error from `q_dn (x) q_nb` (the attitude loop's `x_1`), shortest rotation.
 
 use nalgebra::{UnitQuaternion, Vector3};
 

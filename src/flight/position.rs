@@ -208,7 +208,7 @@ mod tests {
                 let r = h.sample(k as f64 * dt);
                 let u = l.step(&r.pos_ned_m, &r.vel_ned_mps, &r, dt).u_n_mps2;
                 // Flying exactly on the helix, the command is its centripetal acceleration
-                // (2.5 m/s^2). DSC and NDSC see it through the filter, whose CONTROL.md
+                // (2.5 m/s^2). DSC and NDSC see it through the filter, whose continuous
                 // derivative over-estimates a sampled ramp's slope by (dt/tau)/(1 - e^(-dt/tau))
                 // (src/control/filter.rs), and lag by about tau * jerk = 0.05 * 0.125 m/s^2.
                 let gain = if kind == LawKind::Bsc {

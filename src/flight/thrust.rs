@@ -1,4 +1,4 @@
-//! Thrust loop (CONTROL.md, step 3): the mapping's feed-forward thrust plus a correction on the
+//! Thrust loop (step 3 of the cascade): the mapping's feed-forward thrust plus a correction on the
 //! along-track (inertial) acceleration error, then throttle through the nominal propulsion model.
 
 use super::dirty_derivative::DirtyDerivative;

@@ -1,6 +1,6 @@
 //! AUTO.RTL's reference: climb or descend to RTL_RETURN_ALT above home while flying home, then
 //! loiter over home at NAV_LOITER_RAD. (PX4 returns at its current altitude when already above
-//! RTL_RETURN_ALT; the brief of this project asks for the return altitude either way.)
+//! RTL_RETURN_ALT; ndscd returns at RTL_RETURN_ALT either way.)
 //!
 //! One orbit vector field does both: far from home it points at home (B&M eq. 10.14 tends to the
 //! bearing to the centre), near it it settles onto the circle. "Arrived" is the leader getting

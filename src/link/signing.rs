@@ -1,4 +1,4 @@
-//! MAVLink 2 message signing on the ground links (issue 7, Security): the secret key from a
+//! MAVLink 2 message signing on the ground links: the secret key from a
 //! file that must not be world-readable, and the check of incoming frames. When a key is
 //! configured, the messages that change the vehicle (commands, mode changes, setpoints,
 //! parameter sets, mission writes) are accepted only when signed with it; unsigned or wrongly
@@ -9,7 +9,7 @@
 //! The signature (MAVLink 2 spec, "Message signing"): the first 48 bits of
 //! SHA-256(key + header + payload + CRC + link id + timestamp), a timestamp that must grow per
 //! (link id, system, component) stream; the crate's `SigningData` computes and checks both.
-// Untrusted bytes (network, files) must never panic here (DESIGN.md, Bad input and faults).
+// Untrusted bytes (network, files) must never panic here.
 #![deny(
     clippy::unwrap_used,
     clippy::expect_used,

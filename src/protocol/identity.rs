@@ -1,4 +1,4 @@
-//! Who ndscd says it is: PX4's identity and mode encoding (DESIGN.md, Ground-station identity).
+//! Who ndscd says it is: PX4's identity and mode encoding, so ground stations treat it as PX4.
 //!
 //! PX4 packs its modes into HEARTBEAT.custom_mode as the union `px4_custom_mode` of
 //! PX4-Autopilot src/modules/commander/px4_custom_mode.h: `{ uint16 reserved; uint8 main_mode;

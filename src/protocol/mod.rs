@@ -20,7 +20,7 @@ pub struct Endpoint {
     pub component_id: u8,
 }
 
-/// ndscd's own identity on the ground links (DESIGN.md: sysid 1, compid 1, like PX4).
+/// ndscd's own identity on the ground links (sysid 1, compid 1, like PX4).
 pub const OURS: Endpoint = Endpoint {
     system_id: 1,
     component_id: 1,

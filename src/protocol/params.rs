@@ -1,10 +1,10 @@
 //! The MAVLink parameter protocol (PARAM_REQUEST_LIST, PARAM_REQUEST_READ, PARAM_SET ->
-//! PARAM_VALUE), pure, in project types (STYLE.md 4, 8). `src/link` decodes the messages into
-//! [`ParamEvent`]s and encodes [`ParamOutgoing`]s; the registry is
+//! PARAM_VALUE), a pure state machine over the project's own types. `src/link` decodes the
+//! messages into [`ParamEvent`]s and encodes [`ParamOutgoing`]s; the registry is
 //! [`crate::vehicle::params`].
 //!
 //! Behaviour, after PX4's `MavlinkParametersManager` (src/modules/mavlink/mavlink_parameters.cpp)
-//! and what QGroundControl expects (DESIGN.md):
+//! and what QGroundControl expects:
 //! - addressing: a request is for us when [`targets_us`] (target system 1 or 0, component 1
 //!   or 0); anything else is ignored, silently;
 //! - request-list starts one transfer of every value, index 0..count, paced by [`Pacing`]

@@ -1,4 +1,4 @@
-//! The flight modes ndscd flies (DESIGN.md, Ground-station identity), in PX4's terms. Their
+//! The flight modes ndscd flies, in PX4's terms (ground stations see a PX4 vehicle). Their
 //! wire encoding (PX4's `custom_mode`) is `crate::protocol::identity`.
 
 /// A flight mode.

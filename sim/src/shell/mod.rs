@@ -1,5 +1,4 @@
-//! The simulator's MAVLink/UDP shell: the thin I/O layer around [`Simulator`] (DESIGN.md,
-//! Processes and links).
+//! The simulator's MAVLink/UDP shell: the thin I/O layer around [`Simulator`].
 //!
 //! - One UDP socket (default 127.0.0.1:14560). The first line on stdout is machine-readable:
 //!   `ndsc-sim listening <ip>:<port>` (the port actually bound, so `--bind 127.0.0.1:0` works).
@@ -20,7 +19,7 @@
 //!   STATUSTEXT (`ndsc-sim: dropped ...`) at most once per wall second when they change, and to
 //!   stderr at exit. A crash is reported once (STATUSTEXT CRITICAL + stderr) and the last state
 //!   keeps being served; nothing from the network can panic the shell.
-// Untrusted bytes (network, files) must never panic here (DESIGN.md, Bad input and faults).
+// Untrusted bytes (network, files) must never panic here.
 #![deny(
     clippy::unwrap_used,
     clippy::expect_used,

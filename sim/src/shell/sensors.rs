@@ -1,6 +1,6 @@
 //! The shell's sensor model: the scenario's white noise on the truth, seeded and reproducible
 //! (pure: the random stream is the only state).
-// Untrusted bytes (network, files) must never panic here (DESIGN.md, Bad input and faults).
+// Untrusted bytes (network, files) must never panic here.
 #![deny(
     clippy::unwrap_used,
     clippy::expect_used,

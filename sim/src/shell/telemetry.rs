@@ -16,7 +16,7 @@
 //! - HIL_STATE_QUATERNION: float32 quaternion and rates, lat/lon int32 1e-7 deg (~1.1 cm), alt
 //!   int32 mm, velocity int16 cm/s, airspeeds uint16 cm/s, acceleration int16 mG;
 //! - GLOBAL_POSITION_INT: as HIL_STATE_QUATERNION for position, velocity cm/s, heading cdeg.
-// Untrusted bytes (network, files) must never panic here (DESIGN.md, Bad input and faults).
+// Untrusted bytes (network, files) must never panic here.
 #![deny(
     clippy::unwrap_used,
     clippy::expect_used,

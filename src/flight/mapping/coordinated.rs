@@ -1,4 +1,4 @@
-//! The coordinated-flight mapping's geometry and force balance (CONTROL.md, mapping 2): the wind
+//! The coordinated-flight mapping's geometry and force balance (docs/CASCADE.md): the wind
 //! frame banked about the air velocity, angle of attack from the lift, thrust from the along-track
 //! specific force.
 
@@ -69,7 +69,7 @@ pub struct CoordinatedSolution {
     pub degenerate: bool,
 }
 
-/// Coordinated force balance (CONTROL.md, mapping 2): specific force `f = u_n - g`; along the air
+/// Coordinated force balance: specific force `f = u_n - g`; along the air
 /// velocity `m f_par = T cos(alpha) - D`; normal to it `m |f_perp| = L + T sin(alpha)`, with the
 /// lift along `f_perp`, `L = qbar S C_L(alpha)`. Bank is clamped to the airframe's limit and lift
 /// to its load factor; the normal acceleration actually commanded is returned for eq. (24).

@@ -1,6 +1,6 @@
 //! From the nominal command `u_n` (desired inertial acceleration, NED) to a desired attitude,
 //! angular velocity and thrust: the paper's eqs. (20)-(24) (`mapping = "paper"`) and the
-//! coordinated-flight mapping of CONTROL.md (`mapping = "coordinated"`, the default).
+//! coordinated-flight mapping (`mapping = "coordinated"`, the default; docs/CASCADE.md).
 
 use nalgebra::{UnitQuaternion, Vector3};
 use serde::Deserialize;

@@ -7,7 +7,7 @@
 //! Anything else is refused with [`ItemError::UnsupportedCommand`], never accepted and skipped.
 //! Unset parameters arrive as NaN (MAVSDK) or 0 (QGC, pymavlink): both mean "default" where the
 //! MAVLink command definition gives the parameter a default.
-// Untrusted bytes (network, files) must never panic here (DESIGN.md, Bad input and faults).
+// Untrusted bytes (network, files) must never panic here.
 #![deny(
     clippy::unwrap_used,
     clippy::expect_used,

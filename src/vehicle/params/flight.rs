@@ -1,7 +1,7 @@
 //! Mapping between the parameters and the configuration of the pure code: the flight
 //! cascade's [`CascadeConfig`], the guidance and the failsafe settings. The daemon builds a
 //! snapshot when [`ParamStore::generation`] changes and hands it to the cascade on its next
-//! tick (STYLE.md 2).
+//! tick, as a value (the pure code reads no shared mutable state).
 
 use crate::flight::config::{LoopGains, ThrustGains};
 use crate::flight::{CascadeConfig, LimitsConfig, MappingKind};

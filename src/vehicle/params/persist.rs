@@ -10,7 +10,7 @@
 //!
 //! The text functions are pure; [`load_file`] and [`save_file`] are the only I/O, to be
 //! called by the daemon outside the control tick.
-// Untrusted bytes (network, files) must never panic here (DESIGN.md, Bad input and faults).
+// Untrusted bytes (network, files) must never panic here.
 #![deny(
     clippy::unwrap_used,
     clippy::expect_used,
