@@ -30,7 +30,7 @@ fn exponents_at_and_near_zero() {
     // The derivative of sig(I, p/q), (p/q)|I|^((p-q)/q), is continuous through 0 ...
     let d = |x: f64| r.ratio() * abs_pow(x, r.excess());
     assert!(d(1e-12) < 1e-3 && d(-1e-12) < 1e-3);
-    // ... while its own derivative ~ |I|^((p-2q)/q) blows up there (CONTROL.md's weak spot):
+    // ... while its own derivative ~ |I|^((p-2q)/q) blows up there (NDSC's weak spot):
     let dd = |x: f64| r.ratio() * r.excess() * abs_pow(x, r.excess() - 1.0);
     assert!(dd(1e-12) > 1e6);
 }

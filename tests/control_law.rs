@@ -183,9 +183,9 @@ fn first_order_chain_n1() {
 
 #[test]
 fn ndsc_on_its_surface_converges_polynomially_not_in_finite_time() {
-    // CONTROL.md's first weak spot. N = 1: once s = z + gamma sig(I, a) = 0, I' = z =
-    // -gamma sig(I, a) with a = p/q > 1, solved by I(t) = (I0^(1-a) + (a-1) gamma t)^(-1/(a-1)):
-    // algebraic decay, never zero in finite time.
+    // NDSC's first weak spot (docs/CONTROL_LAWS.md). N = 1: once s = z + gamma sig(I, a) = 0,
+    // I' = z = -gamma sig(I, a) with a = p/q > 1, solved by
+    // I(t) = (I0^(1-a) + (a-1) gamma t)^(-1/(a-1)): algebraic decay, never zero in finite time.
     let p = LawParams {
         k: vec![1.0],
         u_max: vec![f64::INFINITY],

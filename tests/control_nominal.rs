@@ -179,7 +179,7 @@ fn dsc_steady_error_grows_with_tau() {
     // 0.5 to 1 about doubles the error.
     let r = errs[4] / errs[3];
     assert!(r > 1.7 && r < 2.3, "{errs:?}");
-    // With CONTROL.md's estimate it grows with tau once the lag dominates the bias ...
+    // With the paper's estimate it grows with tau once the lag dominates the bias ...
     let cont: Vec<f64> = [0.25, 0.5, 1.0]
         .iter()
         .map(|&t| dsc_late_error(t, DerivativeEstimate::Continuous))
@@ -195,7 +195,7 @@ fn dsc_steady_error_grows_with_tau() {
 fn dsc_approaches_bsc_as_tau_goes_to_zero() {
     // Max over the whole run (transient included) of |p_DSC(t) - p_BSC(t)|, same plant, same
     // start, unlimited u. With the sample-consistent estimate at a fixed rate, and with
-    // CONTROL.md's estimate when dt/tau -> 0 as well (dt = tau/50 here).
+    // the paper's estimate when dt/tau -> 0 as well (dt = tau/50 here).
     let dev = |tau: f64, dt: f64, est| {
         let b = simulate(LawKind::Bsc, unlimited(), dt, 10.0);
         let d = simulate(
@@ -224,7 +224,7 @@ fn dsc_approaches_bsc_as_tau_goes_to_zero() {
         d[1] < 0.5 * d[0] && d[2] < 0.5 * d[1],
         "sample-consistent: {d:?}"
     );
-    // CONTROL.md's estimate carries a bias ~ dt/(2 tau) on top: it needs dt/tau -> 0 as well.
+    // The paper's estimate carries a bias ~ dt/(2 tau) on top: it needs dt/tau -> 0 as well.
     let c: Vec<f64> = [0.1, 0.03, 0.01]
         .iter()
         .map(|&t| dev(t, t * t / 5.0, DerivativeEstimate::Continuous))
@@ -289,7 +289,7 @@ fn ndsc_with_sign_tracks_to_millimetres() {
 
 #[test]
 fn ndsc_breaks_assumption_1_at_engage() {
-    // CONTROL.md's weak spot: i_1 = -gamma (p/q) |I_1|^((p-q)/q) z_1 jumps from 0 when I_1 leaves
+    // NDSC's weak spot: i_1 = -gamma (p/q) |I_1|^((p-q)/q) z_1 jumps from 0 when I_1 leaves
     // 0, so Phi_1 jumps on the first integration step: eps_1' ~ |i_1(dt)| / dt >> eta.
     // Predicted first-step jump on the north axis: gamma (p/q) |z dt|^((p-q)/q) |z|, z = 60 m.
     let p = unlimited();

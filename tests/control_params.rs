@@ -1,4 +1,5 @@
-//! Every validation rule of CONTROL.md refuses its value with an error naming the parameter.
+//! Every validation rule of the law parameters refuses its value with an error naming the
+//! parameter.
 
 use nalgebra::SVector;
 use ndscd::control::{ChainInput, LawKind, LawParams, ParamError, StrictFeedbackLaw};

@@ -1,4 +1,4 @@
-//! Failsafe on stale simulator state, end to end over loopback (issue 7): the simulator in
+//! Failsafe on stale simulator state, end to end over loopback: the simulator in
 //! realtime mode, `ndscd run` flying it through a relay that stops forwarding the simulator's
 //! state for 1.5 s, a test ground station on the GCS link. Within 100 ms of the last state the
 //! daemon's output is the failsafe command (wings level at trim), a STATUSTEXT says so and

@@ -1,5 +1,6 @@
 //! The cascade flying the bundled 6-DOF Cessna 182 on the paper's helix, in one process
-//! (`ndscd batch --plant aircraft` without the CSV). Issue 4's acceptance bounds.
+//! (`ndscd batch --plant aircraft` without the CSV), against the aircraft
+//! helix's acceptance bounds (README).
 
 use std::path::Path;
 
@@ -45,7 +46,8 @@ fn ndsc_captures_the_helix_within_30_s() {
     }
 }
 
-/// Issue 4's acceptance on the full 300 s run. About 0.3 s in release, a minute in debug:
+/// The aircraft helix's acceptance (README) on the full 300 s run. About 0.3 s in release, a
+/// minute in debug:
 /// `cargo test --release --test flight_helix`.
 #[test]
 #[cfg_attr(

@@ -1,4 +1,5 @@
-//! Robustness (CONTROL.md, attitude loop: "the simulator's true model may differ"): the cascade
+//! Robustness (the attitude loop's f_2 comes from the nominal model; the simulator's true model
+//! may differ): the cascade
 //! flies the true Cessna 182 believing in a perturbed one. Release only (300 s runs).
 
 use std::path::Path;

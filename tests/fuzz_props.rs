@@ -1,9 +1,9 @@
-//! Property tests of every place where outside bytes enter the daemon (DESIGN.md, Bad input
-//! and faults): the ground link's translation of decoded frames (well-framed, CRC-valid frames
-//! with arbitrary payloads, so the parsers behind the checksum are reached), the hand decoder of
-//! commands outside the dialect, the daemon config, the parameter file and mission items.
-//! Errors, never panics; refused input changes nothing. Bounded for CI; the unbounded search is
-//! the cargo-fuzz crate in `fuzz/`.
+//! Property tests of every place where outside bytes enter the daemon (untrusted input must never
+//! panic): the ground link's translation of decoded frames (well-framed, CRC-valid frames with
+//! arbitrary payloads, so the parsers behind the checksum are reached), the hand decoder of
+//! commands outside the dialect, the daemon config, the parameter file and mission items. Errors,
+//! never panics; refused input changes nothing. Bounded for CI; the unbounded search is the
+//! cargo-fuzz crate in `fuzz/`.
 #![allow(clippy::unwrap_used, clippy::expect_used, clippy::indexing_slicing)]
 
 use std::path::PathBuf;

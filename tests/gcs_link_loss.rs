@@ -1,4 +1,4 @@
-//! Ground-link loss end to end (issue 7): `ndscd up` with NAV_DLL_ACT = 2 (Return) and
+//! Ground-link loss end to end: `ndscd up` with NAV_DLL_ACT = 2 (Return) and
 //! COM_DL_LOSS_T = 5 s set over the loopback GCS link. While the test ground station's
 //! heartbeats flow nothing happens; COM_DL_LOSS_T after the last one the daemon says
 //! "Data link lost: AUTO.RTL" and its HEARTBEAT reports PX4's AUTO.RTL; a heartbeat again is

@@ -1,5 +1,5 @@
-//! Ground-link load (issue 7: "Load", and the failsafe "a flooding or stalled ground client
-//! never blocks or delays the control loop"). `ndscd up --speed 2 --duration 40` (lockstep,
+//! Ground-link load: a flooding or stalled ground client never blocks or delays the control
+//! loop. `ndscd up --speed 2 --duration 40` (lockstep,
 //! helix) flies twice, one run after the other: once unloaded, with a ground station that reads
 //! everything; once while a second socket floods the GCS link with 10,000 datagrams/s of valid
 //! and invalid MAVLink for 10 s of wall time (tools/bench/flood.py's mix, reimplemented here)
@@ -21,8 +21,8 @@ use common::{ndscd, scratch, stdout_lines, Guard, XorShift};
 use mavlink::Message;
 use ndsc_link::{decode_datagram, mav, DecodeError, Encoder, LinkStats};
 
-/// Flood rate [datagrams/s]: bursts of `BURST` every `BURST_PERIOD` (issue 7: 10,000 messages
-/// per second for 10 s).
+/// Flood rate [datagrams/s]: bursts of `BURST` every `BURST_PERIOD` (the load to bear: 10,000
+/// messages per second for 10 s).
 const BURST: usize = 10;
 const BURST_PERIOD: Duration = Duration::from_millis(1);
 const FLOOD_FOR: Duration = Duration::from_secs(10);

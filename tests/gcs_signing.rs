@@ -1,4 +1,4 @@
-//! MAVLink 2 signing on the ground link, end to end over loopback (issue 7, Security): with
+//! MAVLink 2 signing on the ground link, end to end over loopback: with
 //! `[signing] key_file` set, unsigned and wrongly signed commands, parameter sets and mission
 //! writes are refused (no answer, nothing changed) and counted; signed ones are served; reads
 //! stay open. A world-readable key file stops the daemon at start.

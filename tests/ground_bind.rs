@@ -1,4 +1,4 @@
-//! Ground sockets bind to loopback unless configured otherwise (issue 7, Security): the
+//! Ground sockets bind to loopback unless configured otherwise (secure by default): the
 //! built-in defaults and the shipped configuration keep every socket the daemon binds on
 //! 127.0.0.1, and a configured address is the one used.
 

@@ -243,8 +243,8 @@ fn lockstep_over_udp_agrees_with_batch_within_5_cm_rms_and_captures_the_helix() 
     fly(sim.addr, |_| ctl, &params(Some(duration)), &mut track, None);
     drop(sim);
     assert_eq!(track.0.len(), 7501);
-    // Issue 4's capture requirement, flown over UDP: within 5 m of the helix by t = 30 s
-    // (checked over the last second of the stretch).
+    // The aircraft helix's capture requirement (README), flown over UDP: within 5 m of the helix
+    // by t = 30 s (checked over the last second of the stretch).
     let helix = TrajectoryReference::from(&scenario.trajectory);
     for (t, p) in track.0.iter().filter(|(t, _)| *t >= duration - 1.0) {
         let e = (p - helix.sample(*t).pos_ned_m).norm();

@@ -238,8 +238,8 @@ fn the_cascade_flies_a_small_mission_reaching_every_item_in_order() {
     let t = f.complete_at.expect("mission never completed");
     assert!(t > 120.0 && t < 200.0, "{t}");
     // The reference turns at 20 deg of bank (NavParams' default, inside the position loop's
-    // 4.5 m/s^2 output limit): the cascade stays within issue 4's 5 m band after the first 30 s
-    // (measured 2.99 m; with a 45 deg reference it ran 250 m wide and finally crashed).
+    // 4.5 m/s^2 output limit): the cascade stays within the helix acceptance's 5 m band after the
+    // first 30 s (measured 2.99 m; with a 45 deg reference it ran 250 m wide and finally crashed).
     assert!(f.max_err_m < 5.0, "max tracking error {} m", f.max_err_m);
 }
 

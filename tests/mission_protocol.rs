@@ -4,7 +4,7 @@
 //! with the old mission untouched; a download returns exactly the stored mission.
 //!
 //! The ground station behaves like QGC's mission manager: 250 ms per item and 1.5 s for the
-//! count, 5 retries, MISSION_REQUEST_INT only (DESIGN.md), and it re-sends the last item when
+//! count, 5 retries, MISSION_REQUEST_INT only, and it re-sends the last item when
 //! the final ACK does not come.
 
 use std::collections::VecDeque;

@@ -1,4 +1,4 @@
-//! Nothing lost (issue 7): `ndscd up` killed with SIGKILL at random moments while a ground
+//! Nothing lost: `ndscd up` killed with SIGKILL at random moments while a ground
 //! station drives PARAM_SETs at a high rate over the loopback GCS link, so parameter saves are
 //! in flight. After every kill `params.toml` parses completely and holds only values that were
 //! sent (the old or the new file, never a torn one), the next run starts from it, and the

@@ -1,5 +1,5 @@
 #!/usr/bin/env bash
-# One run of every performance figure of issue 8 on this machine (docs/PERFORMANCE.md):
+# One run of every performance figure (and target) on this machine (docs/PERFORMANCE.md):
 # criterion medians, batch vs JSBSim c172p, lockstep over UDP vs a bare UDP ping-pong, the
 # real-time loop at 250 Hz idle and with the ground link flooded (jitter, latency, RSS, CPU),
 # and a sweep of ten 300 s helix runs.

@@ -60,7 +60,7 @@ def test_heartbeat_and_identity(flying):
     assert ack.result == mavlink.MAV_RESULT_UNSUPPORTED, ack
 
 
-# DESIGN.md's streams (STATUSTEXT aside: it is sent when there is something to say).
+# The streams ndscd sends (STATUSTEXT aside: it is sent when there is something to say).
 STREAMS = [
     "SYS_STATUS",
     "EXTENDED_SYS_STATE",
