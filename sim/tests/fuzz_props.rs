@@ -1,5 +1,5 @@
-//! Property tests of every place where outside bytes enter the simulator (DESIGN.md, Bad input
-//! and faults): the datagram codec, the actuator input path, and the scenario and airframe
+//! Property tests of every place where outside bytes enter the simulator (untrusted input must
+//! never panic): the datagram codec, the actuator input path, and the scenario and airframe
 //! loaders. Bounded (a few hundred cases each) so they run in CI; the unbounded search is the
 //! cargo-fuzz crate in `fuzz/`.
 #![allow(clippy::unwrap_used, clippy::expect_used, clippy::indexing_slicing)]
