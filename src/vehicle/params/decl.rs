@@ -1,4 +1,4 @@
-//! The one declaration of every parameter (STYLE.md 5): name, type, unit, range, default,
+//! The one declaration of every parameter (the single source): name, type, unit, range, default,
 //! description and, for PX4's names, where the meaning was read. The MAVLink table (index =
 //! position in [`PARAMS`]), validation, persistence, the flight-config mapping and
 //! docs/PARAMETERS.md are all derived from this table.
@@ -216,7 +216,7 @@ pub static PARAMS: &[ParamDecl] = &[
         "First-order filter time constant tau of the position loop (DSC, NDSC).")
         .src("controller.position.tau_s"),
     int("POS_DERIV", Position, "", 0.0, 1.0, FLIGHT,
-        "Filter derivative estimate: continuous (CONTROL.md, the paper) or sample-consistent.")
+        "Filter derivative estimate: continuous (the paper's) or sample-consistent.")
         .values(DERIVATIVE_VALUES).src("controller.position.derivative"),
     real("POS_UMAX_N", Position, "m/s^2", 0.1, 50.0, FLIGHT,
         "Output limit of the position loop, north axis.").src("controller.position.u_max[0]"),
@@ -255,7 +255,7 @@ pub static PARAMS: &[ParamDecl] = &[
         "First-order filter time constant tau of the attitude loop (DSC, NDSC).")
         .src("controller.attitude.tau_s"),
     int("ATT_DERIV", Attitude, "", 0.0, 1.0, FLIGHT,
-        "Filter derivative estimate: continuous (CONTROL.md, the paper) or sample-consistent.")
+        "Filter derivative estimate: continuous (the paper's) or sample-consistent.")
         .values(DERIVATIVE_VALUES).src("controller.attitude.derivative"),
     real("ATT_UMAX_X", Attitude, "rad/s^2", 0.1, 1000.0, FLIGHT,
         "Output limit of the attitude loop, body x (roll).").src("controller.attitude.u_max[0]"),
@@ -386,7 +386,7 @@ pub static PARAMS: &[ParamDecl] = &[
         "Differential-pressure (airspeed) sensor offset: the value PX4 SITL sets for its calibrated simulated sensor; 0 would mean 'needs calibration' to QGC.")
         .read_only().src(PX4_SITL_RCS),
     int("MAV_SYS_ID", Vehicle, "", 1.0, 1.0, Fixed(1.0),
-        "MAVLink system id of ndscd (DESIGN.md: sysid 1).")
+        "MAVLink system id of ndscd (1, like PX4).")
         .read_only().src("PX4 src/modules/mavlink/mavlink_params.c; crate::protocol::OURS"),
     int("MAV_COMP_ID", Vehicle, "", 1.0, 1.0, Fixed(1.0),
         "MAVLink component id of ndscd (1, MAV_COMP_ID_AUTOPILOT1).")
