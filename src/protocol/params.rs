@@ -1,6 +1,6 @@
 //! The MAVLink parameter protocol (PARAM_REQUEST_LIST, PARAM_REQUEST_READ, PARAM_SET ->
-//! PARAM_VALUE), pure, in project types (no rust-mavlink types, no I/O). `src/link` decodes the messages into
-//! [`ParamEvent`]s and encodes [`ParamOutgoing`]s; the registry is
+//! PARAM_VALUE), a pure state machine over the project's own types. `src/link` decodes the
+//! messages into [`ParamEvent`]s and encodes [`ParamOutgoing`]s; the registry is
 //! [`crate::vehicle::params`].
 //!
 //! Behaviour, after PX4's `MavlinkParametersManager` (src/modules/mavlink/mavlink_parameters.cpp)
