@@ -1,7 +1,7 @@
 //! Every command works from any directory: paths inside scenario, sweep and configuration files
 //! are relative to the file that names them. The binary runs here from an empty scratch directory
 //! with absolute file arguments. Also: `batch`'s default plant is the aircraft, and `--mission`
-//! reads and validates a file, then stops (flying it is not wired yet).
+//! files are found and flown from there too.
 
 mod common;
 

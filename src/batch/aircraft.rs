@@ -82,7 +82,7 @@ pub struct AircraftRun {
     /// Run length [s].
     pub duration_s: f64,
     /// The airframe the cascade believes it flies (None: the simulated one). A different file is
-    /// the robustness test of CONTROL.md: nominal `f_2`, thrust and lift models off the truth.
+    /// the robustness test: nominal `f_2`, thrust and lift models off the truth.
     pub nominal_airframe: Option<Airframe>,
     /// A mission to fly from t = 0 in AUTO.MISSION (None: the scenario's trajectory in
     /// OFFBOARD).

@@ -1,4 +1,4 @@
-//! Parameters of the laws, validated as CONTROL.md requires: p, q positive odd integers with
+//! Parameters of the laws, validated as the paper's laws require: p, q positive odd integers with
 //! `1 < p/q < 2`; `gamma, K, eta, tau, k_i, phi > 0`. A bad value is refused with an error that
 //! names the parameter and the rule; nothing is clamped silently.
 
@@ -137,7 +137,7 @@ pub struct LawParams {
     /// Output limit `|u_c| <= u_max[c]` per component [units of u]; 1 entry broadcasts; may be
     /// `f64::INFINITY`.
     pub u_max: Vec<f64>,
-    /// How the FOF's derivative is estimated (CONTROL.md's formula by default).
+    /// How the FOF's derivative is estimated (the paper's `(Phi - Phihat) / tau` by default).
     pub derivative: DerivativeEstimate,
 }
 
@@ -176,7 +176,7 @@ impl LawParams {
         }
     }
 
-    /// Checks every rule of CONTROL.md (independent of the chain's shape).
+    /// Checks every rule of the module doc (independent of the chain's shape).
     pub fn validate(&self) -> Result<(), ParamError> {
         fn positive(param: &'static str, value: f64) -> Result<(), ParamError> {
             if value.is_finite() && value > 0.0 {

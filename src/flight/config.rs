@@ -64,7 +64,7 @@ pub struct LoopGains {
     pub integral_limit: f64,
     /// Output limit per axis.
     pub u_max: Vec<f64>,
-    /// Filter derivative estimate: `continuous` (CONTROL.md, the paper) or `sample` (ours).
+    /// Filter derivative estimate: `continuous` (the paper's `(Phi - Phihat) / tau`) or `sample` (ours).
     #[serde(default = "default_derivative")]
     pub derivative: String,
 }

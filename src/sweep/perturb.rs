@@ -1,6 +1,6 @@
 //! Monte Carlo draws: the simulated airframe's mass, inertia and aerodynamic coefficients and a
-//! steady wind. The cascade keeps the file's (nominal) airframe: this is the model mismatch of
-//! CONTROL.md's robustness test.
+//! steady wind. The cascade keeps the file's (nominal) airframe: the model mismatch a robustness
+//! test needs (the controller's `f_2`, thrust and lift models differ from the truth).
 
 use ndsc_sim::Airframe;
 

@@ -90,12 +90,16 @@ pub fn run(args: UpArgs) -> anyhow::Result<()> {
         .map(String::from),
     );
     let child = SimChild::spawn(&program, &sim_args, Duration::from_secs(30))?;
+    // What is flown: the mission file's name when there is one, else the scenario's trajectory.
+    let flown = match (&args.mission, &mission) {
+        (Some(p), Some(items)) => format!("the mission {} ({} items)", p.display(), items.len()),
+        _ => scenario.name.clone(),
+    };
     let banner = format!(
-        "ndscd up: simulator pid {} at {} ({mode}, speed x{}), flying {} for {duration} s at {} Hz",
+        "ndscd up: simulator pid {} at {} ({mode}, speed x{}), flying {flown} for {duration} s at {} Hz",
         child.id(),
         child.addr,
         cfg.time.speed,
-        scenario.name,
         cfg.control_loop.rate_hz
     );
     let label = format!("{mode} x{}", cfg.time.speed);
