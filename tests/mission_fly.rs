@@ -3,6 +3,8 @@
 //! on the 6-DOF Cessna 182 of the simulator (a test-local loop like `ndscd batch`'s). Every item
 //! must be reached in order and the mission must complete.
 
+mod common;
+
 use std::path::Path;
 
 use nalgebra::Vector3;
@@ -14,57 +16,16 @@ use ndscd::guidance::mission::{MissionContext, MissionEvent, MissionGuidance, Na
 use ndscd::guidance::path::PosVel;
 use ndscd::guidance::Reference;
 use ndscd::protocol::mission::{
-    Incoming, MissionCount, MissionCurrent, MissionItemInt, MissionProtocol, MissionResult,
-    Outgoing, MISSION_TYPE_MISSION,
+    Incoming, MissionCount, MissionItemInt, MissionResult, Outgoing, MISSION_TYPE_MISSION,
 };
 use ndscd::protocol::Endpoint;
-use ndscd::vehicle::mission::MissionStore;
+
+use common::mission_machine::Machine;
 
 const GCS: Endpoint = Endpoint {
     system_id: 255,
     component_id: 190,
 };
-
-/// The protocol machine and the store it borrows (the vehicle's, in the daemon), called as the
-/// machine was when it owned the store.
-#[derive(Clone)]
-struct Machine {
-    proto: MissionProtocol,
-    store: MissionStore,
-}
-
-#[allow(dead_code)]
-impl Machine {
-    fn new() -> Self {
-        Self {
-            proto: MissionProtocol::new(),
-            store: MissionStore::default(),
-        }
-    }
-    fn handle(&mut self, ev: Incoming, from: Endpoint, now_s: f64) -> Vec<Outgoing> {
-        self.proto.handle(&mut self.store, ev, from, now_s)
-    }
-    fn poll(&mut self, now_s: f64) -> Vec<Outgoing> {
-        self.proto.poll(now_s)
-    }
-    fn busy(&self) -> bool {
-        self.proto.busy()
-    }
-    fn store(&self) -> &MissionStore {
-        &self.store
-    }
-    fn mission_current(&self) -> MissionCurrent {
-        self.proto.mission_current(&self.store)
-    }
-    fn item_reached(&mut self, seq: u16) -> Vec<Outgoing> {
-        self.proto.item_reached(seq)
-    }
-    /// The vehicle notes the progress in its store, the machine says it.
-    fn current_progressed(&mut self, seq: u16) -> Vec<Outgoing> {
-        self.store.note_progress(seq);
-        self.proto.current_progressed(&self.store, seq)
-    }
-}
 
 /// MISSION_ITEM_INT for a point at north, east [m] and `alt` above home, as a GCS would send it.
 fn item(

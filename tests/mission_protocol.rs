@@ -7,14 +7,17 @@
 //! count, 5 retries, MISSION_REQUEST_INT only, and it re-sends the last item when
 //! the final ACK does not come.
 
+mod common;
+
 use std::collections::VecDeque;
 
 use ndscd::protocol::mission::{
-    Incoming, MissionAck, MissionCount, MissionCurrent, MissionItemInt, MissionProtocol,
-    MissionRequestInt, MissionRequestList, MissionResult, Outgoing, MISSION_TYPE_MISSION,
+    Incoming, MissionAck, MissionCount, MissionItemInt, MissionRequestInt, MissionRequestList,
+    MissionResult, Outgoing, MISSION_TYPE_MISSION,
 };
 use ndscd::protocol::Endpoint;
-use ndscd::vehicle::mission::MissionStore;
+
+use common::mission_machine::Machine;
 
 /// SplitMix64 (Steele, Lea, Flood 2014): a seeded generator without a dependency.
 struct StdRng(u64);
@@ -38,46 +41,6 @@ const GCS: Endpoint = Endpoint {
     component_id: 190,
 };
 
-/// The protocol machine and the store it borrows (the vehicle's, in the daemon), called as the
-/// machine was when it owned the store.
-#[derive(Clone)]
-struct Machine {
-    proto: MissionProtocol,
-    store: MissionStore,
-}
-
-#[allow(dead_code)]
-impl Machine {
-    fn new() -> Self {
-        Self {
-            proto: MissionProtocol::new(),
-            store: MissionStore::default(),
-        }
-    }
-    fn handle(&mut self, ev: Incoming, from: Endpoint, now_s: f64) -> Vec<Outgoing> {
-        self.proto.handle(&mut self.store, ev, from, now_s)
-    }
-    fn poll(&mut self, now_s: f64) -> Vec<Outgoing> {
-        self.proto.poll(now_s)
-    }
-    fn busy(&self) -> bool {
-        self.proto.busy()
-    }
-    fn store(&self) -> &MissionStore {
-        &self.store
-    }
-    fn mission_current(&self) -> MissionCurrent {
-        self.proto.mission_current(&self.store)
-    }
-    fn item_reached(&mut self, seq: u16) -> Vec<Outgoing> {
-        self.proto.item_reached(seq)
-    }
-    /// The vehicle notes the progress in its store, the machine says it.
-    fn current_progressed(&mut self, seq: u16) -> Vec<Outgoing> {
-        self.store.note_progress(seq);
-        self.proto.current_progressed(&self.store, seq)
-    }
-}
 const TICK_S: f64 = 0.01;
 const DROP: f64 = 0.2;
 const DUPLICATE: f64 = 0.1;

@@ -7,6 +7,7 @@
 #![allow(dead_code)]
 
 pub mod gcs;
+pub mod mission_machine;
 pub mod sim;
 
 use std::io::{BufRead, BufReader};
