@@ -16,8 +16,8 @@ use std::path::{Component, Path, PathBuf};
 pub fn resolve_input(file: &Path, p: &Path) -> PathBuf {
     let beside = resolve_output(file, p);
     if p.is_relative() && !beside.exists() && p.exists() {
-        eprintln!(
-            "note: {} (named in {}) is not next to that file; using it relative to the current \
+        tracing::warn!(
+            "{} (named in {}) is not next to that file; using it relative to the current \
              directory. Paths inside files are relative to the file that names them.",
             p.display(),
             file.display()
