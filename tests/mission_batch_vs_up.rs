@@ -63,6 +63,23 @@ fn batch(dir: &Path, mission: &str, duration: &str) -> PathBuf {
     out
 }
 
+/// `up`'s flags for a test: no status line, ground links on ephemeral loopback ports, state and
+/// logs in the scratch directory.
+fn quiet_up_args(dir: &Path, logs: &Path) -> Vec<std::ffi::OsString> {
+    let mut v: Vec<std::ffi::OsString> = [
+        "--quiet",
+        "--gcs-bind",
+        "127.0.0.1:0",
+        "--api-bind",
+        "127.0.0.1:0",
+    ]
+    .map(Into::into)
+    .to_vec();
+    v.extend(["--state-dir".into(), dir.join("state").into_os_string()]);
+    v.extend(["--log-dir".into(), logs.as_os_str().to_owned()]);
+    v
+}
+
 #[test]
 fn batch_and_up_fly_the_same_mission() {
     let dir = scratch("mission-batch-vs-up");
@@ -80,17 +97,7 @@ fn batch_and_up_fly_the_same_mission() {
                 "--duration",
                 duration,
             ])
-            .args([
-                "--quiet",
-                "--gcs-bind",
-                "127.0.0.1:0",
-                "--api-bind",
-                "127.0.0.1:0",
-            ])
-            .arg("--state-dir")
-            .arg(dir.join("state"))
-            .arg("--log-dir")
-            .arg(&logs),
+            .args(quiet_up_args(&dir, &logs)),
     );
     assert!(stdout.contains("stopped (Duration)"), "{stdout}");
     let csv = std::fs::read_dir(&logs)
@@ -176,17 +183,7 @@ fn a_bad_mission_file_is_refused_and_nothing_is_flown() {
     let logs = dir.join("logs");
     let r = ndscd()
         .args(["up", "--mission", bad.to_str().unwrap(), "--speed", "0"])
-        .args([
-            "--quiet",
-            "--gcs-bind",
-            "127.0.0.1:0",
-            "--api-bind",
-            "127.0.0.1:0",
-        ])
-        .arg("--state-dir")
-        .arg(dir.join("state"))
-        .arg("--log-dir")
-        .arg(&logs)
+        .args(quiet_up_args(&dir, &logs))
         .output()
         .unwrap();
     assert!(!r.status.success());

@@ -854,23 +854,8 @@ mod tests {
     /// COMPLETE with its text (what MAVSDK waits for).
     #[test]
     fn mission_progress_becomes_reached_current_and_complete() {
-        use crate::vehicle::mission::item::{CMD_WAYPOINT, FRAME_GLOBAL_RELATIVE_ALT_INT};
+        use crate::protocol::mission::tests::wp;
         let mut s = session();
-        let wp = |seq: u16, lat_e7: i32| mproto::MissionItemInt {
-            seq,
-            frame: FRAME_GLOBAL_RELATIVE_ALT_INT,
-            command: CMD_WAYPOINT,
-            current: 0,
-            autocontinue: 1,
-            param1: f32::NAN,
-            param2: f32::NAN,
-            param3: f32::NAN,
-            param4: f32::NAN,
-            x: lat_e7,
-            y: 85_455_940,
-            z: 100.0,
-            mission_type: mproto::MISSION_TYPE_MISSION,
-        };
         let count = mproto::Incoming::Count(mproto::MissionCount {
             count: 2,
             mission_type: mproto::MISSION_TYPE_MISSION,

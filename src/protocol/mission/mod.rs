@@ -53,7 +53,7 @@ mod progress;
 mod transfer;
 
 #[cfg(test)]
-mod tests;
+pub(crate) mod tests;
 
 pub use messages::*;
 pub use transfer::{

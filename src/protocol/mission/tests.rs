@@ -62,7 +62,8 @@ impl Harness {
     }
 }
 
-fn wp(seq: u16, lat_e7: i32) -> MissionItemInt {
+/// A waypoint 100 m above home at `lat_e7` (the router's tests use it too).
+pub(crate) fn wp(seq: u16, lat_e7: i32) -> MissionItemInt {
     MissionItemInt {
         seq,
         frame: FRAME_GLOBAL_RELATIVE_ALT_INT,
