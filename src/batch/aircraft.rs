@@ -13,9 +13,10 @@ use ndsc_sim::{Airframe, Scenario, SimState, Simulator};
 
 use crate::airframe_model::NominalAirframe;
 use crate::control::LawKind;
-use crate::flight::{ActuatorSetpoint, Cascade, CascadeConfig, CascadeInternals, VehicleState};
+use crate::flight::{
+    ActuatorSetpoint, Cascade, CascadeConfig, CascadeInternals, StateSample, VehicleState,
+};
 use crate::guidance::mission::MissionEvent;
-use crate::guidance::path::PosVel;
 use crate::guidance::TrajectoryReference;
 use crate::vehicle::mission::MissionItem;
 use crate::vehicle::params::ParamStore;
@@ -91,15 +92,7 @@ pub struct AircraftRun {
 
 /// The autopilot's observation of the simulator's state `s`.
 pub fn observation(s: &SimState) -> Observation {
-    Observation {
-        pv: PosVel {
-            pos_ned_m: s.body.pos_ned_m,
-            vel_ned_mps: s.vel_ned_mps,
-        },
-        sample_time_s: s.time_s,
-        finite: VehicleState::from(s).is_finite(),
-        crashed: s.crashed,
-    }
+    Observation::from(&StateSample::from(s))
 }
 
 /// Runs one aircraft batch; logs to `csv` when given. Returns the summary.

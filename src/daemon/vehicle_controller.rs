@@ -17,7 +17,6 @@ use ndsc_sim::Airframe;
 
 use super::{Controller, ControllerReport};
 use crate::flight::{ActuatorSetpoint, StateSample};
-use crate::guidance::path::PosVel;
 use crate::link::gcs::{GcsHandle, OutBatch};
 use crate::protocol::router::{Out, Route, Router};
 use crate::protocol::streams::Telemetry;
@@ -116,15 +115,7 @@ impl Drop for VehicleController {
 impl Controller for VehicleController {
     fn step(&mut self, t_s: f64, state: &StateSample, dt_s: f64) -> ActuatorSetpoint {
         let vs = state.vehicle;
-        let obs = Observation {
-            pv: PosVel {
-                pos_ned_m: vs.pos_ned_m,
-                vel_ned_mps: vs.vel_ned_mps,
-            },
-            sample_time_s: state.time_s,
-            finite: vs.is_finite(),
-            crashed: state.crashed,
-        };
+        let obs = Observation::from(state);
         let ap = self.pilot.autopilot_mut();
         let seen = ap.observe(t_s, &obs);
         let mut out: Vec<(Route, Out)> = self.router.observed(ap, seen, t_s);

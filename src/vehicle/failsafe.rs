@@ -39,6 +39,22 @@ pub struct Observation {
     pub crashed: bool,
 }
 
+impl From<&crate::flight::StateSample> for Observation {
+    /// What the autopilot observes of the sample the controller seam delivers.
+    fn from(s: &crate::flight::StateSample) -> Self {
+        let v = &s.vehicle;
+        Self {
+            pv: PosVel {
+                pos_ned_m: v.pos_ned_m,
+                vel_ned_mps: v.vel_ned_mps,
+            },
+            sample_time_s: s.time_s,
+            finite: v.is_finite(),
+            crashed: s.crashed,
+        }
+    }
+}
+
 /// The bad-state failsafe.
 #[derive(Clone, Debug, Default)]
 pub struct StateFailsafe {
