@@ -21,6 +21,13 @@
 //!   [`MAX_DO_STEPS_PER_ENTRY`] steps and the mission ends there.
 //! - RETURN_TO_LAUNCH ends the mission with the RTL behaviour ([`super::rtl`]); reached (and
 //!   COMPLETE) when the reference is on the circle over home.
+//! - LOITER_TO_ALT circles its point (radius param2) until the aircraft is within
+//!   NAV_FW_ALT_RAD of its altitude and, with param1 = 1 ("heading required", what QGC's landing
+//!   pattern writes), until the course points at the next positioned item: the tangent exit.
+//! - DO_LAND_START only marks where a landing sequence begins (reached when passed).
+//! - LAND flies the final from where the previous item left the aircraft (the loiter's exit,
+//!   the waypoint) to the touchdown point, then the flare, touchdown and roll-out of
+//!   [`super::landing`]; reached (and the mission COMPLETE) when the aircraft has stopped.
 //! - An item with autocontinue = 0 holds (loiters) at its point once reached.
 //! - After the last item the mission is COMPLETE and the reference loiters at the last point.
 //!
@@ -30,6 +37,7 @@ use std::f64::consts::PI;
 
 use nalgebra::Vector2;
 
+use super::landing::{Approach, LandPhase, Landing, LandingParams, LandingStatus};
 use super::path::{Leader, LeaderLimits, OrbitProgress, PathTarget, PosVel};
 use super::rtl::rtl_orbit;
 use super::Reference;
@@ -64,6 +72,10 @@ pub struct NavParams {
     pub takeoff_alt_m: f64,
     /// Bank, climb and acceleration limits of the reference.
     pub limits: LeaderLimits,
+    /// The landing's settings (FW_LND_*).
+    pub landing: LandingParams,
+    /// RTL_TYPE = 1: RTL continues the mission at its DO_LAND_START when it has one.
+    pub rtl_mission_landing: bool,
 }
 
 impl Default for NavParams {
@@ -87,6 +99,8 @@ impl Default for NavParams {
             rtl_return_alt_m: 100.0,
             takeoff_alt_m: 100.0,
             limits: LeaderLimits::new(20f64.to_radians(), 4.0, 6.0),
+            landing: LandingParams::default(),
+            rtl_mission_landing: true,
         }
     }
 }
@@ -118,7 +132,13 @@ enum Until {
     TimeS(f64),
     /// The RTL item: done on arrival.
     Arrival,
+    /// LOITER_TO_ALT: done at the altitude and, when `exit_towards` is set, once the course
+    /// points at it (the tangent exit).
+    AltitudeThenExit { exit_towards: Option<Vector2<f64>> },
 }
+
+/// The tangent exit: the course is within this of the bearing to the next item [rad].
+pub const EXIT_COURSE_TOL_RAD: f64 = 0.05;
 
 #[derive(Clone, Copy, Debug, PartialEq)]
 enum Phase {
@@ -148,6 +168,8 @@ enum Phase {
     },
     /// Holding at a circle: mission complete (or stopped by autocontinue = 0).
     Hold { orbit: PathTarget, alt_m: f64 },
+    /// Landing (final, flare, roll-out), then stopped: the mission is complete.
+    Land { seq: u16, landing: Landing },
 }
 
 /// The mission's reference generator.
@@ -167,6 +189,7 @@ pub struct MissionGuidance {
     last_point: Option<(Vector2<f64>, f64)>,
     complete: bool,
     pending: Vec<MissionEvent>,
+    land_status: Option<LandingStatus>,
 }
 
 impl MissionGuidance {
@@ -200,6 +223,7 @@ impl MissionGuidance {
             last_point: None,
             complete: false,
             pending: Vec::new(),
+            land_status: None,
         };
         g.enter(start_seq);
         g
@@ -231,6 +255,19 @@ impl MissionGuidance {
     /// Advances to `t_s` [s] with the vehicle's `pos_vel`; returns the reference and what happened.
     pub fn step(&mut self, t_s: f64, vehicle: &PosVel) -> (Reference, Vec<MissionEvent>) {
         self.check_progress(vehicle);
+        if let Phase::Land { seq, landing } = &mut self.phase {
+            let seq = *seq;
+            let (r, st) = landing.step(t_s, vehicle);
+            self.land_status = Some(st);
+            self.leader = Leader::from_reference(&r, t_s, &self.params.limits);
+            if st.changed && st.phase == LandPhase::Stopped && !self.complete {
+                self.pending.push(MissionEvent::ItemReached(seq));
+                self.complete = true;
+                self.pending.push(MissionEvent::Complete);
+            }
+            return (r, std::mem::take(&mut self.pending));
+        }
+        self.land_status = None;
         let (target, alt) = self.target();
         self.leader
             .advance(t_s, &target, self.speed_cmd_mps, alt, &self.params.limits);
@@ -253,6 +290,29 @@ impl MissionGuidance {
             } => (PathTarget::Line { from_ne_m, to_ne_m }, alt_m),
             Phase::Climb { line, alt_m, .. } => (line, alt_m),
             Phase::Orbit { orbit, alt_m, .. } | Phase::Hold { orbit, alt_m } => (orbit, alt_m),
+            Phase::Land { ref landing, .. } => {
+                let a = landing.approach();
+                (
+                    PathTarget::Line {
+                        from_ne_m: a.point_at(-1.0),
+                        to_ne_m: a.land_ne_m,
+                    },
+                    a.ground_up_m,
+                )
+            }
+        }
+    }
+
+    /// The landing's status of the last step, while a LAND item is flown.
+    pub fn land_status(&self) -> Option<LandingStatus> {
+        self.land_status
+    }
+
+    /// The sequence number of the LAND item being flown, if one is.
+    pub fn landing_seq(&self) -> Option<u16> {
+        match self.phase {
+            Phase::Land { seq, .. } => Some(seq),
+            _ => None,
         }
     }
 
@@ -291,13 +351,24 @@ impl MissionGuidance {
                     (Until::SweptRad(a), Some(_)) => progress.swept_rad >= a,
                     (Until::TimeS(s), Some(t0)) => self.leader.t_s - t0 >= s,
                     (Until::Arrival, Some(_)) => true,
+                    (Until::AltitudeThenExit { exit_towards }, Some(_)) => {
+                        let at_alt = (-vehicle.pos_ned_m.z - self.target().1).abs()
+                            <= self.params.alt_acc_rad_m;
+                        at_alt
+                            && exit_towards.is_none_or(|p| {
+                                let to = p - self.leader.pos_ne_m;
+                                to.norm() > 1e-6
+                                    && self.leader.tangent().dot(&(to / to.norm()))
+                                        >= EXIT_COURSE_TOL_RAD.cos()
+                            })
+                    }
                 };
                 finished.then(|| {
                     self.leg_from_ne_m = self.leader.pos_ne_m;
                     seq
                 })
             }
-            Phase::Hold { .. } => None,
+            Phase::Hold { .. } | Phase::Land { .. } => None,
         };
         let Some(seq) = done else { return };
         self.pending.push(MissionEvent::ItemReached(seq));
@@ -371,6 +442,10 @@ impl MissionGuidance {
                     self.pending.push(MissionEvent::ItemReached(seq));
                     seq += 1;
                 }
+                ItemKind::LandStart { .. } => {
+                    self.pending.push(MissionEvent::ItemReached(seq));
+                    seq += 1;
+                }
                 ItemKind::DoJump { target_seq, repeat } => {
                     self.pending.push(MissionEvent::ItemReached(seq));
                     let left = self.jumps_left[seq as usize].get_or_insert(repeat);
@@ -391,6 +466,22 @@ impl MissionGuidance {
         }
         let hold = self.hold_at_last_point();
         self.finish_at(hold);
+    }
+
+    /// The horizontal position of the first positioned NAV_ item after `seq`.
+    fn next_point_after(&self, seq: u16) -> Option<Vector2<f64>> {
+        self.items
+            .iter()
+            .skip(seq as usize + 1)
+            .find_map(|it| match it.kind {
+                ItemKind::Waypoint { point, .. }
+                | ItemKind::LoiterUnlim { point, .. }
+                | ItemKind::LoiterTurns { point, .. }
+                | ItemKind::LoiterTime { point, .. }
+                | ItemKind::LoiterToAlt { point, .. }
+                | ItemKind::Land { point, .. } => Some(self.ctx.point(&point).0),
+                _ => None,
+            })
     }
 
     fn start_nav(&mut self, seq: u16, item: &MissionItem) {
@@ -477,7 +568,45 @@ impl MissionGuidance {
                     alt_m: self.ctx.alt_up_m(alt_m as f64, alt_ref),
                 }
             }
-            ItemKind::DoJump { .. } | ItemKind::DoChangeSpeed { .. } => {
+            ItemKind::LoiterToAlt {
+                point,
+                radius,
+                heading_required,
+                ..
+            } => {
+                let (c, alt) = self.ctx.point(&point);
+                self.last_point = Some((c, alt));
+                let exit_towards = heading_required
+                    .then(|| self.next_point_after(seq))
+                    .flatten();
+                Phase::Orbit {
+                    seq,
+                    orbit: orbit(c, &radius),
+                    alt_m: alt,
+                    until: Until::AltitudeThenExit { exit_towards },
+                    progress: OrbitProgress::default(),
+                }
+            }
+            ItemKind::Land { point, .. } => {
+                let (to, ground_up) = self.ctx.point(&point);
+                let approach = Approach::between(self.leg_from_ne_m, to, ground_up);
+                let mut lp = self.params.landing;
+                lp.approach_speed_mps = lp
+                    .approach_speed_mps
+                    .clamp(self.params.speed_min_mps, self.params.speed_max_mps);
+                let landing = Landing::new(
+                    &self.leader.reference(),
+                    self.leader.t_s,
+                    approach,
+                    lp,
+                    self.params.limits,
+                );
+                self.speed_cmd_mps = lp.approach_speed_mps;
+                Phase::Land { seq, landing }
+            }
+            ItemKind::DoJump { .. }
+            | ItemKind::DoChangeSpeed { .. }
+            | ItemKind::LandStart { .. } => {
                 unreachable!("DO_ items are executed in enter()")
             }
         };

@@ -10,12 +10,14 @@
 //! | `loiter.rs` | [`Loiter`]: a circle at constant altitude and ground speed |
 //! | `path.rs` | the path follower behind the navigation references: a virtual leader flown along lines and orbits by a vector field |
 //! | `mission.rs` | AUTO.MISSION: the stored mission flown item by item on the path follower |
+//! | `landing.rs` | the landing: final on the glide slope, flare, touchdown, roll-out |
 //! | `rtl.rs` | AUTO.RTL: home at the return altitude, then a loiter over it |
 //! | `takeoff.rs` | AUTO.TAKEOFF for an air start: the climb-out on the course, then a loiter |
 //! | `geo.rs` | `ndsc-geo`'s local NED <-> geodetic conversions, re-exported under the path guidance uses |
 
 pub mod geo;
 pub mod helix;
+pub mod landing;
 pub mod loiter;
 pub mod mission;
 pub mod path;

@@ -12,6 +12,7 @@
 use nalgebra::Vector2;
 use nalgebra::Vector3;
 
+use crate::guidance::landing::LandingParams;
 use crate::guidance::mission::{MissionEvent, MissionGuidance, NavParams};
 use crate::guidance::path::{Leader, LeaderLimits, PathTarget, PosVel};
 use crate::guidance::rtl::Rtl;
@@ -84,6 +85,19 @@ pub fn nav_params(store: &ParamStore) -> NavParams {
             c.limits.max_climb_mps,
             c.limits.max_descent_mps,
         ),
+        landing: LandingParams {
+            glide_slope_rad: g.landing_slope_deg.to_radians(),
+            flare_alt_m: g.flare_alt_m,
+            flare_sink_mps: g.flare_sink_mps,
+            approach_speed_mps: if g.landing_airspeed_mps > 0.0 {
+                g.landing_airspeed_mps
+            } else {
+                g.airspeed_min_mps
+            },
+            abort_alt_m: g.abort_alt_m,
+            ..LandingParams::default()
+        },
+        rtl_mission_landing: g.rtl_mission_landing,
     }
 }
 

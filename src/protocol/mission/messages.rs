@@ -54,7 +54,10 @@ impl From<&ItemError> for MissionResult {
                 7 => MissionResult::InvalidParam7,
                 _ => MissionResult::Invalid,
             },
-            ItemError::JumpOutOfMission { .. } => MissionResult::InvalidSequence,
+            ItemError::JumpOutOfMission { .. }
+            | ItemError::LandStartWithoutLand { .. }
+            | ItemError::AfterLand { .. }
+            | ItemError::LandWithoutApproach { .. } => MissionResult::InvalidSequence,
             ItemError::TooMany(_) => MissionResult::NoSpace,
         }
     }

@@ -9,7 +9,8 @@
 use super::*;
 use crate::protocol::Endpoint;
 use crate::vehicle::mission::item::{
-    CMD_DO_JUMP, CMD_WAYPOINT, FRAME_GLOBAL_RELATIVE_ALT_INT, FRAME_MISSION,
+    CMD_DO_CHANGE_SPEED, CMD_DO_JUMP, CMD_DO_LAND_START, CMD_LAND, CMD_LOITER_TO_ALT,
+    CMD_WAYPOINT, FRAME_GLOBAL_RELATIVE_ALT_INT, FRAME_MISSION,
 };
 use crate::vehicle::mission::{MissionItem, MissionStore};
 
@@ -255,9 +256,9 @@ fn timeout_mid_way_keeps_the_old_mission() {
 fn unsupported_item_is_refused_and_the_old_mission_kept() {
     let mut m = Harness::new();
     upload(&mut m, &[wp(0, 7)], 0.0);
-    let mut land = wp(1, 8);
-    land.command = 21; // NAV_LAND
-    let out = upload(&mut m, &[wp(0, 1), land, wp(2, 3)][..2], 1.0);
+    let mut vtol_land = wp(1, 8);
+    vtol_land.command = 85; // NAV_VTOL_LAND
+    let out = upload(&mut m, &[wp(0, 1), vtol_land, wp(2, 3)][..2], 1.0);
     assert_eq!(out[0], ack(GCS, MissionResult::Unsupported));
     assert!(!m.busy());
     assert_eq!(lats(&m), vec![7]);
@@ -277,6 +278,75 @@ fn unsupported_item_is_refused_and_the_old_mission_kept() {
     let out = upload(&mut m, &[bad_acc], 4.0);
     assert_eq!(out[0], ack(GCS, MissionResult::InvalidParam2));
     assert_eq!(lats(&m), vec![7]);
+}
+
+/// The items of QGroundControl's fixed-wing landing pattern for PX4, after `wp(0, 1)`:
+/// DO_LAND_START (with the touchdown point), DO_CHANGE_SPEED, NAV_LOITER_TO_ALT, NAV_LAND.
+fn landing_pattern(first_seq: u16) -> Vec<MissionItemInt> {
+    let item = |k: u16, command: u16, frame: u8, p: [f32; 4], lat: i32, z: f32| MissionItemInt {
+        seq: first_seq + k,
+        frame,
+        command,
+        param1: p[0],
+        param2: p[1],
+        param3: p[2],
+        param4: p[3],
+        x: lat,
+        z,
+        ..wp(0, 0)
+    };
+    vec![
+        item(0, CMD_DO_LAND_START, FRAME_GLOBAL_RELATIVE_ALT_INT, [0.0; 4], 20, 0.0),
+        item(1, CMD_DO_CHANGE_SPEED, FRAME_MISSION, [0.0, 30.0, -1.0, 0.0], 0, 0.0),
+        item(2, CMD_LOITER_TO_ALT, FRAME_GLOBAL_RELATIVE_ALT_INT, [1.0, -300.0, 0.0, 1.0], 10, 60.0),
+        item(3, CMD_LAND, FRAME_GLOBAL_RELATIVE_ALT_INT, [0.0; 4], 20, 0.0),
+    ]
+}
+
+#[test]
+fn landing_pattern_is_accepted_and_a_broken_one_refused_keeping_the_old_mission() {
+    let mut m = Harness::new();
+    let mut good = vec![wp(0, 1)];
+    good.extend(landing_pattern(1));
+    let out = upload(&mut m, &good, 0.0);
+    assert_eq!(out[0], ack(GCS, MissionResult::Accepted));
+    assert_eq!(lats(&m), vec![1, 20, 0, 10, 20]);
+    let says = |out: &[Outgoing], what: &str| {
+        out.iter().any(|o| match o {
+            Outgoing::StatusText(t) => t.text.contains(what) && t.text.contains("old mission kept"),
+            _ => false,
+        })
+    };
+    // The pattern without its NAV_LAND.
+    let no_land = &good[..4];
+    let out = upload(&mut m, no_land, 1.0);
+    assert_eq!(out[0], ack(GCS, MissionResult::InvalidSequence));
+    assert!(says(&out, "DO_LAND_START without a NAV_LAND"), "{out:?}");
+    assert_eq!(lats(&m), vec![1, 20, 0, 10, 20]);
+    // A DO_LAND_START with nothing landing after it (a waypoint only).
+    let mut start_then_wp = vec![wp(0, 1), landing_pattern(1)[0], wp(2, 3)];
+    start_then_wp[2].seq = 2;
+    let out = upload(&mut m, &start_then_wp, 2.0);
+    assert_eq!(out[0], ack(GCS, MissionResult::InvalidSequence));
+    assert!(says(&out, "DO_LAND_START without a NAV_LAND"), "{out:?}");
+    // A waypoint after the landing.
+    let mut after = good.clone();
+    after.push(wp(5, 9));
+    let out = upload(&mut m, &after, 3.0);
+    assert_eq!(out[0], ack(GCS, MissionResult::InvalidSequence));
+    assert!(says(&out, "nothing can follow the NAV_LAND at 4"), "{out:?}");
+    // NAV_LAND without its touchdown point.
+    let mut no_point = good.clone();
+    no_point[4].x = 0;
+    no_point[4].y = 0;
+    let out = upload(&mut m, &no_point, 4.0);
+    assert_eq!(out[0], ack(GCS, MissionResult::InvalidParam5X));
+    assert_eq!(lats(&m), vec![1, 20, 0, 10, 20]);
+    // A second landing pattern after the first (an alternative for RTL) is fine.
+    let mut two = good.clone();
+    two.extend(landing_pattern(5));
+    assert_eq!(upload(&mut m, &two, 5.0)[0], ack(GCS, MissionResult::Accepted));
+    assert_eq!(m.store().len(), 9);
 }
 
 #[test]

@@ -3,8 +3,16 @@
 //! them over as an [`ItemFields`]).
 //!
 //! Supported commands (MAV_CMD values): NAV_WAYPOINT 16, NAV_LOITER_UNLIM 17, NAV_LOITER_TURNS 18,
-//! NAV_LOITER_TIME 19, NAV_RETURN_TO_LAUNCH 20, NAV_TAKEOFF 22, DO_JUMP 177, DO_CHANGE_SPEED 178.
+//! NAV_LOITER_TIME 19, NAV_RETURN_TO_LAUNCH 20, NAV_LAND 21, NAV_TAKEOFF 22, NAV_LOITER_TO_ALT 31,
+//! DO_JUMP 177, DO_CHANGE_SPEED 178, DO_LAND_START 189.
 //! Anything else is refused with [`ItemError::UnsupportedCommand`], never accepted and skipped.
+//!
+//! The fixed-wing landing pattern as QGroundControl writes it for PX4: DO_LAND_START (with or
+//! without the touchdown point as its coordinate), optionally DO_CHANGE_SPEED, the final
+//! approach's start (NAV_LOITER_TO_ALT with param1 = 1 "heading required", or a NAV_WAYPOINT),
+//! then NAV_LAND at the touchdown point. [`validate_mission`] checks the pattern's order: every
+//! DO_LAND_START has a NAV_LAND after it, a NAV_LAND ends the flight (only a further landing
+//! pattern, for RTL, may follow it).
 //! Unset parameters arrive as NaN (MAVSDK) or 0 (QGC, pymavlink): both mean "default" where the
 //! MAVLink command definition gives the parameter a default.
 // Untrusted bytes (network, files) must never panic here.
@@ -34,6 +42,12 @@ pub const CMD_TAKEOFF: u16 = mav::MavCmd::MAV_CMD_NAV_TAKEOFF as u16;
 pub const CMD_DO_JUMP: u16 = mav::MavCmd::MAV_CMD_DO_JUMP as u16;
 /// MAV_CMD_DO_CHANGE_SPEED.
 pub const CMD_DO_CHANGE_SPEED: u16 = mav::MavCmd::MAV_CMD_DO_CHANGE_SPEED as u16;
+/// MAV_CMD_NAV_LAND.
+pub const CMD_LAND: u16 = mav::MavCmd::MAV_CMD_NAV_LAND as u16;
+/// MAV_CMD_NAV_LOITER_TO_ALT.
+pub const CMD_LOITER_TO_ALT: u16 = mav::MavCmd::MAV_CMD_NAV_LOITER_TO_ALT as u16;
+/// MAV_CMD_DO_LAND_START.
+pub const CMD_DO_LAND_START: u16 = mav::MavCmd::MAV_CMD_DO_LAND_START as u16;
 
 /// MAV_FRAME_GLOBAL: altitude above mean sea level.
 pub const FRAME_GLOBAL: u8 = mav::MavFrame::MAV_FRAME_GLOBAL as u8;
@@ -148,6 +162,30 @@ pub enum ItemKind {
     },
     /// Jump to item `target_seq`, `repeat` times (-1 = for ever).
     DoJump { target_seq: u16, repeat: i32 },
+    /// Circle the point while climbing or descending to its altitude, then leave on the tangent
+    /// towards the next item (MAV_CMD_NAV_LOITER_TO_ALT: param1 heading required, param2 radius
+    /// with the sign as direction, param4 where the next leg starts).
+    LoiterToAlt {
+        point: GlobalPoint,
+        radius: LoiterRadius,
+        /// param1 = 1: leave only once the course points at the next item (QGC's landing
+        /// pattern always sets it); 0: leave as soon as the altitude is reached.
+        heading_required: bool,
+        /// param4 = 1 (PX4's `loiter_exit_xtrack`): the next leg starts at the tangent exit
+        /// point; 0: from the circle's centre. The landing's final always starts at the exit.
+        xtrack_exit: bool,
+    },
+    /// Land at the point (MAV_CMD_NAV_LAND): the coordinate is the touchdown point, the
+    /// altitude the ground's there (QGC writes 0 relative to home).
+    Land {
+        point: GlobalPoint,
+        /// param1 abort altitude above the ground [m] (`None`: unset or 0, FW_LND_ABORT_ALT is used).
+        abort_alt_m: Option<f32>,
+    },
+    /// Marks the start of a landing sequence (MAV_CMD_DO_LAND_START); a RTL or a
+    /// DO_LAND_START command continues the mission from here. The coordinate, when set, is the
+    /// landing's (QGC writes the touchdown point).
+    LandStart { horizontal_e7: Option<(i32, i32)> },
     /// Change the commanded speed; `speed_mps` `None` = no change (param2 -1 or unset).
     DoChangeSpeed {
         kind: SpeedKind,
@@ -186,6 +224,18 @@ pub enum ItemError {
     /// MAV_MISSION_NO_SPACE.
     #[error("{0} items are more than this vehicle stores")]
     TooMany(usize),
+    /// MAV_MISSION_INVALID_SEQUENCE: a landing pattern (DO_LAND_START at `seq`) with no NAV_LAND
+    /// after it.
+    #[error("item {seq}: DO_LAND_START without a NAV_LAND after it")]
+    LandStartWithoutLand { seq: u16 },
+    /// MAV_MISSION_INVALID_SEQUENCE: item `seq` after the NAV_LAND at `land_seq`, which ends the
+    /// flight (only a further landing pattern, DO_LAND_START ... NAV_LAND, may follow it).
+    #[error("item {seq}: nothing can follow the NAV_LAND at {land_seq} but another landing pattern")]
+    AfterLand { seq: u16, land_seq: u16 },
+    /// MAV_MISSION_INVALID_SEQUENCE: a NAV_LAND with no item before it to start the final
+    /// approach from.
+    #[error("item {seq}: NAV_LAND needs a waypoint or loiter before it (the final approach's start)")]
+    LandWithoutApproach { seq: u16 },
 }
 
 fn is_global(frame: u8) -> bool {
@@ -265,9 +315,19 @@ impl MissionItem {
         let c = f.command;
         let nav = matches!(
             c,
-            CMD_WAYPOINT | CMD_LOITER_UNLIM | CMD_LOITER_TURNS | CMD_LOITER_TIME | CMD_TAKEOFF
+            CMD_WAYPOINT
+                | CMD_LOITER_UNLIM
+                | CMD_LOITER_TURNS
+                | CMD_LOITER_TIME
+                | CMD_TAKEOFF
+                | CMD_LOITER_TO_ALT
+                | CMD_LAND
         );
-        let known = nav || matches!(c, CMD_RETURN_TO_LAUNCH | CMD_DO_JUMP | CMD_DO_CHANGE_SPEED);
+        let known = nav
+            || matches!(
+                c,
+                CMD_RETURN_TO_LAUNCH | CMD_DO_JUMP | CMD_DO_CHANGE_SPEED | CMD_DO_LAND_START
+            );
         if !known {
             return Err(ItemError::UnsupportedCommand(c));
         }
@@ -384,6 +444,50 @@ impl MissionItem {
                     to_default,
                 }
             }
+            CMD_LOITER_TO_ALT => {
+                let flag = |index: u8, why: &'static str| match f.params.get(index as usize - 1) {
+                    Some(v) if v.is_nan() || *v == 0.0 => Ok(false),
+                    Some(v) if *v == 1.0 => Ok(true),
+                    _ => Err(invalid(c, index, why)),
+                };
+                let heading_required = flag(1, "heading required must be 0 or 1")?;
+                let xtrack_exit = flag(4, "exit location must be 0 (centre) or 1 (exit)")?;
+                // param2 is the radius here (param3 in the other loiters).
+                let radius = loiter_radius(&ItemFields {
+                    params: [0.0, 0.0, p[1], 0.0],
+                    ..f
+                })
+                .map_err(|_| invalid(c, 2, "loiter radius is not finite"))?;
+                ItemKind::LoiterToAlt {
+                    point: point(&f)?,
+                    radius,
+                    heading_required,
+                    xtrack_exit,
+                }
+            }
+            CMD_LAND => {
+                if f.x == 0 && f.y == 0 {
+                    return Err(invalid(c, 5, "NAV_LAND needs the touchdown point"));
+                }
+                let abort_alt_m = match p[0] {
+                    v if v.is_nan() || v == 0.0 => None,
+                    v if v.is_finite() && v > 0.0 => Some(v),
+                    _ => return Err(invalid(c, 1, "abort altitude must be > 0 m")),
+                };
+                ItemKind::Land {
+                    point: point(&f)?,
+                    abort_alt_m,
+                }
+            }
+            CMD_DO_LAND_START => {
+                let horizontal_e7 = if f.x == 0 && f.y == 0 {
+                    None
+                } else {
+                    let g = point(&GlobalPoint::unchecked_alt(&f))?;
+                    Some((g.lat_e7, g.lon_e7))
+                };
+                ItemKind::LandStart { horizontal_e7 }
+            }
             _ => unreachable!("checked above"),
         };
         Ok(Self { kind, fields: f })
@@ -393,8 +497,18 @@ impl MissionItem {
     pub fn is_nav(&self) -> bool {
         !matches!(
             self.kind,
-            ItemKind::DoJump { .. } | ItemKind::DoChangeSpeed { .. }
+            ItemKind::DoJump { .. } | ItemKind::DoChangeSpeed { .. } | ItemKind::LandStart { .. }
         )
+    }
+}
+
+impl GlobalPoint {
+    /// `f` with a finite altitude, for items whose altitude means nothing (DO_LAND_START).
+    fn unchecked_alt(f: &ItemFields) -> ItemFields {
+        ItemFields {
+            z: if f.z.is_finite() { f.z } else { 0.0 },
+            ..*f
+        }
     }
 }
 
@@ -402,12 +516,13 @@ impl MissionItem {
 /// DM_KEY_WAYPOINTS_OFFBOARD_0_MAX).
 pub const MAX_ITEMS: usize = 1000;
 
-/// Mission-level checks once every item decoded: size, and every DO_JUMP lands on an existing item
-/// other than itself.
+/// Mission-level checks once every item decoded: size, every DO_JUMP lands on an existing item
+/// other than itself, and the landing patterns' order (see the module doc).
 pub fn validate_mission(items: &[MissionItem]) -> Result<(), ItemError> {
     if items.len() > MAX_ITEMS {
         return Err(ItemError::TooMany(items.len()));
     }
+    validate_landings(items)?;
     for (seq, it) in items.iter().enumerate() {
         if let ItemKind::DoJump { target_seq, .. } = it.kind {
             if target_seq as usize >= items.len() || target_seq as usize == seq {
@@ -419,6 +534,56 @@ pub fn validate_mission(items: &[MissionItem]) -> Result<(), ItemError> {
         }
     }
     Ok(())
+}
+
+/// The landing patterns' order: every DO_LAND_START is followed by a NAV_LAND (before the next
+/// DO_LAND_START); a NAV_LAND has a positioned item before it (the final approach's start) and
+/// ends the flight: after it only another landing pattern may come (an alternative RTL uses).
+fn validate_landings(items: &[MissionItem]) -> Result<(), ItemError> {
+    let mut open_start: Option<u16> = None;
+    let mut landed_at: Option<u16> = None;
+    let mut approach_from = false;
+    for (seq, it) in items.iter().enumerate() {
+        let seq = seq as u16;
+        match it.kind {
+            ItemKind::LandStart { .. } => {
+                if let Some(s) = open_start {
+                    return Err(ItemError::LandStartWithoutLand { seq: s });
+                }
+                open_start = Some(seq);
+            }
+            ItemKind::Land { .. } => {
+                if !approach_from {
+                    return Err(ItemError::LandWithoutApproach { seq });
+                }
+                if let (Some(land_seq), None) = (landed_at, open_start) {
+                    return Err(ItemError::AfterLand { seq, land_seq });
+                }
+                open_start = None;
+                landed_at = Some(seq);
+                approach_from = false;
+            }
+            _ => {
+                if let (Some(land_seq), None) = (landed_at, open_start) {
+                    return Err(ItemError::AfterLand { seq, land_seq });
+                }
+                approach_from |= it.is_nav();
+            }
+        }
+    }
+    match open_start {
+        Some(seq) => Err(ItemError::LandStartWithoutLand { seq }),
+        None => Ok(()),
+    }
+}
+
+/// The first DO_LAND_START of `items` (where RTL and the DO_LAND_START command continue the
+/// mission), if the mission lands.
+pub fn land_start_seq(items: &[MissionItem]) -> Option<u16> {
+    items
+        .iter()
+        .position(|it| matches!(it.kind, ItemKind::LandStart { .. }))
+        .map(|s| s as u16)
 }
 
 #[cfg(test)]
@@ -477,10 +642,10 @@ mod tests {
     #[test]
     fn refusals_name_the_cause() {
         let mut f = wp(FRAME_GLOBAL, [0.0; 4]);
-        f.command = 21; // NAV_LAND
+        f.command = 85; // NAV_VTOL_LAND
         assert_eq!(
             MissionItem::decode(f),
-            Err(ItemError::UnsupportedCommand(21))
+            Err(ItemError::UnsupportedCommand(85))
         );
         let f = wp(1, [0.0; 4]); // MAV_FRAME_LOCAL_NED
         assert!(matches!(

@@ -7,7 +7,7 @@ pub mod item;
 pub mod plan_file;
 
 pub use item::{
-    validate_mission, AltRef, GlobalPoint, ItemError, ItemFields, ItemKind, LoiterRadius,
+    land_start_seq, validate_mission, AltRef, GlobalPoint, ItemError, ItemFields, ItemKind, LoiterRadius,
     MissionItem, SpeedKind, MAX_ITEMS,
 };
 

@@ -37,8 +37,8 @@ use serde_json::Value;
 use thiserror::Error;
 
 use super::item::{
-    validate_mission, ItemError, ItemFields, MissionItem, CMD_DO_JUMP, CMD_LOITER_TIME,
-    CMD_LOITER_TURNS, CMD_LOITER_UNLIM, CMD_WAYPOINT,
+    validate_mission, ItemError, ItemFields, MissionItem, CMD_DO_JUMP, CMD_LAND, CMD_LOITER_TIME,
+    CMD_LOITER_TO_ALT, CMD_LOITER_TURNS, CMD_LOITER_UNLIM, CMD_WAYPOINT,
 };
 
 /// Why a mission file's text is refused (no mission is produced).
@@ -113,7 +113,12 @@ fn e7(deg: f64) -> i32 {
 fn is_positioned(command: u16) -> bool {
     matches!(
         command,
-        CMD_WAYPOINT | CMD_LOITER_UNLIM | CMD_LOITER_TURNS | CMD_LOITER_TIME
+        CMD_WAYPOINT
+            | CMD_LOITER_UNLIM
+            | CMD_LOITER_TURNS
+            | CMD_LOITER_TIME
+            | CMD_LOITER_TO_ALT
+            | CMD_LAND
     )
 }
 
@@ -609,17 +614,17 @@ mod tests {
             e.contains("mission.items[2]") && e.contains("survey"),
             "{e}"
         );
-        // NAV_LAND is not supported: the validation's own error, with the item.
-        let land = PLAN.replace(r#""command": 20,"#, r#""command": 21,"#);
+        // NAV_VTOL_LAND is not supported: the validation's own error, with the item.
+        let land = PLAN.replace(r#""command": 20,"#, r#""command": 85,"#);
         let e = parse(&land).unwrap_err();
         assert_eq!(
             e,
             ParseError::Refused {
                 at: "mission.items[5]".into(),
-                source: ItemError::UnsupportedCommand(21)
+                source: ItemError::UnsupportedCommand(85)
             }
         );
-        assert!(e.to_string().contains("command 21 is not supported"), "{e}");
+        assert!(e.to_string().contains("command 85 is not supported"), "{e}");
         // A waypoint without a position.
         let e = parse(&PLAN.replace("47.4067, 8.5456", "null, 8.5456"))
             .unwrap_err()

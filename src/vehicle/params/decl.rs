@@ -185,6 +185,12 @@ pub const DLL_ACT_VALUES: &[(i32, &str)] = &[
     (1, "Hold mode (AUTO.LOITER)"),
     (2, "Return mode (AUTO.RTL)"),
 ];
+/// `RTL_TYPE` values ndscd implements, with PX4's numbers (rtl_params.c: 0 return home,
+/// 1 mission landing when the mission has one).
+pub const RTL_TYPE_VALUES: &[(i32, &str)] = &[
+    (0, "Return home: land on the runway when there is one, else loiter over home"),
+    (1, "Mission landing: continue the mission at its DO_LAND_START when it has one, else as 0"),
+];
 const FLTMODE_VALUES: &[(i32, &str)] = &[(-1, "Unassigned")];
 const RC_IN_MODE_VALUES: &[(i32, &str)] =
     &[(1, "MAVLink only. RC and related checks are disabled")];
@@ -332,6 +338,25 @@ pub static PARAMS: &[ParamDecl] = &[
     real("FW_AIRSPD_MAX", Guidance, "m/s", 10.0, 100.0, Fixed(67.0),
         "Maximum airspeed commanded. Default: the cruise condition of the airframe's data, U1 = 67.1 m/s (Roskam, configs/airframes/cessna182.toml).")
         .src("PX4 fixed-wing TECS / performance params (FW_AIRSPD_MAX)"),
+    // ----- Landing (PX4 names) -----
+    real("FW_LND_ANG", Guidance, "deg", 1.0, 15.0, Fixed(5.0),
+        "Glide slope of the final approach, aimed at the touchdown point (PX4's default and range).")
+        .src("PX4 src/modules/fw_pos_control/fw_path_navigation_params.c (FW_LND_ANG)"),
+    real("FW_LND_FLALT", Guidance, "m", 0.5, 30.0, Fixed(8.0),
+        "Height above the ground where the flare starts (PX4's meaning). Default: 8 m for the Cessna 182's 35 m/s (PX4's 0.5 m is a small UAV's): the exponential flare then asks for at most 0.7 m/s^2 of vertical acceleration (docs/MISSIONS.md).")
+        .src("PX4 src/modules/fw_pos_control/fw_path_navigation_params.c (FW_LND_FLALT)"),
+    real("FW_LND_FL_SINK", Guidance, "m/s", 0.05, 2.0, Fixed(0.3),
+        "Sink rate at touchdown the flare's height profile is shaped for (PX4's name; ndscd's default).")
+        .src("PX4 src/modules/fw_pos_control/fw_path_navigation_params.c (FW_LND_FL_SINK)"),
+    real("FW_LND_AIRSPD", Guidance, "m/s", -1.0, 100.0, Fixed(-1.0),
+        "Approach airspeed of the landing; <= 0: FW_AIRSPD_MIN (PX4's meaning and default).")
+        .src("PX4 src/modules/fw_pos_control/fw_path_navigation_params.c (FW_LND_AIRSPD)"),
+    real("MIS_LND_ABRT_ALT", Guidance, "m", 5.0, 1000.0, Fixed(30.0),
+        "Go-around (MAV_CMD_DO_GO_AROUND, an aborted landing): climb out along the approach course to this height above the ground, then loiter (PX4's meaning and default).")
+        .src("PX4 src/modules/navigator/mission_params.c (MIS_LND_ABRT_ALT)"),
+    int("RTL_TYPE", Guidance, "", 0.0, 1.0, Fixed(1.0),
+        "Return type, PX4's numbering; ndscd implements 0 and 1. Default 1 (PX4's is 0): a mission that lands is flown to its landing on RTL.")
+        .values(RTL_TYPE_VALUES).src("PX4 src/modules/navigator/rtl_params.c (RTL_TYPE)"),
     // ----- Failsafes -----
     int("COM_DL_LOSS_T", Failsafe, "s", 5.0, 300.0, Fixed(10.0),
         "Ground-link loss time: after this long without a ground-station heartbeat NAV_DLL_ACT is taken (PX4's type, default and range).")

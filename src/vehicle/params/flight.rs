@@ -62,6 +62,18 @@ pub struct GuidanceParams {
     pub airspeed_min_mps: f64,
     /// FW_AIRSPD_MAX [m/s].
     pub airspeed_max_mps: f64,
+    /// FW_LND_ANG: glide slope [deg].
+    pub landing_slope_deg: f64,
+    /// FW_LND_FLALT: flare height [m].
+    pub flare_alt_m: f64,
+    /// FW_LND_FL_SINK: touchdown sink rate [m/s].
+    pub flare_sink_mps: f64,
+    /// FW_LND_AIRSPD: approach airspeed [m/s] (<= 0: FW_AIRSPD_MIN).
+    pub landing_airspeed_mps: f64,
+    /// MIS_LND_ABRT_ALT: go-around height above the ground [m].
+    pub abort_alt_m: f64,
+    /// RTL_TYPE = 1: RTL continues the mission at its DO_LAND_START.
+    pub rtl_mission_landing: bool,
 }
 
 struct LoopNames {
@@ -167,6 +179,12 @@ impl ParamStore {
             airspeed_trim_mps: self.f("FW_AIRSPD_TRIM"),
             airspeed_min_mps: self.f("FW_AIRSPD_MIN"),
             airspeed_max_mps: self.f("FW_AIRSPD_MAX"),
+            landing_slope_deg: self.f("FW_LND_ANG"),
+            flare_alt_m: self.f("FW_LND_FLALT"),
+            flare_sink_mps: self.f("FW_LND_FL_SINK"),
+            landing_airspeed_mps: self.f("FW_LND_AIRSPD"),
+            abort_alt_m: self.f("MIS_LND_ABRT_ALT"),
+            rtl_mission_landing: self.f("RTL_TYPE") == 1.0,
         }
     }
 

@@ -1,0 +1,550 @@
+//! The fixed-wing landing's reference (pure): the final approach on the glide slope towards the
+//! touchdown point, the flare, the touchdown and the roll-out on the centre line.
+//!
+//! Geometry. The final is the straight line through the touchdown point `L` along the approach
+//! course `c` (unit, north-east): from the previous waypoint or the loiter's exit towards `L`,
+//! or the runway's course when the landing is on a runway. `s` is the along-track distance from
+//! `L` (negative before it), `e` the cross-track offset (positive right of the course).
+//!
+//! Height profile `H(s)`: the height of the aircraft's reference point above where it rests on
+//! its gear (0 = wheels on the ground), a function of `s` only (a spatial profile: the
+//! aircraft's speed does not move it). Three pieces, joined so that `H`, `H'` and `H''` are
+//! continuous except at the flare's start (where `H''` steps, see below):
+//!
+//! 1. level at the final's start height `h_a`, then onto the glide slope `H = -tan(gamma) s`
+//!    (gamma = FW_LND_ANG, aimed at `L`) through a blend of length `l_b` centred on the
+//!    intercept `s_g = -h_a / tan(gamma)`, in which the slope runs from 0 to `-tan(gamma)` as
+//!    the quintic smoothstep `S(u) = 10u^3 - 15u^4 + 6u^5`; so
+//!    `H = h_a - tan(gamma) l_b I(u)`, `I(u) = u^6 - 3u^5 + 2.5u^4`, `u = (s - s_g)/l_b + 1/2`.
+//!    `l_b = 1.875 tan(gamma) V^2 / a_v` keeps the vertical acceleration `H'' V^2` within
+//!    `a_v` (1.875 = max S');
+//! 2. from the flare height `h_f` (FW_LND_FLALT), at `s_f = -h_f / tan(gamma)`, the flare:
+//!    `H(s) = (h_f + h_c) exp(-(s - s_f) / l) - h_c` with `l = (h_f + h_c) / tan(gamma)` (the
+//!    slope is the glide slope's at `s_f`) and the offset `h_c = r h_f / (1 - r)`,
+//!    `r = w_td / (V tan(gamma))`, chosen so that the slope where `H` reaches 0 is
+//!    `H'(s_td) = -h_c / l = -w_td / V`: at the touchdown speed `V` the sink rate is
+//!    `w_td` = FW_LND_FL_SINK. Touchdown at `s_td = s_f + l ln((h_f + h_c) / h_c)`, past `L`
+//!    (PX4 too aims the glide slope at the land point and flares beyond it). `H''` steps from
+//!    0 to `tan(gamma)^2 / (h_f + h_c)` at `s_f` (0.7 m/s^2 of vertical acceleration at the
+//!    defaults and 35 m/s): a step in the position loop's feed-forward, not in `p_d` or `p_d'`;
+//! 3. past `s_td`, `H = 0`: on the ground.
+//!
+//! The reference in time. On the final, a virtual leader ([`super::path::Leader`]) flies the
+//! line at the approach speed (FW_LND_AIRSPD); its along-track position `s(t)` gives the
+//! height: `h = H(s)`, `h' = H' s'`, `h'' = H'' s'^2 + H' s''`,
+//! `h''' = H''' s'^3 + 3 H'' s' s'' + H' s'''`. From the flare on, the reference's along-track
+//! position is the aircraft's own (`s'` its along-track speed, `s'' = 0`) on the centre line,
+//! and its height `H(s)` there: the reference no longer asks for a speed, so the throttle can be
+//! cut without the position loop chasing a leader ahead ([`LandingStatus::throttle_cut`]: the
+//! pilot replaces the cascade's throttle by 0 from the flare on; the thrust loop holds no
+//! integral, so nothing winds up). Touchdown is the aircraft's height within
+//! [`TOUCHDOWN_HEIGHT_M`] of resting on its gear; then the roll-out: on the centre line at
+//! ground height until the ground speed is below [`STOPPED_MPS`].
+
+use nalgebra::{Vector2, Vector3};
+
+use super::path::{Leader, LeaderLimits, PosVel};
+use super::Reference;
+
+/// The aircraft has touched down when its height above resting on the gear is below this [m].
+pub const TOUCHDOWN_HEIGHT_M: f64 = 0.3;
+/// The roll-out is over below this ground speed [m/s].
+pub const STOPPED_MPS: f64 = 0.5;
+/// Largest `r = w_td / (V tan(gamma))` of the flare (a glide slope already gentler than the
+/// touchdown sink needs almost no flare) [-].
+const FLARE_R_MAX: f64 = 0.9;
+
+/// The landing's settings (PX4's FW_LND_* parameters and the vehicle's geometry).
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct LandingParams {
+    /// FW_LND_ANG: glide slope [rad] (> 0).
+    pub glide_slope_rad: f64,
+    /// FW_LND_FLALT: height above the ground where the flare starts [m] (> 0).
+    pub flare_alt_m: f64,
+    /// FW_LND_FL_SINK: sink rate at touchdown [m/s] (> 0).
+    pub flare_sink_mps: f64,
+    /// FW_LND_AIRSPD: approach speed [m/s] (PX4: <= 0 means FW_AIRSPD_MIN; resolved by the
+    /// caller).
+    pub approach_speed_mps: f64,
+    /// MIS_LND_ABRT_ALT: the go-around climbs to this height above the ground [m].
+    pub abort_alt_m: f64,
+    /// Height of the aircraft's reference point above the ground when it rests on its gear [m].
+    pub gear_height_m: f64,
+}
+
+impl Default for LandingParams {
+    /// PX4's FW_LND_ANG (5 deg) and MIS_LND_ABRT_ALT (30 m); a flare from 8 m to 0.3 m/s for
+    /// the Cessna 182 at 35 m/s (PX4's 0.5 m default is a small UAV's), FW_AIRSPD_MIN as the
+    /// approach speed.
+    fn default() -> Self {
+        Self {
+            glide_slope_rad: 5f64.to_radians(),
+            flare_alt_m: 8.0,
+            flare_sink_mps: 0.3,
+            approach_speed_mps: 35.0,
+            abort_alt_m: 30.0,
+            gear_height_m: 0.0,
+        }
+    }
+}
+
+/// The glide slope and flare height profile `H(s)` (see the module doc).
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct GlideProfile {
+    h_a: f64,
+    tan_g: f64,
+    s_g: f64,
+    l_b: f64,
+    h_f: f64,
+    s_f: f64,
+    h_c: f64,
+    l: f64,
+    s_td: f64,
+}
+
+impl GlideProfile {
+    /// The profile for a final starting at height `h_a_m` [m] above the ground `d_m` [m] before
+    /// the touchdown point, flown at `v_mps` [m/s] with vertical acceleration within `a_v_mps2`.
+    /// A final too short for FW_LND_ANG from its height is flown steeper (the slope that reaches
+    /// the flare height half-way down the final).
+    pub fn new(h_a_m: f64, d_m: f64, v_mps: f64, a_v_mps2: f64, p: &LandingParams) -> Self {
+        let h_a = h_a_m.max(0.0);
+        let h_f = p.flare_alt_m.min(h_a / 2.0).max(0.1);
+        let mut tan_g = p.glide_slope_rad.tan().max(1e-3);
+        let room = (d_m - h_f / tan_g) / 2.0;
+        if (h_a - h_f) / tan_g > room.max(1.0) && d_m > 0.0 {
+            tan_g = (h_a - h_f) / (d_m / 2.0).max(1.0);
+        }
+        let s_g = -h_a / tan_g;
+        let s_f = -h_f / tan_g;
+        let l_b = (1.875 * tan_g * v_mps * v_mps / a_v_mps2.max(0.1))
+            .min(2.0 * (s_f - s_g).max(0.0))
+            .max(1e-3);
+        let r = (p.flare_sink_mps / (v_mps.max(1.0) * tan_g)).clamp(1e-3, FLARE_R_MAX);
+        let h_c = r * h_f / (1.0 - r);
+        let l = (h_f + h_c) / tan_g;
+        let s_td = s_f + l * ((h_f + h_c) / h_c).ln();
+        Self {
+            h_a,
+            tan_g,
+            s_g,
+            l_b,
+            h_f,
+            s_f,
+            h_c,
+            l,
+            s_td,
+        }
+    }
+
+    /// `H`, `H'`, `H''`, `H'''` at `s` [m, -, 1/m, 1/m^2].
+    pub fn at(&self, s: f64) -> [f64; 4] {
+        let tg = self.tan_g;
+        if s >= self.s_td {
+            return [0.0; 4];
+        }
+        if s >= self.s_f {
+            let k = (self.h_f + self.h_c) * (-(s - self.s_f) / self.l).exp();
+            let l = self.l;
+            return [k - self.h_c, -k / l, k / (l * l), -k / (l * l * l)];
+        }
+        let u = (s - self.s_g) / self.l_b + 0.5;
+        if u <= 0.0 {
+            return [self.h_a, 0.0, 0.0, 0.0];
+        }
+        if u >= 1.0 {
+            return [-tg * s, -tg, 0.0, 0.0];
+        }
+        let lb = self.l_b;
+        let i = u.powi(6) - 3.0 * u.powi(5) + 2.5 * u.powi(4);
+        let sm = 10.0 * u.powi(3) - 15.0 * u.powi(4) + 6.0 * u.powi(5);
+        let ds = 30.0 * u * u - 60.0 * u.powi(3) + 30.0 * u.powi(4);
+        let dds = 60.0 * u - 180.0 * u * u + 120.0 * u.powi(3);
+        [
+            self.h_a - tg * lb * i,
+            -tg * sm,
+            -tg * ds / lb,
+            -tg * dds / (lb * lb),
+        ]
+    }
+
+    /// Where the flare starts [m] (along-track from the touchdown point).
+    pub fn flare_start_s(&self) -> f64 {
+        self.s_f
+    }
+
+    /// Where the profile reaches the ground [m] (along-track from the touchdown point, > 0).
+    pub fn touchdown_s(&self) -> f64 {
+        self.s_td
+    }
+
+    /// The slope flown (tan of the glide slope, steeper on a short final) [-].
+    pub fn tan_glide(&self) -> f64 {
+        self.tan_g
+    }
+}
+
+/// The final approach.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct Approach {
+    /// Touchdown point north, east [m].
+    pub land_ne_m: Vector2<f64>,
+    /// Approach course, unit north-east vector towards (and past) the touchdown point.
+    pub course: Vector2<f64>,
+    /// Altitude (up) of the ground at the touchdown point [m].
+    pub ground_up_m: f64,
+}
+
+impl Approach {
+    /// The approach from `from_ne_m` to `land_ne_m` (its course; north when they coincide).
+    pub fn between(from_ne_m: Vector2<f64>, land_ne_m: Vector2<f64>, ground_up_m: f64) -> Self {
+        let d = land_ne_m - from_ne_m;
+        let course = if d.norm() > 1e-6 {
+            d / d.norm()
+        } else {
+            Vector2::new(1.0, 0.0)
+        };
+        Self {
+            land_ne_m,
+            course,
+            ground_up_m,
+        }
+    }
+
+    /// Along-track `s` (from the touchdown point, positive past it) and cross-track `e`
+    /// (positive right of the course) of `p_ne` [m].
+    pub fn along_cross(&self, p_ne: &Vector2<f64>) -> (f64, f64) {
+        let r = p_ne - self.land_ne_m;
+        let c = self.course;
+        (r.dot(&c), -c.y * r.x + c.x * r.y)
+    }
+
+    /// The point on the centre line at along-track `s` [m].
+    pub fn point_at(&self, s: f64) -> Vector2<f64> {
+        self.land_ne_m + self.course * s
+    }
+}
+
+/// The landing's phase (PX4's: the land detector reports LANDING from the final to the
+/// touchdown).
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub enum LandPhase {
+    /// On the glide slope (and the level segment before it).
+    Final,
+    /// Flaring, throttle cut.
+    Flare,
+    /// On the ground, rolling out on the centre line.
+    Rollout,
+    /// Stopped on the ground.
+    Stopped,
+}
+
+/// What one landing step produced besides the reference.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct LandingStatus {
+    /// The phase after the step.
+    pub phase: LandPhase,
+    /// The throttle is to be cut (flare, roll-out, stopped).
+    pub throttle_cut: bool,
+    /// The phase changed on this step.
+    pub changed: bool,
+}
+
+/// The landing reference generator.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct Landing {
+    approach: Approach,
+    profile: GlideProfile,
+    params: LandingParams,
+    limits: LeaderLimits,
+    leader: Leader,
+    phase: LandPhase,
+}
+
+impl Landing {
+    /// Lands on `approach` from `start` (the reference flown until now) at `t_s` [s]; the final
+    /// starts where `start` is (its height above the ground and its distance to go).
+    pub fn new(
+        start: &Reference,
+        t_s: f64,
+        approach: Approach,
+        params: LandingParams,
+        limits: LeaderLimits,
+    ) -> Self {
+        let leader = Leader::from_reference(start, t_s, &limits);
+        let (s0, _) = approach.along_cross(&leader.pos_ne_m);
+        let h_a = leader.alt_m - approach.ground_up_m - params.gear_height_m;
+        let v = params.approach_speed_mps;
+        let profile = GlideProfile::new(h_a, -s0, v, limits.vert_acc_max_mps2 / 2.0, &params);
+        Self {
+            approach,
+            profile,
+            params,
+            limits,
+            leader,
+            phase: LandPhase::Final,
+        }
+    }
+
+    /// The phase.
+    pub fn phase(&self) -> LandPhase {
+        self.phase
+    }
+
+    /// The approach flown.
+    pub fn approach(&self) -> &Approach {
+        &self.approach
+    }
+
+    /// The height profile flown.
+    pub fn profile(&self) -> &GlideProfile {
+        &self.profile
+    }
+
+    fn ground_ref_up(&self) -> f64 {
+        self.approach.ground_up_m + self.params.gear_height_m
+    }
+
+    /// Advances to `t_s` [s] with the vehicle at `vehicle`.
+    pub fn step(&mut self, t_s: f64, vehicle: &PosVel) -> (Reference, LandingStatus) {
+        let before = self.phase;
+        let p_ne = vehicle.pos_ned_m.xy();
+        let v_ne = vehicle.vel_ned_mps.xy();
+        let (s_v, _) = self.approach.along_cross(&p_ne);
+        let height = -vehicle.pos_ned_m.z - self.ground_ref_up();
+        match self.phase {
+            LandPhase::Final if s_v >= self.profile.flare_start_s() => {
+                self.phase = LandPhase::Flare;
+            }
+            LandPhase::Flare if height <= TOUCHDOWN_HEIGHT_M => self.phase = LandPhase::Rollout,
+            LandPhase::Rollout if v_ne.norm() < STOPPED_MPS => self.phase = LandPhase::Stopped,
+            _ => {}
+        }
+        let r = match self.phase {
+            LandPhase::Final => self.final_reference(t_s),
+            _ => self.on_centre_line(vehicle),
+        };
+        let status = LandingStatus {
+            phase: self.phase,
+            throttle_cut: self.phase != LandPhase::Final,
+            changed: self.phase != before,
+        };
+        (r, status)
+    }
+
+    /// The leader on the approach line, its height replaced by the profile at its along-track
+    /// position.
+    fn final_reference(&mut self, t_s: f64) -> Reference {
+        let a = self.approach;
+        let target = super::path::PathTarget::Line {
+            from_ne_m: a.point_at(-1000.0),
+            to_ne_m: a.land_ne_m,
+        };
+        let (s, _) = a.along_cross(&self.leader.pos_ne_m);
+        let alt_cmd = self.ground_ref_up() + self.profile.at(s)[0];
+        self.leader.advance(
+            t_s,
+            &target,
+            self.params.approach_speed_mps,
+            alt_cmd,
+            &self.limits,
+        );
+        let mut r = self.leader.reference();
+        let c = a.course;
+        let along = |v: &Vector3<f64>| v.x * c.x + v.y * c.y;
+        let (s, _) = a.along_cross(&r.pos_ned_m.xy());
+        let (sd, sdd, sddd) = (
+            along(&r.vel_ned_mps),
+            along(&r.acc_ned_mps2),
+            along(&r.jerk_ned_mps3),
+        );
+        let [h, h1, h2, h3] = self.profile.at(s);
+        r.pos_ned_m.z = -(self.ground_ref_up() + h);
+        r.vel_ned_mps.z = -(h1 * sd);
+        r.acc_ned_mps2.z = -(h2 * sd * sd + h1 * sdd);
+        r.jerk_ned_mps3.z = -(h3 * sd * sd * sd + 3.0 * h2 * sd * sdd + h1 * sddd);
+        r
+    }
+
+    /// The flare and the roll-out: on the centre line abeam the aircraft, at the profile's
+    /// height there, moving with the aircraft along the course.
+    fn on_centre_line(&self, vehicle: &PosVel) -> Reference {
+        let a = self.approach;
+        let (s, _) = a.along_cross(&vehicle.pos_ned_m.xy());
+        let sd = vehicle.vel_ned_mps.xy().dot(&a.course).max(0.0);
+        let [h, h1, h2, h3] = self.profile.at(s);
+        let p = a.point_at(s);
+        Reference {
+            pos_ned_m: Vector3::new(p.x, p.y, -(self.ground_ref_up() + h)),
+            vel_ned_mps: Vector3::new(a.course.x * sd, a.course.y * sd, -(h1 * sd)),
+            acc_ned_mps2: Vector3::new(0.0, 0.0, -(h2 * sd * sd)),
+            jerk_ned_mps3: Vector3::new(0.0, 0.0, -(h3 * sd * sd * sd)),
+        }
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    fn params() -> LandingParams {
+        LandingParams::default()
+    }
+
+    #[test]
+    fn profile_is_continuous_and_its_derivatives_are_its_slopes() {
+        let p = params();
+        let g = GlideProfile::new(60.0, 1200.0, 35.0, 1.0, &p);
+        let ds = 0.01;
+        let mut s = -1200.0;
+        let mut prev = g.at(s);
+        // Up to the touchdown, where the slope -w_td / V meets the ground's 0.
+        while s < g.touchdown_s() - 2.0 * ds {
+            s += ds;
+            let now = g.at(s);
+            // H continuous everywhere (|H'| <= tan(5 deg) < 0.1); H' continuous (the flare's
+            // start included).
+            assert!((now[0] - prev[0]).abs() <= 0.1 * ds, "H jumps at {s}");
+            assert!((now[1] - prev[1]).abs() < 1e-3, "H' jumps at {s}");
+            // H' is the slope of H (central difference), away from the ends of the pieces.
+            let mid = (now[0] - prev[0]) / ds;
+            assert!((mid - 0.5 * (now[1] + prev[1])).abs() < 1e-3, "{s}: {mid}");
+            prev = now;
+        }
+        assert_eq!(g.at(-1200.0), [60.0, 0.0, 0.0, 0.0]);
+        assert_eq!(g.at(g.touchdown_s() + 1.0), [0.0; 4]);
+        // On the glide slope between the blend and the flare: -tan(5 deg) s.
+        let on = g.at(-300.0);
+        assert!((on[0] - 300.0 * 5f64.to_radians().tan()).abs() < 1e-9);
+    }
+
+    #[test]
+    fn flare_touches_down_at_the_target_sink_rate_past_the_land_point() {
+        let p = params();
+        let v = 35.0;
+        let g = GlideProfile::new(60.0, 1200.0, v, 1.0, &p);
+        let td = g.touchdown_s();
+        let [h, h1, _, _] = g.at(td - 1e-9);
+        assert!(h.abs() < 1e-6, "{h}");
+        let sink = -h1 * v;
+        assert!((sink - p.flare_sink_mps).abs() < 1e-6, "{sink}");
+        // The flare starts where the glide slope is at FW_LND_FLALT.
+        let sf = g.flare_start_s();
+        assert!((g.at(sf)[0] - p.flare_alt_m).abs() < 1e-9);
+        assert!(sf < 0.0 && td > 0.0 && td < 250.0, "{sf} {td}");
+        // The sink rate falls monotonically through the flare.
+        let mut last = f64::INFINITY;
+        let mut s = sf;
+        while s < td {
+            let sink = -g.at(s)[1] * v;
+            assert!(sink <= last + 1e-12);
+            last = sink;
+            s += 1.0;
+        }
+    }
+
+    #[test]
+    fn vertical_acceleration_of_the_intercept_is_bounded() {
+        let p = params();
+        let v = 35.0;
+        let a_v = 1.0;
+        let g = GlideProfile::new(60.0, 1200.0, v, a_v, &p);
+        let mut s = -1200.0;
+        while s < g.flare_start_s() {
+            assert!(g.at(s)[2].abs() * v * v <= a_v * 1.0001, "{s}");
+            s += 0.5;
+        }
+    }
+
+    #[test]
+    fn a_short_final_is_flown_steeper() {
+        let p = params();
+        let g = GlideProfile::new(60.0, 400.0, 35.0, 1.0, &p);
+        assert!(g.tan_glide() > p.glide_slope_rad.tan());
+        assert!(g.at(-400.0)[0] <= 60.0 + 1e-9);
+        let mut s = -400.0;
+        while s < g.touchdown_s() {
+            assert!(g.at(s)[0] <= 60.0 + 1e-9 && g.at(s)[1] <= 1e-12);
+            s += 1.0;
+        }
+    }
+
+    /// A point mass tracking the reference (PD on position and velocity plus the reference's
+    /// acceleration), slowing along track with 1 m/s^2 of drag once the throttle is cut, and
+    /// held by the ground at height 0.
+    #[test]
+    fn a_tracking_point_mass_lands_softly_on_the_centre_line_and_stops() {
+        let p = LandingParams {
+            gear_height_m: 1.0,
+            ..params()
+        };
+        let lim = LeaderLimits::new(20f64.to_radians(), 4.0, 6.0);
+        // Runway east from (0, 0); touchdown point 300 m along; final starts 1200 m before it,
+        // 60 m up, 20 m right of the centre line.
+        let approach = Approach {
+            land_ne_m: Vector2::new(0.0, 300.0),
+            course: Vector2::new(0.0, 1.0),
+            ground_up_m: 0.0,
+        };
+        let start = Reference {
+            pos_ned_m: Vector3::new(20.0, -900.0, -61.0),
+            vel_ned_mps: Vector3::new(0.0, 35.0, 0.0),
+            ..Reference::default()
+        };
+        let mut land = Landing::new(&start, 0.0, approach, p, lim);
+        let (mut pos, mut vel) = (start.pos_ned_m, start.vel_ned_mps);
+        let dt = 0.01;
+        let mut phases = vec![LandPhase::Final];
+        let mut touchdown = None;
+        let mut last_sink = 0.0;
+        for k in 1..=20_000 {
+            let t = k as f64 * dt;
+            let pv = PosVel {
+                pos_ned_m: pos,
+                vel_ned_mps: vel,
+            };
+            let (r, st) = land.step(t, &pv);
+            if st.changed {
+                phases.push(st.phase);
+                if st.phase == LandPhase::Rollout {
+                    touchdown = Some((pos, last_sink));
+                }
+            }
+            let mut a = r.acc_ned_mps2 + (r.vel_ned_mps - vel) * 1.8 + (r.pos_ned_m - pos);
+            let ground = -(p.gear_height_m);
+            if st.throttle_cut {
+                // Along track: drag only; the reference follows the aircraft there.
+                a.y = -1.0 * vel.y.signum() * (vel.y.abs() > 0.05) as u8 as f64;
+                if st.phase != LandPhase::Flare {
+                    a.y = -3.0 * (vel.y > 0.05) as u8 as f64; // brakes
+                }
+            }
+            last_sink = vel.z;
+            vel += a * dt;
+            pos += vel * dt;
+            if pos.z >= ground {
+                pos.z = ground;
+                vel.z = vel.z.min(0.0);
+            }
+            if st.phase == LandPhase::Stopped {
+                break;
+            }
+        }
+        assert_eq!(
+            phases,
+            vec![
+                LandPhase::Final,
+                LandPhase::Flare,
+                LandPhase::Rollout,
+                LandPhase::Stopped
+            ]
+        );
+        let (td, sink) = touchdown.expect("touched down");
+        assert!(sink < 1.0, "sink at touchdown {sink}");
+        let (s, e) = approach.along_cross(&td.xy());
+        assert!(s > -50.0 && s < 250.0, "touchdown {s} m from the point");
+        assert!(e.abs() < 1.0, "{e} m off the centre line");
+        let (_, e_stop) = approach.along_cross(&pos.xy());
+        assert!(e_stop.abs() < 1.0);
+    }
+}
