@@ -43,7 +43,7 @@
 
 use nalgebra::{Vector2, Vector3};
 
-use super::path::{Leader, LeaderLimits, PosVel};
+use super::path::{Leader, LeaderLimits, OrbitProgress, PathTarget, PosVel};
 use super::Reference;
 
 /// The aircraft has touched down when its height above resting on the gear is below this [m].
@@ -105,20 +105,20 @@ pub struct GlideProfile {
 impl GlideProfile {
     /// The profile for a final starting at height `h_a_m` [m] above the ground `d_m` [m] before
     /// the touchdown point, flown at `v_mps` [m/s] with vertical acceleration within `a_v_mps2`.
-    /// A final too short for FW_LND_ANG from its height is flown steeper (the slope that reaches
-    /// the flare height half-way down the final).
+    /// A final too short for FW_LND_ANG from its height (the intercept in its first fifth) is
+    /// flown steeper: the slope whose intercept is a fifth of the way down the final.
     pub fn new(h_a_m: f64, d_m: f64, v_mps: f64, a_v_mps2: f64, p: &LandingParams) -> Self {
         let h_a = h_a_m.max(0.0);
         let h_f = p.flare_alt_m.min(h_a / 2.0).max(0.1);
         let mut tan_g = p.glide_slope_rad.tan().max(1e-3);
-        let room = (d_m - h_f / tan_g) / 2.0;
-        if (h_a - h_f) / tan_g > room.max(1.0) && d_m > 0.0 {
-            tan_g = (h_a - h_f) / (d_m / 2.0).max(1.0);
+        if h_a / tan_g > 0.8 * d_m {
+            tan_g = h_a / (0.8 * d_m).max(1.0);
         }
         let s_g = -h_a / tan_g;
         let s_f = -h_f / tan_g;
         let l_b = (1.875 * tan_g * v_mps * v_mps / a_v_mps2.max(0.1))
             .min(2.0 * (s_f - s_g).max(0.0))
+            .min(2.0 * (d_m + s_g).max(0.0))
             .max(1e-3);
         let r = (p.flare_sink_mps / (v_mps.max(1.0) * tan_g)).clamp(1e-3, FLARE_R_MAX);
         let h_c = r * h_f / (1.0 - r);
@@ -379,6 +379,241 @@ impl Landing {
             vel_ned_mps: Vector3::new(a.course.x * sd, a.course.y * sd, -(h1 * sd)),
             acc_ned_mps2: Vector3::new(0.0, 0.0, -(h2 * sd * sd)),
             jerk_ned_mps3: Vector3::new(0.0, 0.0, -(h3 * sd * sd * sd)),
+        }
+    }
+}
+
+/// AUTO.LAND's final starts this high above the ground [m] (QGC's fixed-wing landing pattern
+/// is drawn with its loiter at a comparable height; our choice, 2 x MIS_LND_ABRT_ALT's default).
+pub const AUTO_APPROACH_HEIGHT_M: f64 = 60.0;
+/// AUTO.LAND's final has this much level flight before the glide slope's blend [m] (time for
+/// the aircraft to settle on the line after the loiter's exit: 8 s at 35 m/s).
+pub const AUTO_LEVEL_FINAL_M: f64 = 300.0;
+/// The touchdown point is this far past the threshold [m] (at most a quarter of the runway).
+pub const AUTO_AIM_PAST_THRESHOLD_M: f64 = 150.0;
+
+/// A runway as the landing needs it.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct RunwayGeometry {
+    /// Landing threshold north, east [m].
+    pub threshold_ne_m: Vector2<f64>,
+    /// Unit vector along the runway from the threshold, north-east.
+    pub course: Vector2<f64>,
+    /// Length [m].
+    pub length_m: f64,
+}
+
+/// AUTO.LAND's own landing pattern on a runway: the touchdown point, the loiter-down circle
+/// beside the extended centre line and the final's height.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct OwnPattern {
+    /// The approach (touchdown point, runway course).
+    pub approach: Approach,
+    /// The loiter-down circle; its tangent exit is on the extended centre line `final_m`
+    /// before the touchdown point.
+    pub orbit: PathTarget,
+    /// Altitude (up) of the loiter-down and of the final's start [m].
+    pub alt_up_m: f64,
+    /// Length of the final [m].
+    pub final_m: f64,
+}
+
+impl OwnPattern {
+    /// The pattern for `runway` (ground at `ground_up_m`) seen from `pos_ne_m`: touchdown
+    /// [`AUTO_AIM_PAST_THRESHOLD_M`] past the threshold, the final from
+    /// [`AUTO_APPROACH_HEIGHT_M`] on the glide slope after [`AUTO_LEVEL_FINAL_M`] of level
+    /// flight, the circle of `radius_m` on the side of the centre line where the aircraft is
+    /// (turning towards the runway at the exit).
+    pub fn on_runway(
+        runway: &RunwayGeometry,
+        ground_up_m: f64,
+        pos_ne_m: &Vector2<f64>,
+        radius_m: f64,
+        p: &LandingParams,
+        v_mps: f64,
+        a_v_mps2: f64,
+    ) -> Self {
+        let aim = AUTO_AIM_PAST_THRESHOLD_M.min(runway.length_m / 4.0);
+        let land = runway.threshold_ne_m + runway.course * aim;
+        let approach = Approach {
+            land_ne_m: land,
+            course: runway.course,
+            ground_up_m,
+        };
+        let h_a = AUTO_APPROACH_HEIGHT_M;
+        let tan_g = p.glide_slope_rad.tan().max(1e-3);
+        let l_b = 1.875 * tan_g * v_mps * v_mps / a_v_mps2.max(0.1);
+        let final_m = h_a / tan_g + l_b / 2.0 + AUTO_LEVEL_FINAL_M;
+        let (_, e) = approach.along_cross(pos_ne_m);
+        let side = if e >= 0.0 { 1.0 } else { -1.0 };
+        let right = Vector2::new(-runway.course.y, runway.course.x);
+        let exit = approach.point_at(-final_m);
+        Self {
+            approach,
+            orbit: PathTarget::Orbit {
+                center_ne_m: exit + right * (side * radius_m),
+                radius_m,
+                // Centre right of the course: turning right (clockwise) onto it.
+                clockwise: side > 0.0,
+            },
+            alt_up_m: ground_up_m + p.gear_height_m + h_a,
+            final_m,
+        }
+    }
+}
+
+#[derive(Clone, Copy, Debug, PartialEq)]
+enum AutoStage {
+    /// Circling down beside the extended centre line.
+    LoiterDown {
+        orbit: PathTarget,
+        alt_up_m: f64,
+        progress: OrbitProgress,
+    },
+    /// On the final and after.
+    Land(Landing),
+}
+
+/// AUTO.LAND: the vehicle's own approach to a runway, or a landing straight ahead.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct AutoLand {
+    leader: Leader,
+    stage: AutoStage,
+    approach: Approach,
+    params: LandingParams,
+    limits: LeaderLimits,
+    /// Altitude acceptance of the loiter-down [m] (NAV_FW_ALT_RAD).
+    alt_acc_m: f64,
+}
+
+impl AutoLand {
+    /// Lands on `runway` through its [`OwnPattern`] (circle of `radius_m`), from `start` at
+    /// `t_s` [s].
+    #[allow(clippy::too_many_arguments)]
+    pub fn on_runway(
+        start: &Reference,
+        t_s: f64,
+        runway: &RunwayGeometry,
+        ground_up_m: f64,
+        radius_m: f64,
+        alt_acc_m: f64,
+        params: LandingParams,
+        limits: LeaderLimits,
+    ) -> Self {
+        let leader = Leader::from_reference(start, t_s, &limits);
+        let pat = OwnPattern::on_runway(
+            runway,
+            ground_up_m,
+            &leader.pos_ne_m,
+            radius_m,
+            &params,
+            params.approach_speed_mps,
+            limits.vert_acc_max_mps2 / 2.0,
+        );
+        Self {
+            leader,
+            stage: AutoStage::LoiterDown {
+                orbit: pat.orbit,
+                alt_up_m: pat.alt_up_m,
+                progress: OrbitProgress::default(),
+            },
+            approach: pat.approach,
+            params,
+            limits,
+            alt_acc_m,
+        }
+    }
+
+    /// Lands straight ahead on the course of `start` (ground at `ground_up_m`): the touchdown
+    /// point where the glide slope from the present height meets the ground, plus the
+    /// intercept's blend and [`AUTO_LEVEL_FINAL_M`] / 3 of level flight.
+    pub fn straight_ahead(
+        start: &Reference,
+        t_s: f64,
+        ground_up_m: f64,
+        params: LandingParams,
+        limits: LeaderLimits,
+    ) -> Self {
+        let leader = Leader::from_reference(start, t_s, &limits);
+        let tan_g = params.glide_slope_rad.tan().max(1e-3);
+        let h = (leader.alt_m - ground_up_m - params.gear_height_m).max(0.0);
+        let v = params.approach_speed_mps;
+        let l_b = 1.875 * tan_g * v * v / (limits.vert_acc_max_mps2 / 2.0).max(0.1);
+        let d = h / tan_g + l_b / 2.0 + AUTO_LEVEL_FINAL_M / 3.0;
+        let approach = Approach {
+            land_ne_m: leader.pos_ne_m + leader.tangent() * d,
+            course: leader.tangent(),
+            ground_up_m,
+        };
+        let landing = Landing::new(start, t_s, approach, params, limits);
+        Self {
+            leader,
+            stage: AutoStage::Land(landing),
+            approach,
+            params,
+            limits,
+            alt_acc_m: 0.0,
+        }
+    }
+
+    /// The approach flown.
+    pub fn approach(&self) -> &Approach {
+        &self.approach
+    }
+
+    /// The landing's phase once on the final (`None` while circling down).
+    pub fn phase(&self) -> Option<LandPhase> {
+        match &self.stage {
+            AutoStage::Land(l) => Some(l.phase()),
+            AutoStage::LoiterDown { .. } => None,
+        }
+    }
+
+    /// Advances to `t_s` [s]; the reference and, once on the final, the landing's status.
+    pub fn step(&mut self, t_s: f64, vehicle: &PosVel) -> (Reference, Option<LandingStatus>) {
+        if let AutoStage::LoiterDown {
+            orbit,
+            alt_up_m,
+            mut progress,
+        } = self.stage
+        {
+            let at_alt = (-vehicle.pos_ned_m.z - alt_up_m).abs() <= self.alt_acc_m.max(1.0);
+            let aligned = self.leader.tangent().dot(&self.approach.course)
+                >= super::mission::EXIT_COURSE_TOL_RAD.cos();
+            let (s, _) = self.approach.along_cross(&self.leader.pos_ne_m);
+            if progress.on_since_s.is_some() && at_alt && aligned && s < 0.0 {
+                let landing = Landing::new(
+                    &self.leader.reference(),
+                    self.leader.t_s,
+                    self.approach,
+                    self.params,
+                    self.limits,
+                );
+                self.stage = AutoStage::Land(landing);
+            } else {
+                self.leader.advance(
+                    t_s,
+                    &orbit,
+                    self.params.approach_speed_mps,
+                    alt_up_m,
+                    &self.limits,
+                );
+                progress.update(&self.leader, &orbit);
+                self.stage = AutoStage::LoiterDown {
+                    orbit,
+                    alt_up_m,
+                    progress,
+                };
+                return (self.leader.reference(), None);
+            }
+        }
+        match &mut self.stage {
+            AutoStage::Land(l) => {
+                let (r, st) = l.step(t_s, vehicle);
+                self.leader = Leader::from_reference(&r, t_s, &self.limits);
+                (r, Some(st))
+            }
+            AutoStage::LoiterDown { .. } => (self.leader.reference(), None),
         }
     }
 }

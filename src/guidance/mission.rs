@@ -134,7 +134,9 @@ enum Until {
     Arrival,
     /// LOITER_TO_ALT: done at the altitude and, when `exit_towards` is set, once the course
     /// points at it (the tangent exit).
-    AltitudeThenExit { exit_towards: Option<Vector2<f64>> },
+    AltitudeThenExit {
+        exit_towards: Option<Vector2<f64>>,
+    },
 }
 
 /// The tangent exit: the course is within this of the bearing to the next item [rad].
@@ -306,6 +308,14 @@ impl MissionGuidance {
     /// The landing's status of the last step, while a LAND item is flown.
     pub fn land_status(&self) -> Option<LandingStatus> {
         self.land_status
+    }
+
+    /// The ground's altitude (up) of the LAND item being flown [m], if one is.
+    pub fn landing_ground_up_m(&self) -> Option<f64> {
+        match &self.phase {
+            Phase::Land { landing, .. } => Some(landing.approach().ground_up_m),
+            _ => None,
+        }
     }
 
     /// The sequence number of the LAND item being flown, if one is.

@@ -552,6 +552,7 @@ fn standard_mode(m: FlightMode) -> mav::MavStandardMode {
         FlightMode::Loiter => S::MAV_STANDARD_MODE_POSITION_HOLD,
         FlightMode::Rtl => S::MAV_STANDARD_MODE_SAFE_RECOVERY,
         FlightMode::Takeoff => S::MAV_STANDARD_MODE_TAKEOFF,
+        FlightMode::Land => S::MAV_STANDARD_MODE_LAND,
     }
 }
 

@@ -31,6 +31,9 @@ pub mod id {
     pub const NAV_LOITER_UNLIM: u16 = C::MAV_CMD_NAV_LOITER_UNLIM as u16;
     pub const NAV_RETURN_TO_LAUNCH: u16 = C::MAV_CMD_NAV_RETURN_TO_LAUNCH as u16;
     pub const NAV_TAKEOFF: u16 = C::MAV_CMD_NAV_TAKEOFF as u16;
+    pub const NAV_LAND: u16 = C::MAV_CMD_NAV_LAND as u16;
+    pub const DO_LAND_START: u16 = C::MAV_CMD_DO_LAND_START as u16;
+    pub const DO_GO_AROUND: u16 = C::MAV_CMD_DO_GO_AROUND as u16;
     pub const DO_SET_MODE: u16 = C::MAV_CMD_DO_SET_MODE as u16;
     pub const DO_CHANGE_SPEED: u16 = C::MAV_CMD_DO_CHANGE_SPEED as u16;
     pub const DO_SET_HOME: u16 = C::MAV_CMD_DO_SET_HOME as u16;
@@ -222,6 +225,14 @@ pub fn decode(c: &CommandIn, frame: &Frame) -> Result<Action, Rejected> {
             Action::Vehicle(V::SetMode(px4_mode(p2, p3)?))
         }
         id::NAV_RETURN_TO_LAUNCH => Action::Vehicle(V::SetMode(FlightMode::Rtl)),
+        // AUTO.LAND (its own approach to the runway, or straight ahead); a position in the
+        // command is not used (PX4's fixed-wing AUTO.LAND does not take one either).
+        id::NAV_LAND => Action::Vehicle(V::SetMode(FlightMode::Land)),
+        id::DO_LAND_START => Action::Vehicle(V::LandStart),
+        // param1: the altitude to climb to [m] (0 or unset: MIS_LND_ABRT_ALT).
+        id::DO_GO_AROUND => Action::Vehicle(V::GoAround {
+            alt_above_ground_m: param_set(p1).filter(|a| *a != 0.0).map(|a| a as f64),
+        }),
         id::NAV_TAKEOFF => Action::Vehicle(V::Takeoff {
             alt_above_home_m: c.alt_up_m(frame).map(|up| up + frame.home_ned_m.z),
         }),
@@ -358,7 +369,7 @@ mod tests {
                 FlightMode::Mission
             )))
         );
-        let c = cmd(id::DO_SET_MODE, [1.0, 4.0, 6.0, 0.0], 0.0, 0.0, 0.0); // AUTO.LAND
+        let c = cmd(id::DO_SET_MODE, [1.0, 4.0, 9.0, 0.0], 0.0, 0.0, 0.0); // AUTO.PRECLAND
         assert_eq!(
             decode(&c, &Frame::default()).unwrap_err().result,
             CmdResult::Denied

@@ -21,6 +21,8 @@ pub const SUB_AUTO_LOITER: u8 = 3;
 pub const SUB_AUTO_MISSION: u8 = 4;
 /// PX4_CUSTOM_SUB_MODE_AUTO_RTL.
 pub const SUB_AUTO_RTL: u8 = 5;
+/// PX4_CUSTOM_SUB_MODE_AUTO_LAND.
+pub const SUB_AUTO_LAND: u8 = 6;
 
 /// The version we report in AUTOPILOT_VERSION.flight_sw_version, in PX4's encoding
 /// (`major << 24 | minor << 16 | patch << 8 | type`, type 255 = FIRMWARE_VERSION_TYPE_OFFICIAL):
@@ -40,6 +42,7 @@ pub fn main_sub(mode: FlightMode) -> (u8, u8) {
         FlightMode::Loiter => (MAIN_AUTO, SUB_AUTO_LOITER),
         FlightMode::Rtl => (MAIN_AUTO, SUB_AUTO_RTL),
         FlightMode::Takeoff => (MAIN_AUTO, SUB_AUTO_TAKEOFF),
+        FlightMode::Land => (MAIN_AUTO, SUB_AUTO_LAND),
     }
 }
 
@@ -52,8 +55,10 @@ pub fn custom_mode(mode: FlightMode) -> u32 {
 /// Why a requested PX4 mode is not one ndscd flies.
 #[derive(Clone, Copy, Debug, PartialEq, Eq, thiserror::Error)]
 pub enum ModeError {
-    /// A PX4 mode without a meaning here (MANUAL, POSCTL, AUTO.LAND, ...).
-    #[error("mode {main}/{sub} not supported (OFFBOARD, AUTO.MISSION/LOITER/RTL/TAKEOFF only)")]
+    /// A PX4 mode without a meaning here (MANUAL, POSCTL, ...).
+    #[error(
+        "mode {main}/{sub} not supported (OFFBOARD, AUTO.MISSION/LOITER/RTL/TAKEOFF/LAND only)"
+    )]
     Unsupported {
         /// Main mode.
         main: u8,
@@ -70,6 +75,7 @@ pub fn mode_of(main: u8, sub: u8) -> Result<FlightMode, ModeError> {
         (MAIN_AUTO, SUB_AUTO_LOITER) => FlightMode::Loiter,
         (MAIN_AUTO, SUB_AUTO_RTL) => FlightMode::Rtl,
         (MAIN_AUTO, SUB_AUTO_TAKEOFF) => FlightMode::Takeoff,
+        (MAIN_AUTO, SUB_AUTO_LAND) => FlightMode::Land,
         _ => return Err(ModeError::Unsupported { main, sub }),
     })
 }
@@ -124,6 +130,7 @@ mod tests {
         assert_eq!(custom_mode(FlightMode::Loiter), 0x0304_0000);
         assert_eq!(custom_mode(FlightMode::Rtl), 0x0504_0000);
         assert_eq!(custom_mode(FlightMode::Takeoff), 0x0204_0000);
+        assert_eq!(custom_mode(FlightMode::Land), 0x0604_0000);
         assert_eq!(custom_mode(FlightMode::Offboard), 0x0006_0000);
         for m in FlightMode::ALL {
             assert_eq!(mode_of_custom(custom_mode(m)), Ok(m));

@@ -830,7 +830,7 @@ mod tests {
                 }
             ));
             assert!(
-                matches!(out[1].1, Out::AvailableModes { index, count: 5, mode }
+                matches!(out[1].1, Out::AvailableModes { index, count: 6, mode }
                 if index as usize == i && mode == FlightMode::ALL[i - 1])
             );
         }

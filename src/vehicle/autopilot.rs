@@ -63,6 +63,8 @@ pub enum Override {
     Neutral,
     /// Bad state (armed): the trim command the shell computed once.
     FailsafeTrim,
+    /// Landing from the flare on: the laws' output with the throttle at 0.
+    ThrottleCut,
 }
 
 /// What one step produced.
@@ -269,6 +271,14 @@ impl Autopilot {
                 let in_offboard = self.commander.mode == FlightMode::Offboard;
                 nav.offboard(sp, in_offboard, &pv, now_s, &p)?;
             }
+            VehicleCommand::LandStart => {
+                nav.land_start(&pv, now_s, &p, &frame, items)?;
+                self.commander.mode = FlightMode::Mission;
+            }
+            VehicleCommand::GoAround { alt_above_ground_m } => {
+                nav.go_around(alt_above_ground_m, &pv, now_s, &p, &frame)?;
+                self.commander.mode = FlightMode::Loiter;
+            }
         }
         let mut events = Vec::new();
         if self.commander.mode != before {
@@ -362,6 +372,16 @@ impl Autopilot {
         Ok(events)
     }
 
+    /// The landing's phase while one is flown (the land detector's LANDING hook).
+    pub fn land_phase(&self) -> Option<crate::guidance::landing::LandPhase> {
+        self.navigator.land_phase()
+    }
+
+    /// The runway AUTO.LAND and RTL land on (from the scenario; None: none).
+    pub fn set_runway(&mut self, runway: Option<crate::guidance::landing::RunwayGeometry>) {
+        self.navigator.set_runway(runway);
+    }
+
     /// The ground set the store's current item: the mission flown goes there.
     pub fn mission_current_set(&mut self, seq: u16) {
         self.navigator.mission_set_current(seq);
@@ -392,6 +412,15 @@ impl Autopilot {
         if notes.climbed {
             events.push(info("Takeoff: altitude reached, loitering"));
         }
+        if let Some(st) = notes.land.filter(|s| s.changed) {
+            use crate::guidance::landing::LandPhase as L;
+            events.push(info(match st.phase {
+                L::Final => "Landing: final approach",
+                L::Flare => "Landing: flare, throttle cut",
+                L::Rollout => "Landing: touchdown, rolling out",
+                L::Stopped => "Landing: stopped",
+            }));
+        }
         // After the climb-out PX4 switches to AUTO.LOITER; the generator already loiters.
         if self.navigator.takeoff_climbed() && self.commander.mode == FlightMode::Takeoff {
             self.commander.mode = FlightMode::Loiter;
@@ -406,6 +435,8 @@ impl Autopilot {
             Override::Neutral
         } else if self.state_fs.active() {
             Override::FailsafeTrim
+        } else if notes.land.is_some_and(|s| s.throttle_cut) {
+            Override::ThrottleCut
         } else {
             Override::None
         };
@@ -803,5 +834,214 @@ mod tests {
             Ok(vec![Event::HomeChanged])
         );
         assert_eq!(a.frame().home_ned_m, h);
+    }
+
+    /// Flies with the aircraft on the reference (one tick ahead) until `until` holds or `t1`
+    /// [s].
+    fn fly_until(
+        a: &mut Autopilot,
+        t0: f64,
+        t1: f64,
+        start: PosVel,
+        until: impl Fn(&Autopilot) -> bool,
+    ) -> (f64, PosVel, Vec<Event>, Vec<Override>) {
+        let (mut t, mut pv) = (t0, start);
+        let (mut events, mut outputs) = (Vec::new(), Vec::new());
+        while t < t1 && !until(a) {
+            let s = tick(a, t, pv);
+            // Where the reference leads to by the next tick (a reference anchored on the
+            // aircraft, the flare's, moves only with it).
+            pv = pv_of(&s.reference);
+            pv.pos_ned_m += pv.vel_ned_mps * 0.02;
+            events.extend(s.events);
+            outputs.push(s.output);
+            t += 0.02;
+        }
+        (t, pv, events, outputs)
+    }
+
+    fn runway_east() -> crate::guidance::landing::RunwayGeometry {
+        crate::guidance::landing::RunwayGeometry {
+            threshold_ne_m: Vector2::zeros(),
+            course: Vector2::new(0.0, 1.0),
+            length_m: 1500.0,
+        }
+    }
+
+    /// AUTO.LAND with a runway: its own pattern (circle down, tangent exit onto the extended
+    /// centre line), the final, the flare with the throttle cut, touchdown on the runway's
+    /// centre line (an aircraft exactly on its reference).
+    #[test]
+    fn auto_land_flies_its_own_pattern_onto_the_runway() {
+        use crate::guidance::landing::LandPhase;
+        let mut a = autopilot();
+        a.set_runway(Some(runway_east()));
+        let start = PosVel {
+            pos_ned_m: Vector3::new(2000.0, -3000.0, -150.0),
+            vel_ned_mps: Vector3::new(0.0, 40.0, 0.0),
+        };
+        a.observe(0.0, &obs(start, 0.0));
+        let ev = a
+            .apply(VehicleCommand::SetMode(FlightMode::Land), 0.0)
+            .unwrap();
+        assert_eq!(ev, vec![Event::ModeChanged(FlightMode::Land)]);
+        assert_eq!(a.land_phase(), None, "circling down first");
+        let (t, pv, events, outputs) = fly_until(&mut a, 0.02, 1500.0, start, |a| {
+            a.land_phase() == Some(LandPhase::Rollout)
+        });
+        assert!(t < 1500.0, "never touched down");
+        // On the runway, on its centre line (east from the threshold, north = 0).
+        assert!(pv.pos_ned_m.x.abs() < 1.0, "{}", pv.pos_ned_m);
+        assert!(
+            pv.pos_ned_m.y > 0.0 && pv.pos_ned_m.y < 1500.0,
+            "{}",
+            pv.pos_ned_m
+        );
+        assert!(pv.pos_ned_m.z > -0.5);
+        let said: Vec<_> = events
+            .iter()
+            .filter_map(|e| match e {
+                Event::Text(_, t) if t.starts_with("Landing") => Some(t.as_str()),
+                _ => None,
+            })
+            .collect();
+        assert_eq!(
+            said,
+            vec![
+                "Landing: flare, throttle cut",
+                "Landing: touchdown, rolling out"
+            ]
+        );
+        let cut_from = outputs.iter().position(|o| *o == Override::ThrottleCut);
+        assert!(cut_from.is_some());
+        assert!(outputs[cut_from.unwrap()..]
+            .iter()
+            .all(|o| *o == Override::ThrottleCut));
+        // Go-around is refused on the ground.
+        assert!(a
+            .apply(
+                VehicleCommand::GoAround {
+                    alt_above_ground_m: None
+                },
+                t
+            )
+            .is_err());
+    }
+
+    /// Without a runway AUTO.LAND lands straight ahead on the present course.
+    #[test]
+    fn auto_land_without_a_runway_lands_straight_ahead() {
+        use crate::guidance::landing::LandPhase;
+        let mut a = autopilot();
+        let start = PosVel {
+            pos_ned_m: Vector3::new(500.0, 0.0, -100.0),
+            vel_ned_mps: Vector3::new(40.0, 0.0, 0.0),
+        };
+        a.observe(0.0, &obs(start, 0.0));
+        a.apply(VehicleCommand::SetMode(FlightMode::Land), 0.0)
+            .unwrap();
+        let (t, pv, _, _) = fly_until(&mut a, 0.02, 600.0, start, |a| {
+            a.land_phase() == Some(LandPhase::Rollout)
+        });
+        assert!(t < 600.0);
+        assert!(pv.pos_ned_m.y.abs() < 1.0, "{}", pv.pos_ned_m);
+        // 100 m at 5 deg is 1.14 km of glide slope, plus the intercept and the flare.
+        assert!(pv.pos_ned_m.x > 500.0 + 1143.0 && pv.pos_ned_m.x < 500.0 + 2000.0);
+    }
+
+    /// The landing pattern of a mission: RTL (RTL_TYPE 1) continues at its DO_LAND_START; the
+    /// DO_LAND_START command without a landing in the mission is refused; a go-around on the
+    /// final climbs to MIS_LND_ABRT_ALT and loiters.
+    #[test]
+    fn rtl_flies_the_mission_landing_and_go_around_aborts_it() {
+        use crate::guidance::landing::LandPhase;
+        use crate::vehicle::mission::item::*;
+        use crate::vehicle::mission::ItemFields;
+        let f = Frame::default();
+        let item = |command: u16, frame: u8, params: [f32; 4], ne: Option<(f64, f64)>, z: f32| {
+            let (x, y) = ne.map_or((0, 0), |(n, e)| {
+                let (lat, lon, _) = f.geodetic(&Vector3::new(n, e, 0.0));
+                ((lat * 1e7).round() as i32, (lon * 1e7).round() as i32)
+            });
+            MissionItem::decode(ItemFields {
+                command,
+                frame,
+                autocontinue: true,
+                params,
+                x,
+                y,
+                z,
+            })
+            .unwrap()
+        };
+        let rel = FRAME_GLOBAL_RELATIVE_ALT;
+        let wp = item(CMD_WAYPOINT, rel, [0.0; 4], Some((3000.0, 0.0)), 100.0);
+        let mut a = autopilot();
+        let start = PosVel {
+            pos_ned_m: Vector3::new(0.0, -2000.0, -100.0),
+            vel_ned_mps: Vector3::new(40.0, 0.0, 0.0),
+        };
+        a.observe(0.0, &obs(start, 0.0));
+        a.load_mission(vec![wp], 0.0).unwrap();
+        let no_landing = a.apply(VehicleCommand::LandStart, 0.0);
+        assert!(
+            matches!(&no_landing, Err(Refusal::Invalid(t)) if t.contains("no landing")),
+            "{no_landing:?}"
+        );
+        assert_eq!(a.mode(), FlightMode::Offboard);
+        assert!(a
+            .apply(
+                VehicleCommand::GoAround {
+                    alt_above_ground_m: None
+                },
+                0.0
+            )
+            .is_err());
+        let mission = vec![
+            wp,
+            item(CMD_DO_LAND_START, rel, [0.0; 4], None, 0.0),
+            item(
+                CMD_LOITER_TO_ALT,
+                rel,
+                [1.0, 400.0, 0.0, 1.0],
+                Some((-400.0, -1500.0)),
+                60.0,
+            ),
+            item(CMD_LAND, rel, [0.0; 4], Some((0.0, 300.0)), 0.0),
+        ];
+        a.load_mission(mission, 0.0).unwrap();
+        a.apply(VehicleCommand::SetMode(FlightMode::Rtl), 0.0)
+            .unwrap();
+        let (t, pv, events, _) = fly_until(&mut a, 0.02, 900.0, start, |a| {
+            a.land_phase() == Some(LandPhase::Final)
+        });
+        assert!(t < 900.0, "never on the final");
+        let reached: Vec<_> = events
+            .iter()
+            .filter_map(|e| match e {
+                Event::Mission(MissionEvent::ItemReached(s)) => Some(*s),
+                _ => None,
+            })
+            .collect();
+        assert_eq!(
+            reached,
+            vec![1, 2],
+            "from the DO_LAND_START, not the waypoint"
+        );
+        assert_eq!(a.mode(), FlightMode::Rtl);
+        // Abort on the final: AUTO.LOITER, climbing to 30 m above the ground.
+        let ev = a
+            .apply(
+                VehicleCommand::GoAround {
+                    alt_above_ground_m: None,
+                },
+                t,
+            )
+            .unwrap();
+        assert_eq!(ev, vec![Event::ModeChanged(FlightMode::Loiter)]);
+        assert_eq!(a.land_phase(), None);
+        let (_, pv2, _, outputs) = fly_until(&mut a, t + 0.02, t + 120.0, pv, |_| false);
+        assert!((-pv2.pos_ned_m.z - a.nav().landing.abort_alt_m).abs() < 1.0);
+        assert!(outputs.iter().all(|o| *o == Override::None));
     }
 }

@@ -38,6 +38,12 @@ pub enum VehicleCommand {
     SetHome(Option<Vector3<f64>>),
     /// An offboard position setpoint NED [m] (SET_POSITION_TARGET_*).
     OffboardPosition(Vector3<f64>),
+    /// MAV_CMD_DO_LAND_START: fly the mission from its landing sequence (AUTO.MISSION);
+    /// refused when the mission does not land.
+    LandStart,
+    /// MAV_CMD_DO_GO_AROUND: abort the landing flown, climb to this height above the ground
+    /// [m] (None = MIS_LND_ABRT_ALT), then loiter (AUTO.LOITER).
+    GoAround { alt_above_ground_m: Option<f64> },
 }
 
 /// Why a command was refused.

@@ -15,16 +15,20 @@ pub enum FlightMode {
     Rtl,
     /// AUTO.TAKEOFF (air start): climb out to MIS_TAKEOFF_ALT, then loiter.
     Takeoff,
+    /// AUTO.LAND: land on the runway when there is one (the vehicle's own approach), else
+    /// straight ahead on the current course.
+    Land,
 }
 
 impl FlightMode {
     /// Every mode, in the order AVAILABLE_MODES lists them (index 1..).
-    pub const ALL: [FlightMode; 5] = [
+    pub const ALL: [FlightMode; 6] = [
         FlightMode::Offboard,
         FlightMode::Mission,
         FlightMode::Loiter,
         FlightMode::Rtl,
         FlightMode::Takeoff,
+        FlightMode::Land,
     ];
 
     /// PX4's name (what QGC and pymavlink print).
@@ -35,6 +39,7 @@ impl FlightMode {
             FlightMode::Loiter => "AUTO.LOITER",
             FlightMode::Rtl => "AUTO.RTL",
             FlightMode::Takeoff => "AUTO.TAKEOFF",
+            FlightMode::Land => "AUTO.LAND",
         }
     }
 }

@@ -12,7 +12,7 @@
 use nalgebra::Vector2;
 use nalgebra::Vector3;
 
-use crate::guidance::landing::LandingParams;
+use crate::guidance::landing::{AutoLand, LandPhase, LandingParams, LandingStatus, RunwayGeometry};
 use crate::guidance::mission::{MissionEvent, MissionGuidance, NavParams};
 use crate::guidance::path::{Leader, LeaderLimits, PathTarget, PosVel};
 use crate::guidance::rtl::Rtl;
@@ -20,7 +20,7 @@ use crate::guidance::takeoff::Takeoff;
 use crate::guidance::{Reference, ReferenceGenerator, TrajectoryReference};
 use crate::vehicle::commander::Refusal;
 use crate::vehicle::frame::Frame;
-use crate::vehicle::mission::MissionItem;
+use crate::vehicle::mission::{land_start_seq, MissionItem};
 use crate::vehicle::modes::FlightMode;
 use crate::vehicle::params::ParamStore;
 
@@ -116,6 +116,10 @@ pub enum Source {
     Mission(MissionGuidance),
     Rtl(Rtl),
     Takeoff(Takeoff),
+    /// AUTO.LAND (and RTL onto the runway).
+    Land(AutoLand),
+    /// MAV_CMD_DO_GO_AROUND: the climb-out along the approach course, then a loiter.
+    GoAround(Takeoff),
 }
 
 /// What one navigator step produced besides the reference.
@@ -127,6 +131,8 @@ pub struct NavNotes {
     pub mission: Vec<MissionEvent>,
     /// The climb-out reached its altitude on this step.
     pub climbed: bool,
+    /// The landing's status, while a landing is flown (mission LAND item, AUTO.LAND).
+    pub land: Option<LandingStatus>,
 }
 
 /// The navigator.
@@ -139,6 +145,8 @@ pub struct Navigator {
     /// The last offboard setpoint NED [m] and when it came [s].
     setpoint: Option<(Vector3<f64>, f64)>,
     last_leash_s: Option<f64>,
+    runway: Option<RunwayGeometry>,
+    land_status: Option<LandingStatus>,
 }
 
 impl Navigator {
@@ -151,7 +159,105 @@ impl Navigator {
             speed_override_mps: None,
             setpoint: None,
             last_leash_s: None,
+            runway: None,
+            land_status: None,
         }
+    }
+
+    /// The runway AUTO.LAND and RTL land on (None: land straight ahead, RTL loiters).
+    pub fn set_runway(&mut self, runway: Option<RunwayGeometry>) {
+        self.runway = runway;
+    }
+
+    /// The landing's phase while one is flown (what the land detector is told: LANDING from
+    /// the final to the touchdown).
+    pub fn land_phase(&self) -> Option<LandPhase> {
+        self.land_status.map(|s| s.phase)
+    }
+
+    /// AUTO.LAND's source: the runway's own pattern, else straight ahead; the ground at home.
+    fn land_source(&self, start: &Reference, now_s: f64, p: &NavParams, frame: &Frame) -> Source {
+        let ground_up = -frame.home_ned_m.z;
+        let mut lp = p.landing;
+        lp.approach_speed_mps = lp
+            .approach_speed_mps
+            .clamp(p.speed_min_mps, p.speed_max_mps);
+        Source::Land(match &self.runway {
+            Some(rw) => AutoLand::on_runway(
+                start,
+                now_s,
+                rw,
+                ground_up,
+                crate::guidance::mission::LOITER_RADIUS_MARGIN
+                    * p.limits.turn_radius_m(lp.approach_speed_mps),
+                p.alt_acc_rad_m,
+                lp,
+                p.limits,
+            ),
+            None => AutoLand::straight_ahead(start, now_s, ground_up, lp, p.limits),
+        })
+    }
+
+    /// DO_LAND_START: the mission from its landing sequence (AUTO.MISSION). Refused when the
+    /// mission does not land: nothing changed.
+    pub fn land_start(
+        &mut self,
+        pv: &PosVel,
+        now_s: f64,
+        p: &NavParams,
+        frame: &Frame,
+        mission: &[MissionItem],
+    ) -> Result<(), Refusal> {
+        let Some(seq) = land_start_seq(mission) else {
+            return Err(Refusal::Invalid(
+                "DO_LAND_START: the mission has no landing (no DO_LAND_START ... NAV_LAND)".into(),
+            ));
+        };
+        let start = self.start_ref(pv);
+        self.source = Source::Mission(MissionGuidance::new(
+            mission, seq, *frame, *p, &start, now_s,
+        ));
+        Ok(())
+    }
+
+    /// MAV_CMD_DO_GO_AROUND: aborts the landing flown (before the touchdown) with a climb-out
+    /// on the present course to `alt_above_ground_m` (None = MIS_LND_ABRT_ALT), then a loiter.
+    /// Refused when no landing is flown or the aircraft is on the ground: nothing changed.
+    pub fn go_around(
+        &mut self,
+        alt_above_ground_m: Option<f64>,
+        pv: &PosVel,
+        now_s: f64,
+        p: &NavParams,
+        frame: &Frame,
+    ) -> Result<(), Refusal> {
+        let ground_up = match (&self.source, self.land_status) {
+            (Source::Land(l), _) => l.approach().ground_up_m,
+            (Source::Mission(m), Some(_)) if m.landing_seq().is_some() => {
+                m.landing_ground_up_m().unwrap_or(-frame.home_ned_m.z)
+            }
+            _ => return Err(Refusal::Invalid("Go-around: no landing in progress".into())),
+        };
+        if matches!(
+            self.land_phase(),
+            Some(LandPhase::Rollout | LandPhase::Stopped)
+        ) {
+            return Err(Refusal::Invalid("Go-around: already on the ground".into()));
+        }
+        let alt = alt_above_ground_m.unwrap_or(p.landing.abort_alt_m);
+        if !(alt.is_finite() && alt > 0.0) {
+            return Err(Refusal::Invalid(format!(
+                "Go-around altitude {alt} m invalid"
+            )));
+        }
+        let start = self.start_ref(pv);
+        let climb = NavParams {
+            takeoff_alt_m: ground_up + alt + frame.home_ned_m.z,
+            ..*p
+        };
+        self.source = Source::GoAround(Takeoff::new(&start, now_s, frame, climb));
+        self.land_status = None;
+        Ok(())
     }
 
     /// The source flown.
@@ -241,7 +347,15 @@ impl Navigator {
                 _ => Source::Builtin,
             },
             FlightMode::Loiter => self.loiter_here(pv, now_s, p),
-            FlightMode::Rtl => Source::Rtl(Rtl::new(&start, now_s, frame, *p)),
+            FlightMode::Rtl => match land_start_seq(mission) {
+                // RTL_TYPE 1: the mission's landing.
+                Some(seq) if p.rtl_mission_landing => Source::Mission(MissionGuidance::new(
+                    mission, seq, *frame, *p, &start, now_s,
+                )),
+                _ if self.runway.is_some() => self.land_source(&start, now_s, p, frame),
+                _ => Source::Rtl(Rtl::new(&start, now_s, frame, *p)),
+            },
+            FlightMode::Land => self.land_source(&start, now_s, p, frame),
             FlightMode::Takeoff => Source::Takeoff(Takeoff::new(&start, now_s, frame, *p)),
             FlightMode::Mission => {
                 if mission.is_empty() {
@@ -384,7 +498,10 @@ impl Navigator {
             }
             Source::Rtl(_) => Source::Rtl(Rtl::new(&start, t_s, frame, *p)),
             Source::Takeoff(_) => Source::Takeoff(Takeoff::new(&start, t_s, frame, *p)),
+            // A landing or go-around that ran away is not restarted blindly: hold here.
+            Source::Land(_) | Source::GoAround(_) => self.loiter_here(pv, t_s, p),
         };
+        self.land_status = None;
         Some(format!("Guidance: reference re-anchored ({d:.0} m away)"))
     }
 
@@ -402,6 +519,7 @@ impl Navigator {
             leash: self.leash(t_s, pv, p, frame, mission),
             ..NavNotes::default()
         };
+        let mut land = None;
         let r = match &mut self.source {
             Source::Builtin => self.builtin.sample(t_s),
             Source::Path {
@@ -415,8 +533,15 @@ impl Navigator {
             Source::Mission(m) => {
                 let (r, ev) = m.step(t_s, pv);
                 notes.mission = ev;
+                land = m.land_status();
                 r
             }
+            Source::Land(g) => {
+                let (r, st) = g.step(t_s, pv);
+                land = st;
+                r
+            }
+            Source::GoAround(g) => g.step(t_s, pv).0,
             Source::Rtl(g) => g.step(t_s, pv).0,
             Source::Takeoff(g) => {
                 let (r, climbed) = g.step(t_s, pv);
@@ -424,6 +549,8 @@ impl Navigator {
                 r
             }
         };
+        self.land_status = land;
+        notes.land = land;
         self.last_ref = Some(r);
         (r, notes)
     }

@@ -148,6 +148,10 @@ impl Pilot {
         let cmd = match step.output {
             Override::None => cmd,
             Override::FailsafeTrim => self.failsafe_cmd,
+            Override::ThrottleCut => ActuatorSetpoint {
+                throttle: 0.0,
+                ..cmd
+            },
             Override::Neutral => ActuatorSetpoint::default(), // neutral surfaces, zero throttle
         };
         PilotStep {

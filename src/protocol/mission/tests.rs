@@ -9,8 +9,8 @@
 use super::*;
 use crate::protocol::Endpoint;
 use crate::vehicle::mission::item::{
-    CMD_DO_CHANGE_SPEED, CMD_DO_JUMP, CMD_DO_LAND_START, CMD_LAND, CMD_LOITER_TO_ALT,
-    CMD_WAYPOINT, FRAME_GLOBAL_RELATIVE_ALT_INT, FRAME_MISSION,
+    CMD_DO_CHANGE_SPEED, CMD_DO_JUMP, CMD_DO_LAND_START, CMD_LAND, CMD_LOITER_TO_ALT, CMD_WAYPOINT,
+    FRAME_GLOBAL_RELATIVE_ALT_INT, FRAME_MISSION,
 };
 use crate::vehicle::mission::{MissionItem, MissionStore};
 
@@ -296,10 +296,38 @@ fn landing_pattern(first_seq: u16) -> Vec<MissionItemInt> {
         ..wp(0, 0)
     };
     vec![
-        item(0, CMD_DO_LAND_START, FRAME_GLOBAL_RELATIVE_ALT_INT, [0.0; 4], 20, 0.0),
-        item(1, CMD_DO_CHANGE_SPEED, FRAME_MISSION, [0.0, 30.0, -1.0, 0.0], 0, 0.0),
-        item(2, CMD_LOITER_TO_ALT, FRAME_GLOBAL_RELATIVE_ALT_INT, [1.0, -300.0, 0.0, 1.0], 10, 60.0),
-        item(3, CMD_LAND, FRAME_GLOBAL_RELATIVE_ALT_INT, [0.0; 4], 20, 0.0),
+        item(
+            0,
+            CMD_DO_LAND_START,
+            FRAME_GLOBAL_RELATIVE_ALT_INT,
+            [0.0; 4],
+            20,
+            0.0,
+        ),
+        item(
+            1,
+            CMD_DO_CHANGE_SPEED,
+            FRAME_MISSION,
+            [0.0, 30.0, -1.0, 0.0],
+            0,
+            0.0,
+        ),
+        item(
+            2,
+            CMD_LOITER_TO_ALT,
+            FRAME_GLOBAL_RELATIVE_ALT_INT,
+            [1.0, -300.0, 0.0, 1.0],
+            10,
+            60.0,
+        ),
+        item(
+            3,
+            CMD_LAND,
+            FRAME_GLOBAL_RELATIVE_ALT_INT,
+            [0.0; 4],
+            20,
+            0.0,
+        ),
     ]
 }
 
@@ -334,7 +362,10 @@ fn landing_pattern_is_accepted_and_a_broken_one_refused_keeping_the_old_mission(
     after.push(wp(5, 9));
     let out = upload(&mut m, &after, 3.0);
     assert_eq!(out[0], ack(GCS, MissionResult::InvalidSequence));
-    assert!(says(&out, "nothing can follow the NAV_LAND at 4"), "{out:?}");
+    assert!(
+        says(&out, "nothing can follow the NAV_LAND at 4"),
+        "{out:?}"
+    );
     // NAV_LAND without its touchdown point.
     let mut no_point = good.clone();
     no_point[4].x = 0;
@@ -345,7 +376,10 @@ fn landing_pattern_is_accepted_and_a_broken_one_refused_keeping_the_old_mission(
     // A second landing pattern after the first (an alternative for RTL) is fine.
     let mut two = good.clone();
     two.extend(landing_pattern(5));
-    assert_eq!(upload(&mut m, &two, 5.0)[0], ack(GCS, MissionResult::Accepted));
+    assert_eq!(
+        upload(&mut m, &two, 5.0)[0],
+        ack(GCS, MissionResult::Accepted)
+    );
     assert_eq!(m.store().len(), 9);
 }
 

@@ -230,11 +230,15 @@ pub enum ItemError {
     LandStartWithoutLand { seq: u16 },
     /// MAV_MISSION_INVALID_SEQUENCE: item `seq` after the NAV_LAND at `land_seq`, which ends the
     /// flight (only a further landing pattern, DO_LAND_START ... NAV_LAND, may follow it).
-    #[error("item {seq}: nothing can follow the NAV_LAND at {land_seq} but another landing pattern")]
+    #[error(
+        "item {seq}: nothing can follow the NAV_LAND at {land_seq} but another landing pattern"
+    )]
     AfterLand { seq: u16, land_seq: u16 },
     /// MAV_MISSION_INVALID_SEQUENCE: a NAV_LAND with no item before it to start the final
     /// approach from.
-    #[error("item {seq}: NAV_LAND needs a waypoint or loiter before it (the final approach's start)")]
+    #[error(
+        "item {seq}: NAV_LAND needs a waypoint or loiter before it (the final approach's start)"
+    )]
     LandWithoutApproach { seq: u16 },
 }
 

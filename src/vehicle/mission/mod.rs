@@ -7,8 +7,8 @@ pub mod item;
 pub mod plan_file;
 
 pub use item::{
-    land_start_seq, validate_mission, AltRef, GlobalPoint, ItemError, ItemFields, ItemKind, LoiterRadius,
-    MissionItem, SpeedKind, MAX_ITEMS,
+    land_start_seq, validate_mission, AltRef, GlobalPoint, ItemError, ItemFields, ItemKind,
+    LoiterRadius, MissionItem, SpeedKind, MAX_ITEMS,
 };
 
 /// The stored mission.

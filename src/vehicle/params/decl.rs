@@ -188,8 +188,14 @@ pub const DLL_ACT_VALUES: &[(i32, &str)] = &[
 /// `RTL_TYPE` values ndscd implements, with PX4's numbers (rtl_params.c: 0 return home,
 /// 1 mission landing when the mission has one).
 pub const RTL_TYPE_VALUES: &[(i32, &str)] = &[
-    (0, "Return home: land on the runway when there is one, else loiter over home"),
-    (1, "Mission landing: continue the mission at its DO_LAND_START when it has one, else as 0"),
+    (
+        0,
+        "Return home: land on the runway when there is one, else loiter over home",
+    ),
+    (
+        1,
+        "Mission landing: continue the mission at its DO_LAND_START when it has one, else as 0",
+    ),
 ];
 const FLTMODE_VALUES: &[(i32, &str)] = &[(-1, "Unassigned")];
 const RC_IN_MODE_VALUES: &[(i32, &str)] =
