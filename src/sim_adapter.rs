@@ -46,13 +46,14 @@ impl From<&SimState> for StateSample {
 }
 
 impl From<ActuatorSetpoint> for ActuatorCommand {
-    /// The simulator's command for a setpoint (the same four PX4 channels).
+    /// The simulator's command for a setpoint (the same PX4 channels and the brake).
     fn from(c: ActuatorSetpoint) -> Self {
         Self {
             roll: c.roll,
             pitch: c.pitch,
             yaw: c.yaw,
             throttle: c.throttle,
+            brake: c.brake,
         }
     }
 }
@@ -65,6 +66,7 @@ impl From<ActuatorCommand> for ActuatorSetpoint {
             pitch: c.pitch,
             yaw: c.yaw,
             throttle: c.throttle,
+            brake: c.brake,
         }
     }
 }
@@ -147,9 +149,13 @@ mod tests {
             pitch: -0.2,
             yaw: 0.3,
             throttle: 0.4,
+            brake: 0.5,
         };
         let c = ActuatorCommand::from(sp);
-        assert_eq!((c.roll, c.pitch, c.yaw, c.throttle), (0.1, -0.2, 0.3, 0.4));
+        assert_eq!(
+            (c.roll, c.pitch, c.yaw, c.throttle, c.brake),
+            (0.1, -0.2, 0.3, 0.4, 0.5)
+        );
         assert_eq!(ActuatorSetpoint::from(c), sp);
         let s = SurfaceDeflections {
             aileron_rad: 0.01,

@@ -115,6 +115,7 @@ fn f32_command(c: &ActuatorCommand) -> ActuatorCommand {
         pitch: f32v(c.pitch),
         yaw: f32v(c.yaw),
         throttle: f32v(c.throttle),
+        brake: f32v(c.brake),
     }
 }
 

@@ -22,7 +22,7 @@ fn start() -> &'static Simulator {
 
 fuzz_target!(|data: &[u8]| {
     let mut sim = start().clone();
-    for chunk in data.chunks_exact(16).take(64) {
+    for chunk in data.chunks_exact(20).take(64) {
         let f = |i: usize| {
             let b = [chunk[i], chunk[i + 1], chunk[i + 2], chunk[i + 3]];
             f32::from_le_bytes(b) as f64
@@ -32,6 +32,7 @@ fuzz_target!(|data: &[u8]| {
             pitch: f(4),
             yaw: f(8),
             throttle: f(12),
+            brake: f(16),
         }
         .sanitized();
         assert!(c.in_range());

@@ -36,6 +36,7 @@ fuzz_target!(|data: &[u8]| {
                 pitch: d.controls[1] as f64,
                 yaw: d.controls[2] as f64,
                 throttle: d.controls[3] as f64,
+                brake: d.controls[4] as f64,
             };
             assert!(c.sanitized().in_range());
         }

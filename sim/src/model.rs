@@ -197,6 +197,7 @@ pub fn command_from_surfaces(
         pitch: -s.elevator_rad / act.elevator_max_rad,
         yaw: -s.rudder_rad / act.rudder_max_rad,
         throttle,
+        brake: 0.0,
     }
     .sanitized()
 }

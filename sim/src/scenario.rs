@@ -1,5 +1,5 @@
-//! Scenario files (`configs/scenarios/*.toml`): initial state, wind, sensors, trajectory,
-//! duration and seed. Read by the simulator (initial state, wind, noise) and by the daemon
+//! Scenario files (`configs/scenarios/*.toml`): initial state (in the air or at rest on the
+//! gear), an optional runway, wind, sensors, trajectory, duration and seed. Read by the simulator (initial state, wind, noise) and by the daemon
 //! (trajectory, duration), so both sides of a run agree on one file.
 // Untrusted bytes (network, files) must never panic here.
 #![deny(
@@ -50,6 +50,11 @@ pub struct Scenario {
     /// Where local NED (0, 0, 0) sits on the Earth (default PX4 SITL's home).
     #[serde(default)]
     pub origin: Origin,
+    /// The runway, if any (absent = no runway, an air-start scenario). The ground is the plane
+    /// NED down = 0 everywhere, with or without a runway; `[origin] alt_m` is the field
+    /// elevation.
+    #[serde(default)]
+    pub runway: Option<Runway>,
     /// Initial state.
     pub initial: Initial,
     /// Wind and turbulence.
@@ -86,14 +91,32 @@ impl Default for Origin {
     }
 }
 
-/// Initial state: the simulator trims the aircraft for straight flight at `airspeed_mps` on
-/// `heading_rad` and `flight_path_rad`, then places it at `pos_ned_m`.
+/// `[runway]`: a rectangle on the ground plane (NED down = 0).
+#[derive(Clone, Copy, Debug, Deserialize, PartialEq)]
+#[serde(deny_unknown_fields)]
+pub struct Runway {
+    /// The runway's start (the landing threshold) in local NED [m].
+    pub threshold_ned_m: [f64; 3],
+    /// True course along the runway from the threshold, clockwise from north [deg].
+    pub heading_deg: f64,
+    /// Length from the threshold [m].
+    pub length_m: f64,
+    /// Width, centred on the centre line [m].
+    pub width_m: f64,
+}
+
+/// Initial state. In the air (the default): the simulator trims the aircraft for straight
+/// flight at `airspeed_mps` on `heading_rad` and `flight_path_rad`, then places it at
+/// `pos_ned_m`. With `on_ground = true`: at rest on the landing gear at `pos_ned_m`'s north and
+/// east, facing `heading_rad`, height and pitch from the gear's static equilibrium;
+/// `airspeed_mps`, `flight_path_rad` and `pos_ned_m`'s down are ignored.
 #[derive(Clone, Debug, Deserialize, PartialEq)]
 #[serde(deny_unknown_fields)]
 pub struct Initial {
     /// Position NED [m] (down is negative altitude).
     pub pos_ned_m: [f64; 3],
-    /// Airspeed [m/s].
+    /// Airspeed [m/s] (required in the air; ignored on the ground, default 0).
+    #[serde(default)]
     pub airspeed_mps: f64,
     /// Heading, clockwise from north [rad].
     #[serde(default)]
@@ -101,6 +124,9 @@ pub struct Initial {
     /// Flight-path angle, climb positive [rad].
     #[serde(default)]
     pub flight_path_rad: f64,
+    /// Start at rest on the landing gear (default false: in the air).
+    #[serde(default)]
+    pub on_ground: bool,
 }
 
 /// Turbulence intensity (MIL-F-8785C low altitude).
@@ -241,14 +267,33 @@ impl Scenario {
         if !o.alt_m.is_finite() {
             return bad("origin.alt_m", "must be finite");
         }
-        if !(self.initial.airspeed_mps.is_finite() && self.initial.airspeed_mps > 0.0) {
+        let i = &self.initial;
+        let airspeed_ok = i.airspeed_mps.is_finite() && i.airspeed_mps > 0.0;
+        if !(i.on_ground || airspeed_ok) {
             return bad("initial.airspeed_mps", "must be finite and > 0");
         }
-        if self.initial.pos_ned_m.iter().any(|x| !x.is_finite()) {
+        if i.pos_ned_m.iter().any(|x| !x.is_finite()) {
             return bad("initial.pos_ned_m", "must be finite");
         }
-        if self.initial.pos_ned_m[2] >= 0.0 {
+        if !i.on_ground && i.pos_ned_m[2] >= 0.0 {
             return bad("initial.pos_ned_m", "down must be < 0 (above the ground)");
+        }
+        if !i.heading_rad.is_finite() {
+            return bad("initial.heading_rad", "must be finite");
+        }
+        if let Some(r) = &self.runway {
+            if r.threshold_ned_m.iter().any(|x| !x.is_finite()) {
+                return bad("runway.threshold_ned_m", "must be finite");
+            }
+            if !r.heading_deg.is_finite() {
+                return bad("runway.heading_deg", "must be finite");
+            }
+            if !(r.length_m.is_finite() && r.length_m > 0.0) {
+                return bad("runway.length_m", "must be finite and > 0");
+            }
+            if !(r.width_m.is_finite() && r.width_m > 0.0) {
+                return bad("runway.width_m", "must be finite and > 0");
+            }
         }
         if self.wind.steady_ned_mps.iter().any(|x| !x.is_finite()) {
             return bad("wind.steady_ned_mps", "must be finite");
@@ -314,6 +359,36 @@ mod tests {
     use super::*;
 
     const HELIX: &str = include_str!("../../configs/scenarios/helix.toml");
+    const AIRFIELD: &str = include_str!("../../configs/scenarios/airfield.toml");
+
+    #[test]
+    fn bundled_airfield_parses_with_its_runway() {
+        let s = Scenario::parse(AIRFIELD).unwrap();
+        assert!(s.initial.on_ground);
+        let r = s.runway.unwrap();
+        assert_eq!(r.heading_deg, 90.0);
+        assert!(r.length_m >= 1200.0 && r.width_m == 30.0);
+        // On the centre line, past the threshold, facing along the runway.
+        assert_eq!(s.initial.pos_ned_m[0], r.threshold_ned_m[0]);
+        assert!(s.initial.pos_ned_m[1] > r.threshold_ned_m[1]);
+        assert!((s.initial.heading_rad - r.heading_deg.to_radians()).abs() < 1e-9);
+        // No runway, no on_ground: the helix as before.
+        let h = Scenario::parse(HELIX).unwrap();
+        assert!(h.runway.is_none() && !h.initial.on_ground);
+    }
+
+    #[test]
+    fn rejects_a_bad_runway_with_field_name() {
+        let err = Scenario::parse(&AIRFIELD.replace("width_m = 30.0", "width_m = -1.0"))
+            .unwrap_err()
+            .to_string();
+        assert!(err.contains("runway.width_m"), "{err}");
+        // In the air an airspeed is required.
+        let err = Scenario::parse(&AIRFIELD.replace("on_ground = true", "on_ground = false"))
+            .unwrap_err()
+            .to_string();
+        assert!(err.contains("initial."), "{err}");
+    }
 
     #[test]
     fn bundled_helix_parses() {

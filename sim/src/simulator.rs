@@ -64,6 +64,9 @@ impl Simulator {
         radius_m: Option<f64>,
     ) -> Result<Self, SimError> {
         let i = &scenario.initial;
+        if i.on_ground {
+            return Self::new_on_ground(airframe, scenario);
+        }
         let alt = -i.pos_ned_m[2];
         let rho = atmosphere::density_kgpm3(alt);
         let req = TrimRequest {
@@ -91,6 +94,51 @@ impl Simulator {
             x: rigid_body::pack(&body),
             act,
             steady_wind_ned,
+            dryden: Dryden::new(scenario.wind.turbulence, scenario.seed),
+            gust_body: Vector3::zeros(),
+            h_s: DEFAULT_STEP_S,
+            time_s: 0.0,
+            crashed: false,
+            trim: t,
+            trim_cmd,
+            state: placeholder_state(),
+        };
+        sim.update_outputs();
+        Ok(sim)
+    }
+
+    /// At rest on the ground at the scenario's north/east, facing its heading, engine idle,
+    /// surfaces neutral (placeholder until the gear model lands: placed level 1 m up).
+    fn new_on_ground(airframe: Airframe, scenario: &Scenario) -> Result<Self, SimError> {
+        let i = &scenario.initial;
+        let body = crate::RigidBodyState {
+            pos_ned_m: Vector3::new(i.pos_ned_m[0], i.pos_ned_m[1], -1.0),
+            vel_body_mps: Vector3::zeros(),
+            q_nb: nalgebra::UnitQuaternion::from_euler_angles(0.0, 0.0, i.heading_rad),
+            omega_body_radps: Vector3::zeros(),
+        };
+        let t = TrimResult {
+            alpha: 0.0,
+            beta: 0.0,
+            theta: 0.0,
+            phi: 0.0,
+            elevator: 0.0,
+            aileron: 0.0,
+            rudder: 0.0,
+            throttle: 0.0,
+            residual: 0.0,
+        };
+        let trim_cmd = ActuatorCommand::default();
+        let mut sim = Self {
+            inertia: model::inertia(&airframe),
+            act_model: ActuatorModel::new(&airframe, DEFAULT_STEP_S),
+            af: airframe,
+            x: rigid_body::pack(&body),
+            act: ActuatorState {
+                surfaces: Default::default(),
+                throttle: 0.0,
+            },
+            steady_wind_ned: Vector3::from(scenario.wind.steady_ned_mps),
             dryden: Dryden::new(scenario.wind.turbulence, scenario.seed),
             gust_body: Vector3::zeros(),
             h_s: DEFAULT_STEP_S,
@@ -212,6 +260,7 @@ impl Simulator {
             air_density_kgpm3: rho,
             surfaces: self.act.surfaces,
             throttle: self.act.throttle,
+            on_ground: false,
             crashed: self.crashed,
         };
     }
@@ -252,6 +301,7 @@ fn placeholder_state() -> SimState {
         air_density_kgpm3: atmosphere::RHO0_KGPM3,
         surfaces: Default::default(),
         throttle: 0.0,
+        on_ground: false,
         crashed: false,
     }
 }

@@ -27,22 +27,25 @@ impl RigidBodyState {
 }
 
 /// Normalised actuator command, PX4's HIL_ACTUATOR_CONTROLS convention
-/// (controls[0..3] = roll, pitch, yaw, throttle).
+/// (controls[0..3] = roll, pitch, yaw, throttle; controls[4] = wheel brake).
 #[derive(Clone, Copy, Debug, Default, PartialEq)]
 pub struct ActuatorCommand {
     /// Roll command [-1, 1]; positive rolls right wing down.
     pub roll: f64,
     /// Pitch command [-1, 1]; positive pitches nose up.
     pub pitch: f64,
-    /// Yaw command [-1, 1]; positive yaws nose right.
+    /// Yaw command [-1, 1]; positive yaws nose right. Drives the rudder and, on the ground,
+    /// the nose-wheel steering (positive = nose right).
     pub yaw: f64,
     /// Throttle [0, 1].
     pub throttle: f64,
+    /// Wheel brake [0, 1] (0 = released, 1 = full braking friction on the main wheels).
+    pub brake: f64,
 }
 
 impl ActuatorCommand {
     /// The command with every channel clamped to its range; non-finite channels become neutral
-    /// (0, or 0 throttle). The simulator applies this to whatever arrives.
+    /// (0, or 0 throttle, 0 brake). The simulator applies this to whatever arrives.
     pub fn sanitized(&self) -> Self {
         let c = |x: f64, lo: f64, hi: f64| if x.is_finite() { x.clamp(lo, hi) } else { 0.0 };
         Self {
@@ -50,6 +53,7 @@ impl ActuatorCommand {
             pitch: c(self.pitch, -1.0, 1.0),
             yaw: c(self.yaw, -1.0, 1.0),
             throttle: c(self.throttle, 0.0, 1.0),
+            brake: c(self.brake, 0.0, 1.0),
         }
     }
 
@@ -60,6 +64,7 @@ impl ActuatorCommand {
             && ok(self.pitch, -1.0, 1.0)
             && ok(self.yaw, -1.0, 1.0)
             && ok(self.throttle, 0.0, 1.0)
+            && ok(self.brake, 0.0, 1.0)
     }
 }
 
@@ -100,6 +105,10 @@ pub struct SimState {
     pub surfaces: SurfaceDeflections,
     /// Throttle after actuator dynamics [0, 1].
     pub throttle: f64,
-    /// The aircraft reached the ground (final for the run).
+    /// Any wheel (landing-gear contact point) touches the ground (truth; the vehicle never
+    /// reads it, its land detector infers landing from the state it gets).
+    pub on_ground: bool,
+    /// The aircraft crashed (final for the run): ground contact without landing gear, a strike
+    /// of a non-gear point, a strut beyond its compression limit, or a rollover.
     pub crashed: bool,
 }

@@ -197,6 +197,7 @@ proptest! {
             pitch: d.controls[1] as f64,
             yaw: d.controls[2] as f64,
             throttle: d.controls[3] as f64,
+            brake: d.controls[4] as f64,
         }
         .sanitized();
         prop_assert!(c.in_range());

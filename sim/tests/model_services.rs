@@ -101,6 +101,7 @@ fn command_mapping_signs_and_round_trip() {
             pitch: 1.0,
             yaw: 0.25,
             throttle: 0.3,
+            brake: 0.0,
         },
     );
     assert!((s.elevator_rad + af.actuators.elevator_max_rad).abs() < 1e-15);

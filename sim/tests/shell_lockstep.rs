@@ -18,6 +18,7 @@ fn actuators(t_us: u64, c: &ActuatorCommand) -> MavMessage {
     controls[1] = c.pitch as f32;
     controls[2] = c.yaw as f32;
     controls[3] = c.throttle as f32;
+    controls[4] = c.brake as f32;
     MavMessage::HIL_ACTUATOR_CONTROLS(mav::HIL_ACTUATOR_CONTROLS_DATA {
         time_usec: t_us,
         controls,
@@ -86,6 +87,7 @@ fn lockstep_steps_once_per_command_and_matches_in_process_physics() {
             pitch: trim.pitch as f32 as f64,
             yaw: trim.yaw as f32 as f64,
             throttle: trim.throttle as f32 as f64,
+            brake: 0.0,
         };
         sock.send_to(&[actuators(last.t_us, &c)], addr).unwrap();
         let s = next_sample(&mut sock);
@@ -183,6 +185,7 @@ fn out_of_range_command_is_clamped_and_reported() {
         pitch: f64::NAN,
         yaw: 0.0,
         throttle: 2.0,
+        brake: 0.0,
     };
     sock.send_to(&[actuators(s0.t_us, &wild)], addr).unwrap();
     let text = wait_statustext(&mut sock, "out of range");

@@ -204,6 +204,7 @@ fn ground_contact_is_a_final_crash() {
         pitch: -1.0,
         yaw: 0.0,
         throttle: 0.0,
+        brake: 0.0,
     };
     let mut t = 0.0;
     while !sim.state().crashed {
@@ -222,6 +223,7 @@ fn ground_contact_is_a_final_crash() {
             pitch: 1.0,
             yaw: 1.0,
             throttle: 1.0,
+            brake: 1.0,
         },
         1.0,
     );
@@ -241,6 +243,7 @@ fn bad_commands_and_steps_are_sanitised() {
         pitch: 7.0,
         yaw: f64::INFINITY,
         throttle: -3.0,
+        brake: f64::NAN,
     };
     sim.step(&bad, 0.5);
     let s = sim.state();

@@ -20,22 +20,24 @@ pub struct SurfaceDeflections {
 
 /// The normalised actuator setpoint one control step produces, in PX4's sign convention (the
 /// order and meaning of HIL_ACTUATOR_CONTROLS' controls[0..3] and of PX4's actuator_controls:
-/// roll, pitch, yaw, throttle).
+/// roll, pitch, yaw, throttle; controls[4] carries the wheel brake).
 ///
 /// Every channel is a named field whose neutral value is 0, so [`Default`] is "surfaces neutral,
-/// engine idle". A further channel (a wheel brake in [0, 1], say) is one more field with its
-/// range in [`sanitized`](Self::sanitized) and [`in_range`](Self::in_range) and its mapping in
-/// the plant's adapter; a plant without it ignores it.
+/// engine idle, brake released". A further channel is one more field with its range in
+/// [`sanitized`](Self::sanitized) and [`in_range`](Self::in_range) and its mapping in the
+/// plant's adapter; a plant without it ignores it.
 #[derive(Clone, Copy, Debug, Default, PartialEq)]
 pub struct ActuatorSetpoint {
     /// Roll [-1, 1]; positive rolls right wing down.
     pub roll: f64,
     /// Pitch [-1, 1]; positive pitches nose up.
     pub pitch: f64,
-    /// Yaw [-1, 1]; positive yaws nose right.
+    /// Yaw [-1, 1]; positive yaws nose right (rudder and, on the ground, nose-wheel steering).
     pub yaw: f64,
     /// Throttle [0, 1].
     pub throttle: f64,
+    /// Wheel brake [0, 1]; 0 = released.
+    pub brake: f64,
 }
 
 impl ActuatorSetpoint {
@@ -43,6 +45,8 @@ impl ActuatorSetpoint {
     pub const ATTITUDE_RANGE: (f64, f64) = (-1.0, 1.0);
     /// Range of the throttle channel [-].
     pub const THROTTLE_RANGE: (f64, f64) = (0.0, 1.0);
+    /// Range of the brake channel [-].
+    pub const BRAKE_RANGE: (f64, f64) = (0.0, 1.0);
 
     /// The setpoint with every channel clamped to its range; a non-finite channel becomes
     /// neutral (0).
@@ -53,6 +57,7 @@ impl ActuatorSetpoint {
             pitch: c(self.pitch, Self::ATTITUDE_RANGE),
             yaw: c(self.yaw, Self::ATTITUDE_RANGE),
             throttle: c(self.throttle, Self::THROTTLE_RANGE),
+            brake: c(self.brake, Self::BRAKE_RANGE),
         }
     }
 
@@ -63,6 +68,7 @@ impl ActuatorSetpoint {
             && ok(self.pitch, Self::ATTITUDE_RANGE)
             && ok(self.yaw, Self::ATTITUDE_RANGE)
             && ok(self.throttle, Self::THROTTLE_RANGE)
+            && ok(self.brake, Self::BRAKE_RANGE)
     }
 }
 
@@ -77,6 +83,7 @@ mod tests {
             pitch: f64::NAN,
             yaw: -3.0,
             throttle: 1.5,
+            brake: f64::INFINITY,
         };
         assert!(!s.in_range());
         let c = s.sanitized();
@@ -87,6 +94,7 @@ mod tests {
                 pitch: 0.0,
                 yaw: -1.0,
                 throttle: 1.0,
+                brake: 0.0,
             }
         );
         assert!(c.in_range());
@@ -96,5 +104,11 @@ mod tests {
             ..ActuatorSetpoint::default()
         };
         assert_eq!(idle_below.sanitized().throttle, 0.0);
+        let over_brake = ActuatorSetpoint {
+            brake: 1.5,
+            ..ActuatorSetpoint::default()
+        };
+        assert!(!over_brake.in_range());
+        assert_eq!(over_brake.sanitized().brake, 1.0);
     }
 }

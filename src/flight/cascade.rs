@@ -198,6 +198,7 @@ impl<M: AircraftModel> Cascade<M> {
             pitch,
             yaw,
             throttle: thr.throttle,
+            brake: 0.0,
         }
         .sanitized();
         let inn = CascadeInternals {

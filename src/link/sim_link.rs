@@ -10,7 +10,8 @@
 //! - wind: WIND_COV (the simulator's truth; zero if absent), hence the air-relative velocity,
 //!   airspeed, alpha and beta (Beard & McLain eq. 2.7 inverted);
 //! - air density: ISA at `-pd`, the same altitude the physics uses;
-//! - not carried: surface positions and throttle after the actuators (left at zero);
+//! - not carried: surface positions and throttle after the actuators (left at zero), and the
+//!   simulator's `on_ground` truth (left false: the vehicle infers landing itself);
 //! - `crashed`: set (for good) by the simulator's `CRASHED` STATUSTEXT.
 //!
 //! A sample whose pieces do not all carry the closing message's time is counted as incomplete
@@ -263,6 +264,7 @@ impl Assembler {
             air_density_kgpm3: ndsc_sim::atmosphere::density_kgpm3(-pos.z),
             surfaces: SurfaceDeflections::default(),
             throttle: 0.0,
+            on_ground: false,
             crashed: self.crashed,
         };
         let finite = pos
@@ -365,6 +367,7 @@ impl SimLink {
         controls[1] = cmd.pitch as f32;
         controls[2] = cmd.yaw as f32;
         controls[3] = cmd.throttle as f32;
+        controls[4] = cmd.brake as f32;
         let msg = MavMessage::HIL_ACTUATOR_CONTROLS(mav::HIL_ACTUATOR_CONTROLS_DATA {
             time_usec: time_us,
             controls,

@@ -6,7 +6,7 @@
 //!   (see [`telemetry`] for the messages and their precision) and a HEARTBEAT once per wall-clock
 //!   second, so a MAVLink tool can watch the simulator alone.
 //! - In: HIL_ACTUATOR_CONTROLS, PX4 convention: `controls[0..4]` = roll, pitch, yaw, throttle;
-//!   `flags` bit 0 = lockstep. Out-of-range channels are clamped (and non-finite ones made
+//!   `controls[4]` = wheel brake [0, 1]; `flags` bit 0 = lockstep. Out-of-range channels are clamped (and non-finite ones made
 //!   neutral), counted and reported (STATUSTEXT + stderr).
 //! - `realtime`: physics on the wall clock at the physics rate (default 1 kHz), state out at the
 //!   scenario's `state_rate_hz`, delayed by `latency_s`, sampling the latest actuator command.
@@ -330,6 +330,7 @@ impl Shell {
             pitch: d.controls[1] as f64,
             yaw: d.controls[2] as f64,
             throttle: d.controls[3] as f64,
+            brake: d.controls[4] as f64,
         };
         if !c.in_range() {
             self.out_of_range += 1;
