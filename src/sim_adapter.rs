@@ -124,6 +124,18 @@ impl From<&Trajectory> for TrajectoryReference {
     }
 }
 
+/// The landing's view of a scenario's `[runway]`: threshold north-east, course from the
+/// heading (clockwise from north), length and width.
+pub fn runway_geometry(r: &ndsc_sim::scenario::Runway) -> crate::guidance::landing::RunwayGeometry {
+    let h = r.heading_deg.to_radians();
+    crate::guidance::landing::RunwayGeometry {
+        threshold_ne_m: nalgebra::Vector2::new(r.threshold_ned_m[0], r.threshold_ned_m[1]),
+        course: nalgebra::Vector2::new(h.cos(), h.sin()),
+        length_m: r.length_m,
+        width_m: r.width_m,
+    }
+}
+
 #[cfg(test)]
 mod tests {
     use super::*;

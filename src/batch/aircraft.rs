@@ -136,6 +136,12 @@ pub fn simulate_observed<W: Write>(
         Frame::at(crate::up::scenario_origin(scenario)),
         ParamStore::from_cascade_config(&run.config).0,
     );
+    autopilot.set_runway(
+        scenario
+            .runway
+            .as_ref()
+            .map(crate::sim_adapter::runway_geometry),
+    );
     if let Some(items) = &run.mission {
         autopilot
             .start_on_mission(items.clone(), &observation(sim.state()), 0.0)

@@ -25,9 +25,13 @@
 //!    `H'(s_td) = -h_c / l = -w_td / V`: at the touchdown speed `V` the sink rate is
 //!    `w_td` = FW_LND_FL_SINK. Touchdown at `s_td = s_f + l ln((h_f + h_c) / h_c)`, past `L`
 //!    (PX4 too aims the glide slope at the land point and flares beyond it). `H''` steps from
-//!    0 to `tan(gamma)^2 / (h_f + h_c)` at `s_f` (0.7 m/s^2 of vertical acceleration at the
-//!    defaults and 35 m/s): a step in the position loop's feed-forward, not in `p_d` or `p_d'`;
-//! 3. past `s_td`, `H = 0`: on the ground.
+//!    0 to `tan(gamma)^2 / (h_f + h_c)` at `s_f` (1.6 m/s^2 of vertical acceleration at the
+//!    defaults: 5 deg, 6 m, 0.4 m/s, 38 m/s): a step in the position loop's feed-forward, not in `p_d` or `p_d'`;
+//! 3. past `s_td` the exponential goes on below the ground towards `-h_c`: the position loop
+//!    tracks with a lag, and a profile flattening out at 0 would let the aircraft float
+//!    (measured: 600 m long); aimed below the ground, the aircraft meets it still sinking at
+//!    about `w_td`. On the ground (the roll-out) the reference height is `min(H, 0)` with no
+//!    vertical motion: pinned at (or just below) the ground, holding the wheels on it.
 //!
 //! The reference in time. On the final, a virtual leader ([`super::path::Leader`]) flies the
 //! line at the approach speed (FW_LND_AIRSPD); its along-track position `s(t)` gives the
@@ -46,8 +50,13 @@ use nalgebra::{Vector2, Vector3};
 use super::path::{Leader, LeaderLimits, OrbitProgress, PathTarget, PosVel};
 use super::Reference;
 
-/// The aircraft has touched down when its height above resting on the gear is below this [m].
-pub const TOUCHDOWN_HEIGHT_M: f64 = 0.3;
+/// The aircraft has touched down when its height above resting on the gear is below this [m]
+/// (or below [`GROUNDED_HEIGHT_M`] and no longer sinking: the gear holds it).
+pub const TOUCHDOWN_HEIGHT_M: f64 = 0.1;
+/// See [`TOUCHDOWN_HEIGHT_M`] [m].
+pub const GROUNDED_HEIGHT_M: f64 = 1.0;
+/// "No longer sinking": a sink rate below this [m/s].
+pub const GROUNDED_SINK_MPS: f64 = 0.05;
 /// The roll-out is over below this ground speed [m/s].
 pub const STOPPED_MPS: f64 = 0.5;
 /// Largest `r = w_td / (V tan(gamma))` of the flare (a glide slope already gentler than the
@@ -73,15 +82,15 @@ pub struct LandingParams {
 }
 
 impl Default for LandingParams {
-    /// PX4's FW_LND_ANG (5 deg) and MIS_LND_ABRT_ALT (30 m); a flare from 8 m to 0.3 m/s for
-    /// the Cessna 182 at 35 m/s (PX4's 0.5 m default is a small UAV's), FW_AIRSPD_MIN as the
-    /// approach speed.
+    /// PX4's FW_LND_ANG (5 deg) and MIS_LND_ABRT_ALT (30 m); ndscd's FW_LND_FLALT (6 m),
+    /// FW_LND_FL_SINK (0.4 m/s) and FW_LND_AIRSPD (38 m/s) for the Cessna 182 (the parameter
+    /// registry's defaults, src/vehicle/params/decl.rs).
     fn default() -> Self {
         Self {
             glide_slope_rad: 5f64.to_radians(),
-            flare_alt_m: 8.0,
-            flare_sink_mps: 0.3,
-            approach_speed_mps: 35.0,
+            flare_alt_m: 6.0,
+            flare_sink_mps: 0.4,
+            approach_speed_mps: 38.0,
             abort_alt_m: 30.0,
             gear_height_m: 0.0,
         }
@@ -140,9 +149,6 @@ impl GlideProfile {
     /// `H`, `H'`, `H''`, `H'''` at `s` [m, -, 1/m, 1/m^2].
     pub fn at(&self, s: f64) -> [f64; 4] {
         let tg = self.tan_g;
-        if s >= self.s_td {
-            return [0.0; 4];
-        }
         if s >= self.s_f {
             let k = (self.h_f + self.h_c) * (-(s - self.s_f) / self.l).exp();
             let l = self.l;
@@ -316,7 +322,13 @@ impl Landing {
             LandPhase::Final if s_v >= self.profile.flare_start_s() => {
                 self.phase = LandPhase::Flare;
             }
-            LandPhase::Flare if height <= TOUCHDOWN_HEIGHT_M => self.phase = LandPhase::Rollout,
+            LandPhase::Flare
+                if height <= TOUCHDOWN_HEIGHT_M
+                    || (height <= GROUNDED_HEIGHT_M
+                        && vehicle.vel_ned_mps.z < GROUNDED_SINK_MPS) =>
+            {
+                self.phase = LandPhase::Rollout
+            }
             LandPhase::Rollout if v_ne.norm() < STOPPED_MPS => self.phase = LandPhase::Stopped,
             _ => {}
         }
@@ -372,7 +384,10 @@ impl Landing {
         let a = self.approach;
         let (s, _) = a.along_cross(&vehicle.pos_ned_m.xy());
         let sd = vehicle.vel_ned_mps.xy().dot(&a.course).max(0.0);
-        let [h, h1, h2, h3] = self.profile.at(s);
+        let [h, h1, h2, h3] = match self.phase {
+            LandPhase::Flare => self.profile.at(s),
+            _ => [self.profile.at(s)[0].min(0.0), 0.0, 0.0, 0.0],
+        };
         let p = a.point_at(s);
         Reference {
             pos_ned_m: Vector3::new(p.x, p.y, -(self.ground_ref_up() + h)),
@@ -401,6 +416,30 @@ pub struct RunwayGeometry {
     pub course: Vector2<f64>,
     /// Length [m].
     pub length_m: f64,
+    /// Width [m].
+    pub width_m: f64,
+}
+
+impl RunwayGeometry {
+    /// Whether `p_ne` is on the runway (along 0..length, within half the width of the centre
+    /// line).
+    pub fn contains(&self, p_ne: &Vector2<f64>) -> bool {
+        let r = p_ne - self.threshold_ne_m;
+        let along = r.dot(&self.course);
+        let cross = -self.course.y * r.x + self.course.x * r.y;
+        (0.0..=self.length_m).contains(&along) && cross.abs() <= self.width_m / 2.0
+    }
+
+    /// The approach to a touchdown point on the runway: the point moved onto the centre line,
+    /// the runway's course.
+    pub fn approach_to(&self, p_ne: &Vector2<f64>, ground_up_m: f64) -> Approach {
+        let along = (p_ne - self.threshold_ne_m).dot(&self.course);
+        Approach {
+            land_ne_m: self.threshold_ne_m + self.course * along,
+            course: self.course,
+            ground_up_m,
+        }
+    }
 }
 
 /// AUTO.LAND's own landing pattern on a runway: the touchdown point, the loiter-down circle
@@ -647,7 +686,12 @@ mod tests {
             prev = now;
         }
         assert_eq!(g.at(-1200.0), [60.0, 0.0, 0.0, 0.0]);
-        assert_eq!(g.at(g.touchdown_s() + 1.0), [0.0; 4]);
+        // Aimed below the ground past the touchdown, towards -h_c.
+        let below = g.at(g.touchdown_s() + 1000.0);
+        assert!(
+            below[0] < 0.0 && below[1] < 0.0 && below[1] > -1e-3,
+            "{below:?}"
+        );
         // On the glide slope between the blend and the flare: -tan(5 deg) s.
         let on = g.at(-300.0);
         assert!((on[0] - 300.0 * 5f64.to_radians().tan()).abs() < 1e-9);

@@ -37,7 +37,7 @@ use std::f64::consts::PI;
 
 use nalgebra::Vector2;
 
-use super::landing::{Approach, LandPhase, Landing, LandingParams, LandingStatus};
+use super::landing::{Approach, LandPhase, Landing, LandingParams, LandingStatus, RunwayGeometry};
 use super::path::{Leader, LeaderLimits, OrbitProgress, PathTarget, PosVel};
 use super::rtl::rtl_orbit;
 use super::Reference;
@@ -76,6 +76,8 @@ pub struct NavParams {
     pub landing: LandingParams,
     /// RTL_TYPE = 1: RTL continues the mission at its DO_LAND_START when it has one.
     pub rtl_mission_landing: bool,
+    /// The runway (from the scenario): a LAND item on it lands along its centre line.
+    pub runway: Option<RunwayGeometry>,
 }
 
 impl Default for NavParams {
@@ -101,6 +103,7 @@ impl Default for NavParams {
             limits: LeaderLimits::new(20f64.to_radians(), 4.0, 6.0),
             landing: LandingParams::default(),
             rtl_mission_landing: true,
+            runway: None,
         }
     }
 }
@@ -478,6 +481,23 @@ impl MissionGuidance {
         self.finish_at(hold);
     }
 
+    /// FW_LND_AIRSPD within FW_AIRSPD_MIN/MAX [m/s].
+    fn approach_speed_mps(&self) -> f64 {
+        self.params
+            .landing
+            .approach_speed_mps
+            .clamp(self.params.speed_min_mps, self.params.speed_max_mps)
+    }
+
+    /// Whether the first NAV_ item after `seq` is a LAND.
+    fn next_nav_is_land(&self, seq: u16) -> bool {
+        self.items
+            .iter()
+            .skip(seq as usize + 1)
+            .find(|it| it.is_nav())
+            .is_some_and(|it| matches!(it.kind, ItemKind::Land { .. }))
+    }
+
     /// The horizontal position of the first positioned NAV_ item after `seq`.
     fn next_point_after(&self, seq: u16) -> Option<Vector2<f64>> {
         self.items
@@ -586,6 +606,23 @@ impl MissionGuidance {
             } => {
                 let (c, alt) = self.ctx.point(&point);
                 self.last_point = Some((c, alt));
+                // Before a LAND: the landing configuration already on the loiter-down (PX4's
+                // FW_LND_EARLYCFG = 1), the approach speed and its (tighter) circle, so the
+                // final starts at the approach speed: on a 5 deg glide at idle the aircraft
+                // cannot shed 15 m/s.
+                let speed = if self.next_nav_is_land(seq) {
+                    self.speed_cmd_mps = self.approach_speed_mps();
+                    self.speed_cmd_mps
+                } else {
+                    speed
+                };
+                let orbit = |center: Vector2<f64>, r: &crate::vehicle::mission::LoiterRadius| {
+                    PathTarget::Orbit {
+                        center_ne_m: center,
+                        radius_m: self.params.loiter_radius_m(r.radius_m, speed),
+                        clockwise: r.clockwise,
+                    }
+                };
                 let exit_towards = heading_required
                     .then(|| self.next_point_after(seq))
                     .flatten();
@@ -599,11 +636,12 @@ impl MissionGuidance {
             }
             ItemKind::Land { point, .. } => {
                 let (to, ground_up) = self.ctx.point(&point);
-                let approach = Approach::between(self.leg_from_ne_m, to, ground_up);
+                let approach = match self.params.runway {
+                    Some(rw) if rw.contains(&to) => rw.approach_to(&to, ground_up),
+                    _ => Approach::between(self.leg_from_ne_m, to, ground_up),
+                };
                 let mut lp = self.params.landing;
-                lp.approach_speed_mps = lp
-                    .approach_speed_mps
-                    .clamp(self.params.speed_min_mps, self.params.speed_max_mps);
+                lp.approach_speed_mps = self.approach_speed_mps();
                 let landing = Landing::new(
                     &self.leader.reference(),
                     self.leader.t_s,

@@ -80,6 +80,12 @@ async fn ground_controller(
         Frame::at(scenario_origin(scenario)),
         store.clone(),
     );
+    autopilot.set_runway(
+        scenario
+            .runway
+            .as_ref()
+            .map(crate::sim_adapter::runway_geometry),
+    );
     if let Some(items) = mission {
         // The simulator starts from the scenario's initial state: the mission is entered from
         // there at t = 0, as `ndscd batch --mission` does.

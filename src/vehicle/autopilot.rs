@@ -865,6 +865,7 @@ mod tests {
             threshold_ne_m: Vector2::zeros(),
             course: Vector2::new(0.0, 1.0),
             length_m: 1500.0,
+            width_m: 30.0,
         }
     }
 

@@ -98,6 +98,7 @@ pub fn nav_params(store: &ParamStore) -> NavParams {
             ..LandingParams::default()
         },
         rtl_mission_landing: g.rtl_mission_landing,
+        runway: None,
     }
 }
 
@@ -169,6 +170,14 @@ impl Navigator {
         self.runway = runway;
     }
 
+    /// `p` with the runway.
+    fn with_runway(&self, p: &NavParams) -> NavParams {
+        NavParams {
+            runway: self.runway,
+            ..*p
+        }
+    }
+
     /// The landing's phase while one is flown (what the land detector is told: LANDING from
     /// the final to the touchdown).
     pub fn land_phase(&self) -> Option<LandPhase> {
@@ -208,6 +217,7 @@ impl Navigator {
         frame: &Frame,
         mission: &[MissionItem],
     ) -> Result<(), Refusal> {
+        let p = &self.with_runway(p);
         let Some(seq) = land_start_seq(mission) else {
             return Err(Refusal::Invalid(
                 "DO_LAND_START: the mission has no landing (no DO_LAND_START ... NAV_LAND)".into(),
@@ -338,6 +348,7 @@ impl Navigator {
         mission: &[MissionItem],
         first: u16,
     ) -> Result<(), Refusal> {
+        let p = &self.with_runway(p);
         let start = self.start_ref(pv);
         self.source = match mode {
             FlightMode::Offboard => match self.setpoint {
@@ -481,6 +492,7 @@ impl Navigator {
             return None;
         }
         self.last_leash_s = Some(t_s);
+        let p = &self.with_runway(p);
         self.last_ref = None; // start from the aircraft
         let start = self.start_ref(pv);
         self.source = match &self.source {
