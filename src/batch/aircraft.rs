@@ -17,10 +17,9 @@ use crate::flight::{
     ActuatorSetpoint, Cascade, CascadeConfig, CascadeInternals, StateSample, VehicleState,
 };
 use crate::guidance::mission::MissionEvent;
-use crate::guidance::TrajectoryReference;
 use crate::vehicle::mission::MissionItem;
 use crate::vehicle::params::ParamStore;
-use crate::vehicle::{Autopilot, Event, Frame, Observation, Pilot};
+use crate::vehicle::{Event, Observation, Pilot};
 
 use super::csv::{BaseRow, CsvWriter};
 use crate::metrics::AircraftMetrics;
@@ -58,8 +57,17 @@ pub const EXTRA_COLUMNS: [&str; 21] = [
 
 /// The text columns after [`EXTRA_COLUMNS`]: the mode flown (PX4's name, as the status line
 /// shows it), the mission's current item (-1: no mission) and the last item reached (-1: none
-/// yet).
-pub const MISSION_COLUMNS: [&str; 3] = ["mode", "mission_seq", "reached"];
+/// yet); then the simulator's ground contact `on_ground` (0/1, the truth, which the vehicle never
+/// reads), the vehicle's `landed_state` (ON_GROUND, TAKEOFF, IN_AIR, LANDING) and the `brake`
+/// command [0, 1].
+pub const MISSION_COLUMNS: [&str; 6] = [
+    "mode",
+    "mission_seq",
+    "reached",
+    "on_ground",
+    "landed_state",
+    "brake",
+];
 
 /// A CSV writer with the aircraft batch's header ([`EXTRA_COLUMNS`], [`MISSION_COLUMNS`]).
 pub fn csv_writer<W: Write>(out: W) -> std::io::Result<CsvWriter<W>> {
@@ -131,11 +139,8 @@ pub fn simulate_observed<W: Write>(
         .context("building the cascade")?;
     // The daemon's pilot: the scenario's trajectory in OFFBOARD, armed, nobody commanding; or
     // the mission, stored as if uploaded and flown in AUTO.MISSION from t = 0.
-    let mut autopilot = Autopilot::new(
-        TrajectoryReference::from(&scenario.trajectory),
-        Frame::at(crate::up::scenario_origin(scenario)),
-        ParamStore::from_cascade_config(&run.config).0,
-    );
+    let mut autopilot =
+        crate::up::scenario_autopilot(scenario, ParamStore::from_cascade_config(&run.config).0)?;
     if let Some(items) = &run.mission {
         autopilot
             .start_on_mission(items.clone(), &observation(sim.state()), 0.0)
@@ -181,6 +186,7 @@ pub fn simulate_observed<W: Write>(
             mode: ap.mode().name(),
             mission_seq,
             reached,
+            landed_state: ap.landed_state().name(),
         };
         let (r, cmd, inn) = (tick.reference, tick.cmd, tick.internals);
         let err = (s.body.pos_ned_m - r.pos_ned_m).norm();
@@ -235,6 +241,7 @@ struct Progress {
     mode: &'static str,
     mission_seq: i64,
     reached: i64,
+    landed_state: &'static str,
 }
 
 fn log_row<W: Write>(
@@ -285,7 +292,14 @@ fn log_row<W: Write>(
             err,
             inn.att_error_rad.norm(),
         ],
-        &[progress.mode, &seq, &reached],
+        &[
+            progress.mode,
+            &seq,
+            &reached,
+            if s.on_ground { "1" } else { "0" },
+            progress.landed_state,
+            &format!("{}", cmd.brake),
+        ],
     )?;
     Ok(())
 }

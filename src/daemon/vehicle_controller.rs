@@ -172,6 +172,7 @@ impl Controller for VehicleController {
                     armable: ap.health().armable(t_s),
                     state_bad: ap.failsafe_active() || state.crashed,
                     airspeed_target_mps: ap.airspeed_target_mps(),
+                    landed_state: ap.landed_state(),
                 };
                 g.send(OutBatch {
                     telemetry: Some(telemetry),

@@ -25,6 +25,7 @@
 //! | `dirty_derivative.rs` | the filtered ("dirty") derivative behind the rate estimates |
 //! | `config.rs`, `default_controller.toml` | the `[controller]` section, [`LimitsConfig`] |
 //! | `cascade.rs` | [`Cascade`]: the whole chain, non-finite guard, [`CascadeInternals`] |
+//! | `ground_roll.rs` | the ground-roll controller: a Stanley-type steering law on the runway line, wings level, pitch hold, throttle and brake |
 
 pub mod actuators;
 pub mod allocation;
@@ -33,6 +34,7 @@ pub mod attitude_error;
 pub mod cascade;
 pub mod config;
 pub mod dirty_derivative;
+pub mod ground_roll;
 pub mod mapping;
 pub mod model;
 pub mod position;

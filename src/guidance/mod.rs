@@ -12,6 +12,8 @@
 //! | `mission.rs` | AUTO.MISSION: the stored mission flown item by item on the path follower |
 //! | `rtl.rs` | AUTO.RTL: home at the return altitude, then a loiter over it |
 //! | `takeoff.rs` | AUTO.TAKEOFF for an air start: the climb-out on the course, then a loiter |
+//! | `runway.rs` | [`runway::Runway`] (threshold, course, length, width; along/cross-track) and [`runway::GroundRoll`], the "on the runway" phase the navigator emits |
+//! | `runway_takeoff.rs` | the runway takeoff in PX4's phases: throttle ramp, ground roll, rotation, climb-out |
 //! | `geo.rs` | `ndsc-geo`'s local NED <-> geodetic conversions, re-exported under the path guidance uses |
 
 pub mod geo;
@@ -20,6 +22,8 @@ pub mod loiter;
 pub mod mission;
 pub mod path;
 pub mod rtl;
+pub mod runway;
+pub mod runway_takeoff;
 pub mod takeoff;
 
 use nalgebra::Vector3;

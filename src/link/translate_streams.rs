@@ -127,7 +127,13 @@ pub fn stream(s: Stream, t: &Telemetry, geo: &Geo, mc: &mp::MissionCurrent) -> V
                 landed_state: if st.crashed {
                     mav::MavLandedState::MAV_LANDED_STATE_ON_GROUND
                 } else {
-                    mav::MavLandedState::MAV_LANDED_STATE_IN_AIR
+                    use crate::vehicle::land_detector::LandedState as L;
+                    match t.landed_state {
+                        L::OnGround => mav::MavLandedState::MAV_LANDED_STATE_ON_GROUND,
+                        L::Takeoff => mav::MavLandedState::MAV_LANDED_STATE_TAKEOFF,
+                        L::InAir => mav::MavLandedState::MAV_LANDED_STATE_IN_AIR,
+                        L::Landing => mav::MavLandedState::MAV_LANDED_STATE_LANDING,
+                    }
                 },
             },
         )),

@@ -512,7 +512,11 @@ impl Router {
                         self.events(ap, n, now_s, out);
                     }
                     Err(e) => {
-                        out.push(ack(CmdResult::Denied));
+                        out.push(ack(if e.temporary() {
+                            CmdResult::TemporarilyRejected
+                        } else {
+                            CmdResult::Denied
+                        }));
                         out.push(text(Severity::Critical, e.to_string()));
                     }
                 }

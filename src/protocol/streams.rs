@@ -250,6 +250,8 @@ pub struct Telemetry {
     pub state_bad: bool,
     /// Target airspeed [m/s] (NAV_CONTROLLER_OUTPUT.aspd_error).
     pub airspeed_target_mps: f64,
+    /// The land detector's landed state (EXTENDED_SYS_STATE.landed_state).
+    pub landed_state: crate::vehicle::land_detector::LandedState,
 }
 
 #[cfg(test)]

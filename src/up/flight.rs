@@ -16,6 +16,7 @@ use crate::daemon::{
 };
 use crate::flight::CascadeConfig;
 use crate::guidance::geo::GeoOrigin;
+use crate::guidance::runway::Runway;
 use crate::guidance::TrajectoryReference;
 use crate::link::gcs::{self, GcsAddrs};
 use crate::link::SimLink;
@@ -23,7 +24,7 @@ use crate::logs::{CsvSink, TlogSink};
 use crate::protocol::router::Router;
 use crate::record::Sinks;
 use crate::vehicle::mission::MissionItem;
-use crate::vehicle::params::{load_startup, Persister};
+use crate::vehicle::params::{load_startup, ParamStore, Persister};
 use crate::vehicle::{Autopilot, Frame};
 
 use super::signals::shutdown_signal;
@@ -75,11 +76,7 @@ async fn ground_controller(
     for i in issues {
         tracing::warn!("parameters: {i}");
     }
-    let mut autopilot = Autopilot::new(
-        TrajectoryReference::from(&scenario.trajectory),
-        Frame::at(scenario_origin(scenario)),
-        store.clone(),
-    );
+    let mut autopilot = scenario_autopilot(scenario, store.clone())?;
     if let Some(items) = mission {
         // The simulator starts from the scenario's initial state: the mission is entered from
         // there at t = 0, as `ndscd batch --mission` does.
@@ -124,6 +121,32 @@ async fn ground_controller(
         Some(handle),
         Some(persister),
     )?))
+}
+
+/// The scenario's `[runway]` as the vehicle's runway (None: no runway).
+pub fn scenario_runway(scenario: &Scenario) -> anyhow::Result<Option<Runway>> {
+    scenario
+        .runway
+        .as_ref()
+        .map(|r| Runway::new(r.threshold_ned_m, r.heading_deg, r.length_m, r.width_m))
+        .transpose()
+        .context("the scenario's [runway]")
+}
+
+/// The vehicle of `scenario` with the parameters `store`: in the air, armed in OFFBOARD on its
+/// trajectory; or, with `[initial] on_ground`, at rest on the ground, disarmed in AUTO.LOITER
+/// (PX4's HOLD), parked. Either way with the scenario's runway and frame.
+pub fn scenario_autopilot(scenario: &Scenario, store: ParamStore) -> anyhow::Result<Autopilot> {
+    let builtin = TrajectoryReference::from(&scenario.trajectory);
+    let frame = Frame::at(scenario_origin(scenario));
+    let runway = scenario_runway(scenario)?;
+    Ok(if scenario.initial.on_ground {
+        Autopilot::on_ground(builtin, frame, store, runway)
+    } else {
+        let mut a = Autopilot::new(builtin, frame, store);
+        a.set_runway(runway);
+        a
+    })
 }
 
 /// The scenario's `[origin]` as the daemon's geodetic origin of local NED (the simulator's

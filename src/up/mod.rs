@@ -34,7 +34,7 @@ mod status;
 
 pub use args::{GroundArgs, RunDaemonArgs, UpArgs};
 pub use commands::{run, run_daemon};
-pub use flight::scenario_origin;
+pub use flight::{scenario_autopilot, scenario_origin, scenario_runway};
 pub use signals::shutdown_signal;
 pub use sim_child::SimChild;
 pub use status::StatusLine;

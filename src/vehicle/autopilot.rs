@@ -7,18 +7,29 @@
 //! commands are applied ([`Autopilot::apply`], judged on this tick's state), then
 //! [`Autopilot::step`] gives the reference to fly, what to report, and whether the output is
 //! overridden. A refused command changes nothing and says why ([`Refusal`]).
+//!
+//! On the ground (a scenario with `[runway]` and `on_ground`, [`Autopilot::on_ground`]) the
+//! vehicle boots DISARMED in AUTO.LOITER (PX4's HOLD) and parked: whatever the mode, a landed
+//! aircraft does not fly until a takeoff starts (AUTO.TAKEOFF or NAV_TAKEOFF, or AUTO.MISSION
+//! whose first item is a NAV_TAKEOFF, each once armed). The land detector
+//! ([`crate::vehicle::land_detector`]) gives the landed state and drives the automatic disarms.
+
+use nalgebra::Vector2;
 
 use crate::guidance::mission::{MissionEvent, NavParams};
 use crate::guidance::path::PosVel;
+use crate::guidance::runway::{wrap_pi, GroundRoll, Runway};
+use crate::guidance::runway_takeoff::RunwayTakeoffPhase;
 use crate::guidance::{Reference, TrajectoryReference};
 use crate::protocol::Severity;
-use crate::vehicle::arming::Health;
+use crate::vehicle::arming::{prearm, AutoDisarm, Health, PreArm};
 use crate::vehicle::commander::{Commander, Refusal, VehicleCommand};
 use crate::vehicle::failsafe::{LinkChange, LinkFailsafe, Observation, StateFailsafe};
 use crate::vehicle::frame::Frame;
-use crate::vehicle::mission::{ItemError, MissionItem, MissionStore};
+use crate::vehicle::land_detector::{landed_state, LandDetector, LandedState, Motion};
+use crate::vehicle::mission::{ItemError, ItemKind, MissionItem, MissionStore};
 use crate::vehicle::modes::FlightMode;
-use crate::vehicle::navigator::{nav_params, Navigator};
+use crate::vehicle::navigator::{nav_params, AfterTakeoff, Navigator};
 use crate::vehicle::params::{DatalinkLossAction, ParamStore};
 
 /// Something the ground (or the shell) should hear about.
@@ -63,6 +74,9 @@ pub enum Override {
     Neutral,
     /// Bad state (armed): the trim command the shell computed once.
     FailsafeTrim,
+    /// Armed and landed, nothing flown on the wheels: neutral surfaces, zero throttle, the
+    /// brake set.
+    Parked,
 }
 
 /// What one step produced.
@@ -74,7 +88,16 @@ pub struct Step {
     pub events: Vec<Event>,
     /// Whether the output is replaced.
     pub output: Override,
+    /// On the wheels (a takeoff roll, a roll-out): the ground roll to fly instead of the
+    /// reference (with [`Override::None`]).
+    pub ground_roll: Option<GroundRoll>,
 }
+
+/// A takeoff's course closer than this to the runway's flies the runway's centre line [rad].
+pub const RUNWAY_ALIGN_RAD: f64 = 15.0 * std::f64::consts::PI / 180.0;
+
+/// The lowest takeoff altitude above the aircraft accepted [m] (MIS_TAKEOFF_ALT's minimum).
+pub const TAKEOFF_MIN_CLIMB_M: f64 = 10.0;
 
 /// The autopilot core.
 #[derive(Clone, Debug)]
@@ -90,6 +113,14 @@ pub struct Autopilot {
     nav_generation: u64,
     /// The vehicle's position and velocity of this tick's observation.
     pv: PosVel,
+    /// Heading of this tick's observation [rad].
+    heading_rad: f64,
+    /// The runway the vehicle knows (the scenario's `[runway]`).
+    runway: Option<Runway>,
+    detector: LandDetector,
+    auto_disarm: AutoDisarm,
+    /// The altitude of a NAV_TAKEOFF accepted before the arming [m up].
+    pending_takeoff_up_m: Option<f64>,
 }
 
 impl Autopilot {
@@ -107,7 +138,54 @@ impl Autopilot {
             state_fs: StateFailsafe::default(),
             link_fs: LinkFailsafe::default(),
             pv: PosVel::default(),
+            heading_rad: 0.0,
+            runway: None,
+            detector: LandDetector::new(false),
+            auto_disarm: AutoDisarm::new(true, 0.0),
+            pending_takeoff_up_m: None,
         }
+    }
+
+    /// On the ground (at rest on its wheels): DISARMED in AUTO.LOITER, landed, parked, with
+    /// the runway it stands on when known.
+    pub fn on_ground(
+        builtin: TrajectoryReference,
+        frame: Frame,
+        params: ParamStore,
+        runway: Option<Runway>,
+    ) -> Self {
+        let mut a = Self::new(builtin, frame, params);
+        a.commander = Commander::on_ground();
+        a.navigator.park();
+        a.detector = LandDetector::new(true);
+        a.auto_disarm = AutoDisarm::new(false, 0.0);
+        a.runway = runway;
+        a
+    }
+
+    /// The runway known to the vehicle.
+    pub fn runway(&self) -> Option<&Runway> {
+        self.runway.as_ref()
+    }
+
+    /// Sets the runway (the scenario's `[runway]`).
+    pub fn set_runway(&mut self, runway: Option<Runway>) {
+        self.runway = runway;
+    }
+
+    /// The land detector's verdict.
+    pub fn landed(&self) -> bool {
+        self.detector.landed()
+    }
+
+    /// EXTENDED_SYS_STATE's landed state.
+    pub fn landed_state(&self) -> LandedState {
+        landed_state(self.detector.landed(), self.navigator.phase())
+    }
+
+    /// The runway takeoff's phase, when one is flown.
+    pub fn runway_takeoff_phase(&self) -> Option<RunwayTakeoffPhase> {
+        self.navigator.runway_takeoff_phase()
     }
 
     /// The mode flown.
@@ -193,11 +271,243 @@ impl Autopilot {
     /// This tick's state at `now_s` [s]: health and the bad-state failsafe; what to say.
     pub fn observe(&mut self, now_s: f64, obs: &Observation) -> Vec<Event> {
         self.pv = obs.pv;
-        self.state_fs
+        self.heading_rad = obs.heading_rad;
+        self.navigator.observe_airspeed(obs.airspeed_mps);
+        let mut events: Vec<Event> = self
+            .state_fs
             .observe(now_s, obs, &mut self.commander.health)
             .into_iter()
             .map(|(s, t)| Event::Text(s, t))
-            .collect()
+            .collect();
+        if obs.finite {
+            let m = Motion {
+                speed_xy_mps: obs.pv.vel_ned_mps.xy().norm(),
+                vel_down_mps: obs.pv.vel_ned_mps.z,
+                airspeed_mps: obs.airspeed_mps,
+            };
+            match self
+                .detector
+                .update(now_s, &m, &self.params.land_detector())
+            {
+                Some(true) => events.push(info("Landing detected")),
+                Some(false) => events.push(info("Takeoff detected")),
+                None => {}
+            }
+        }
+        events
+    }
+
+    /// The line a takeoff from here rolls on: the runway's centre line when the course
+    /// (towards `toward_ne_m`, else the heading) is within [`RUNWAY_ALIGN_RAD`] of the
+    /// runway's; else the line from the aircraft on that course. (point, course [rad]).
+    fn takeoff_line(&self, toward_ne_m: Option<Vector2<f64>>) -> (Vector2<f64>, f64) {
+        let here = self.pv.pos_ned_m.xy();
+        let course = match toward_ne_m {
+            Some(t) if (t - here).norm() > 1.0 => (t.y - here.y).atan2(t.x - here.x),
+            _ => self.heading_rad,
+        };
+        match &self.runway {
+            Some(r) if wrap_pi(course - r.course_rad()).abs() <= RUNWAY_ALIGN_RAD => {
+                (r.threshold_ne_m(), r.course_rad())
+            }
+            _ => (here, course),
+        }
+    }
+
+    /// The mission's takeoff from item `first` on the ground: its index, altitude [m up] and
+    /// position (north, east [m]) when given. DO_CHANGE_SPEED items before it are skipped.
+    fn mission_takeoff(&self, first: u16) -> Result<(u16, f64, Option<Vector2<f64>>), Refusal> {
+        let items = self.mission.items();
+        for (i, it) in items.iter().enumerate().skip(first as usize) {
+            match it.kind {
+                ItemKind::DoChangeSpeed { .. } => continue,
+                ItemKind::Takeoff {
+                    horizontal_e7,
+                    alt_m,
+                    alt_ref,
+                } => {
+                    let up = self.frame.alt_up_m(alt_m as f64, alt_ref);
+                    let toward = horizontal_e7.map(|(lat, lon)| {
+                        self.frame.ned_of_e7(lat, lon, self.frame.origin.alt_m).xy()
+                    });
+                    return Ok((i as u16, up, toward));
+                }
+                _ => break,
+            }
+        }
+        Err(Refusal::Invalid(
+            "Mission rejected: on the ground a fixed-wing mission must start with a NAV_TAKEOFF"
+                .into(),
+        ))
+    }
+
+    /// Checks a takeoff altitude [m up] against the aircraft's.
+    fn check_takeoff_alt(&self, up_m: f64) -> Result<(), Refusal> {
+        let here = -self.pv.pos_ned_m.z;
+        if !(up_m.is_finite() && up_m - here >= TAKEOFF_MIN_CLIMB_M) {
+            return Err(Refusal::Invalid(format!(
+                "Takeoff denied: altitude {:.0} m is less than {TAKEOFF_MIN_CLIMB_M:.0} m above the aircraft",
+                up_m + self.frame.home_ned_m.z
+            )));
+        }
+        Ok(())
+    }
+
+    /// On the ground, armed, in AUTO.TAKEOFF or AUTO.MISSION: starts the runway takeoff of the
+    /// mode (the mission from item `first`). Nothing changed when refused.
+    fn start_ground_takeoff(&mut self, now_s: f64, first: u16) -> Result<Vec<Event>, Refusal> {
+        let (up, toward, then) = match self.commander.mode {
+            FlightMode::Mission => {
+                let (seq, up, toward) = self.mission_takeoff(first)?;
+                (up, toward, AfterTakeoff::Mission { takeoff_seq: seq })
+            }
+            _ => {
+                let up = self
+                    .pending_takeoff_up_m
+                    .unwrap_or(-self.frame.home_ned_m.z + self.nav.takeoff_alt_m);
+                (up, None, AfterTakeoff::Loiter)
+            }
+        };
+        self.check_takeoff_alt(up)?;
+        let (from, course) = self.takeoff_line(toward);
+        self.navigator.runway_takeoff(
+            now_s,
+            &self.pv,
+            from,
+            course,
+            up,
+            then,
+            &self.nav,
+            self.params.runway_takeoff(),
+        );
+        self.pending_takeoff_up_m = None;
+        Ok(vec![info(format!(
+            "Takeoff: runway takeoff on course {:.0} deg to {:.0} m",
+            course.to_degrees().rem_euclid(360.0),
+            up + self.frame.home_ned_m.z
+        ))])
+    }
+
+    /// A command on the ground (the land detector says landed). Refused: nothing changed.
+    fn apply_on_ground(
+        &mut self,
+        cmd: VehicleCommand,
+        now_s: f64,
+        events: &mut Vec<Event>,
+    ) -> Result<(), Refusal> {
+        let armed = self.commander.armed;
+        match cmd {
+            VehicleCommand::Arm => {
+                prearm(&self.commander.health, &self.prearm_state(), now_s)?;
+                let takeoff_mode = matches!(
+                    self.commander.mode,
+                    FlightMode::Takeoff | FlightMode::Mission
+                );
+                if takeoff_mode && !armed {
+                    // Judged before the arming: a refused takeoff leaves it disarmed.
+                    let cur = self.mission.current();
+                    events.extend(self.start_ground_takeoff(now_s, cur)?);
+                }
+                self.commander.arm(now_s)?;
+                if !armed {
+                    self.auto_disarm.armed(now_s);
+                }
+            }
+            VehicleCommand::SetMode(m) => {
+                if m == self.commander.mode {
+                    return Ok(());
+                }
+                let before = self.commander.mode;
+                self.commander.mode = m;
+                let started = match m {
+                    FlightMode::Mission if self.mission.is_empty() => Err(Refusal::NoMission),
+                    FlightMode::Mission => {
+                        let cur = self.mission.current();
+                        self.mission_takeoff(cur).and_then(|_| {
+                            if armed {
+                                self.start_ground_takeoff(now_s, cur)
+                            } else {
+                                Ok(Vec::new())
+                            }
+                        })
+                    }
+                    FlightMode::Takeoff if armed => self.start_ground_takeoff(now_s, 0),
+                    _ => Ok(Vec::new()),
+                };
+                match started {
+                    Ok(ev) => events.extend(ev),
+                    Err(e) => {
+                        self.commander.mode = before;
+                        return Err(e);
+                    }
+                }
+                if !armed || !matches!(m, FlightMode::Takeoff | FlightMode::Mission) {
+                    self.navigator.park();
+                }
+            }
+            VehicleCommand::Takeoff { alt_above_home_m } => {
+                let up =
+                    -self.frame.home_ned_m.z + alt_above_home_m.unwrap_or(self.nav.takeoff_alt_m);
+                self.check_takeoff_alt(up)?;
+                let before = (self.commander.mode, self.pending_takeoff_up_m);
+                self.commander.mode = FlightMode::Takeoff;
+                self.pending_takeoff_up_m = Some(up);
+                if armed {
+                    match self.start_ground_takeoff(now_s, 0) {
+                        Ok(ev) => events.extend(ev),
+                        Err(e) => {
+                            (self.commander.mode, self.pending_takeoff_up_m) = before;
+                            return Err(e);
+                        }
+                    }
+                } else {
+                    self.navigator.park();
+                }
+            }
+            VehicleCommand::MissionStart { first } => {
+                if self.mission.is_empty() {
+                    return Err(Refusal::NoMission);
+                }
+                let first = first.unwrap_or(self.mission.current());
+                self.mission_takeoff(first)?;
+                let before = self.commander.mode;
+                self.commander.mode = FlightMode::Mission;
+                if armed {
+                    match self.start_ground_takeoff(now_s, first) {
+                        Ok(ev) => events.extend(ev),
+                        Err(e) => {
+                            self.commander.mode = before;
+                            return Err(e);
+                        }
+                    }
+                } else {
+                    self.navigator.park();
+                }
+            }
+            VehicleCommand::LoiterAt { .. } => {
+                return Err(Refusal::NotNow(
+                    "Reposition denied: on the ground (take off first)".into(),
+                ))
+            }
+            other => {
+                let mut home_changed = false;
+                self.apply_in_air(other, now_s, &mut home_changed)?;
+            }
+        }
+        Ok(())
+    }
+
+    fn prearm_state(&self) -> PreArm {
+        let f = &self.frame;
+        PreArm {
+            frame_valid: f.home_ned_m.iter().all(|x| x.is_finite())
+                && f.origin.lat_deg.is_finite()
+                && f.origin.lon_deg.is_finite()
+                && f.origin.alt_m.is_finite(),
+            mode: self.commander.mode,
+            mission_items: self.mission.items().len(),
+            landed: self.detector.landed(),
+        }
     }
 
     /// Applies a command at `now_s` [s] to the vehicle as last observed. Refused: nothing
@@ -206,32 +516,79 @@ impl Autopilot {
         self.refresh_nav();
         let before = self.commander.mode;
         let was_armed = self.commander.armed;
-        let (pv, p, frame) = (self.pv, self.nav, self.frame);
         let mut home_changed = false;
+        let landed = self.detector.landed();
+        let on_ground_cmd = matches!(
+            cmd,
+            VehicleCommand::Arm
+                | VehicleCommand::SetMode(_)
+                | VehicleCommand::Takeoff { .. }
+                | VehicleCommand::MissionStart { .. }
+                | VehicleCommand::LoiterAt { .. }
+        );
+        if let VehicleCommand::Takeoff {
+            alt_above_home_m: Some(a),
+        } = &cmd
+        {
+            if !(a.is_finite() && *a > 0.0) {
+                return Err(Refusal::Invalid(format!("Takeoff altitude {a} m invalid")));
+            }
+        }
+        let mut ground_events = Vec::new();
+        if landed && on_ground_cmd {
+            self.apply_on_ground(cmd, now_s, &mut ground_events)?;
+        } else {
+            self.apply_in_air(cmd, now_s, &mut home_changed)?;
+        }
+        let mut events = Vec::new();
+        if self.commander.mode != before {
+            events.push(Event::ModeChanged(self.commander.mode));
+        }
+        if self.commander.armed != was_armed {
+            events.push(Event::ArmedChanged(self.commander.armed));
+        }
+        if home_changed {
+            events.push(Event::HomeChanged);
+        }
+        events.extend(ground_events);
+        Ok(events)
+    }
+
+    /// A command in the air (and those the ground treats alike). Refused: nothing changed.
+    fn apply_in_air(
+        &mut self,
+        cmd: VehicleCommand,
+        now_s: f64,
+        home_changed: &mut bool,
+    ) -> Result<(), Refusal> {
+        if let VehicleCommand::Arm = cmd {
+            let was = self.commander.armed;
+            prearm(&self.commander.health, &self.prearm_state(), now_s)?;
+            self.commander.arm(now_s)?;
+            if !was {
+                self.auto_disarm.armed(now_s);
+            }
+            return Ok(());
+        }
+        let (pv, p, frame) = (self.pv, self.nav, self.frame);
+        let landed = self.detector.landed();
         let nav = &mut self.navigator;
         let items = self.mission.items();
         let current = self.mission.current();
         match cmd {
-            VehicleCommand::Arm => self.commander.arm(now_s)?,
-            VehicleCommand::Disarm { forced } => self.commander.disarm(forced)?,
+            VehicleCommand::Arm => {}
+            VehicleCommand::Disarm { forced } => self.commander.disarm(forced, landed)?,
             VehicleCommand::SetMode(m) => {
                 if m != self.commander.mode {
                     nav.enter(m, &pv, now_s, &p, &frame, items, current)?;
                     self.commander.mode = m;
                 }
             }
-            VehicleCommand::Takeoff { alt_above_home_m } => {
-                if let Some(a) = alt_above_home_m {
-                    if !(a.is_finite() && a > 0.0) {
-                        return Err(Refusal::Invalid(format!("Takeoff altitude {a} m invalid")));
-                    }
-                }
-                let p2 = NavParams {
-                    takeoff_alt_m: alt_above_home_m.unwrap_or(p.takeoff_alt_m),
-                    ..p
-                };
-                nav.enter(FlightMode::Takeoff, &pv, now_s, &p2, &frame, items, current)?;
-                self.commander.mode = FlightMode::Takeoff;
+            VehicleCommand::Takeoff { .. } => {
+                return Err(Refusal::NotNow(
+                    "Takeoff denied: already in the air (NAV_TAKEOFF starts a takeoff from the ground; AUTO.TAKEOFF climbs out from the air)"
+                        .into(),
+                ));
             }
             VehicleCommand::LoiterAt {
                 center_ne_m,
@@ -263,24 +620,14 @@ impl Autopilot {
                     return Err(Refusal::Invalid("Home position not finite".into()));
                 }
                 self.frame.home_ned_m = h;
-                home_changed = true;
+                *home_changed = true;
             }
             VehicleCommand::OffboardPosition(sp) => {
-                let in_offboard = self.commander.mode == FlightMode::Offboard;
+                let in_offboard = self.commander.mode == FlightMode::Offboard && !landed;
                 nav.offboard(sp, in_offboard, &pv, now_s, &p)?;
             }
         }
-        let mut events = Vec::new();
-        if self.commander.mode != before {
-            events.push(Event::ModeChanged(self.commander.mode));
-        }
-        if self.commander.armed != was_armed {
-            events.push(Event::ArmedChanged(self.commander.armed));
-        }
-        if home_changed {
-            events.push(Event::HomeChanged);
-        }
-        Ok(events)
+        Ok(())
     }
 
     /// The ground stations have been silent for `wall_s` [s of wall time] (measured by the
@@ -348,7 +695,8 @@ impl Autopilot {
 
     /// Starts the flight on `items`: the aircraft's state at the start `start` is observed at
     /// `now_s` [s], the mission loaded ([`Autopilot::load_mission`]) and AUTO.MISSION entered
-    /// from there (`apply(SetMode(Mission))`), armed as the vehicle starts. What `ndscd batch
+    /// from there (`apply(SetMode(Mission))`), armed as the vehicle starts (on the ground:
+    /// armed then, which starts the mission's runway takeoff). What `ndscd batch
     /// --mission` and `ndscd up --mission` do before t = 0.
     pub fn start_on_mission(
         &mut self,
@@ -359,6 +707,10 @@ impl Autopilot {
         let mut events = self.observe(now_s, start);
         events.extend(self.load_mission(items, now_s)?);
         events.extend(self.apply(VehicleCommand::SetMode(FlightMode::Mission), now_s)?);
+        if !self.armed() {
+            // On the ground: armed as a pilot would, which starts the mission's takeoff.
+            events.extend(self.apply(VehicleCommand::Arm, now_s)?);
+        }
         Ok(events)
     }
 
@@ -397,22 +749,53 @@ impl Autopilot {
             self.commander.mode = FlightMode::Loiter;
             events.push(Event::ModeChanged(FlightMode::Loiter));
         }
+        let mut climbout = false;
+        if let Some(ph) = notes.takeoff_phase {
+            events.push(info(match ph {
+                RunwayTakeoffPhase::ThrottleRamp => "Takeoff: throttle ramp",
+                RunwayTakeoffPhase::ClampedToRunway => "Takeoff: ground roll at takeoff throttle",
+                RunwayTakeoffPhase::Rotation => "Takeoff: rotation airspeed reached, rotating",
+                RunwayTakeoffPhase::Climbout => "Takeoff: airborne, climbout",
+                RunwayTakeoffPhase::Done => "Takeoff: climbout done, navigating",
+            }));
+            // The cascade takes over from the ground-roll controller: it starts fresh.
+            climbout = ph == RunwayTakeoffPhase::Climbout;
+        }
+        // The automatic disarms (after a landing; no takeoff after the arming).
+        let landed = self.detector.landed();
+        if let Some(why) =
+            self.auto_disarm
+                .update(now_s, self.commander.armed, landed, &self.params.disarm())
+        {
+            self.commander.armed = false;
+            events.push(Event::ArmedChanged(false));
+            events.push(info(why.text()));
+            self.navigator.park();
+        }
         let engage = self.commander.take_engage();
         let recovered = self.state_fs.take_recovered();
-        if engage || recovered {
+        if engage || recovered || climbout {
             events.push(Event::ResetLaws);
         }
+        let parked = landed && !self.navigator.flies_on_ground();
         let output = if !self.armed() {
             Override::Neutral
         } else if self.state_fs.active() {
             Override::FailsafeTrim
+        } else if parked {
+            Override::Parked
         } else {
             Override::None
+        };
+        let ground_roll = match output {
+            Override::None => notes.ground,
+            _ => None,
         };
         Step {
             reference,
             events,
             output,
+            ground_roll,
         }
     }
 }
@@ -440,6 +823,8 @@ mod tests {
             sample_time_s,
             finite: true,
             crashed: false,
+            airspeed_mps: pv.vel_ned_mps.norm(),
+            heading_rad: pv.vel_ned_mps.y.atan2(pv.vel_ned_mps.x),
         }
     }
 
@@ -591,18 +976,36 @@ mod tests {
         assert_eq!(format!("{a:?}"), before);
     }
 
+    /// AUTO.TAKEOFF in the air (the air-start climb-out); NAV_TAKEOFF in the air is refused
+    /// (it starts a takeoff from the ground) and changes nothing.
     #[test]
     fn takeoff_climbs_then_reports_loiter() {
         let mut a = autopilot();
         let (r, _) = fly(&mut a, 0.0, 1.0);
-        a.apply(
-            VehicleCommand::Takeoff {
-                alt_above_home_m: Some(-r.pos_ned_m.z + 30.0),
-            },
-            1.0,
-        )
-        .unwrap();
+        let before = format!("{a:?}");
+        let e = a
+            .apply(
+                VehicleCommand::Takeoff {
+                    alt_above_home_m: Some(-r.pos_ned_m.z + 30.0),
+                },
+                1.0,
+            )
+            .unwrap_err();
+        assert!(
+            e.temporary() && e.to_string().contains("already in the air"),
+            "{e}"
+        );
+        assert_eq!(format!("{a:?}"), before);
+        a.params_mut()
+            .set(
+                "MIS_TAKEOFF_ALT",
+                ParamValue::Real32((-r.pos_ned_m.z + 30.0) as f32),
+            )
+            .unwrap();
+        a.apply(VehicleCommand::SetMode(FlightMode::Takeoff), 1.0)
+            .unwrap();
         assert_eq!(a.mode(), FlightMode::Takeoff);
+        assert_eq!(a.landed_state(), LandedState::Takeoff);
         let (_, events) = fly(&mut a, 1.0, 40.0);
         assert!(
             events.contains(&Event::ModeChanged(FlightMode::Loiter)),
@@ -803,5 +1206,305 @@ mod tests {
             Ok(vec![Event::HomeChanged])
         );
         assert_eq!(a.frame().home_ned_m, h);
+    }
+
+    // ----- On the ground -----
+
+    fn runway() -> Runway {
+        Runway::new([0.0; 3], 90.0, 1200.0, 30.0).unwrap()
+    }
+
+    fn grounded() -> Autopilot {
+        Autopilot::on_ground(
+            TrajectoryReference::Helix(Helix::paper(100.0)),
+            Frame::default(),
+            ParamStore::new(),
+            Some(runway()),
+        )
+    }
+
+    /// A crude aircraft for the autopilot alone: on the wheels it accelerates with the
+    /// throttle (3 m/s^2 at full) along the runway and rises 2 m/s once rotated past 33 m/s;
+    /// in the air it is exactly where the reference is.
+    struct Crude {
+        pv: PosVel,
+        up_since_rotation: bool,
+    }
+
+    impl Crude {
+        fn at_rest() -> Self {
+            Self {
+                pv: PosVel {
+                    pos_ned_m: Vector3::new(0.0, 10.0, -1.0),
+                    vel_ned_mps: Vector3::zeros(),
+                },
+                up_since_rotation: false,
+            }
+        }
+
+        fn obs(&self, t: f64) -> Observation {
+            Observation {
+                heading_rad: 90f64.to_radians(),
+                ..obs(self.pv, t)
+            }
+        }
+
+        fn advance(&mut self, s: &Step, dt: f64) {
+            match (&s.ground_roll, s.output) {
+                (Some(g), Override::None) => {
+                    let thr = match g.throttle {
+                        crate::guidance::runway::GroundThrottle::Fixed(t) => t,
+                        crate::guidance::runway::GroundThrottle::Speed(_) => 0.0,
+                    };
+                    self.pv.vel_ned_mps.y += 3.0 * thr * dt;
+                    if g.pitch_rad > 0.05 && self.pv.vel_ned_mps.y > 33.0 {
+                        self.up_since_rotation = true;
+                    }
+                    self.pv.vel_ned_mps.z = if self.up_since_rotation { -2.0 } else { 0.0 };
+                    self.pv.pos_ned_m += self.pv.vel_ned_mps * dt;
+                }
+                (None, Override::None) => {
+                    self.pv = PosVel {
+                        pos_ned_m: s.reference.pos_ned_m,
+                        vel_ned_mps: s.reference.vel_ned_mps,
+                    }
+                }
+                _ => self.pv.vel_ned_mps = Vector3::zeros(),
+            }
+        }
+    }
+
+    fn texts(ev: &[Event]) -> Vec<String> {
+        ev.iter()
+            .filter_map(|e| match e {
+                Event::Text(_, t) => Some(t.clone()),
+                _ => None,
+            })
+            .collect()
+    }
+
+    #[test]
+    fn a_ground_start_boots_disarmed_in_hold_on_the_ground_and_does_not_fly() {
+        let mut a = grounded();
+        assert!(!a.armed());
+        assert_eq!(a.mode(), FlightMode::Loiter);
+        assert_eq!(a.landed_state(), LandedState::OnGround);
+        let c = Crude::at_rest();
+        a.observe(0.0, &c.obs(0.0));
+        let s = a.step(0.0);
+        assert_eq!(s.output, Override::Neutral);
+        assert!(s.ground_roll.is_none());
+        assert_eq!(
+            s.reference.pos_ned_m, c.pv.pos_ned_m,
+            "HOLD on the ground holds nothing"
+        );
+        // Armed in HOLD: parked (brake), never flying; disarm without force is accepted.
+        assert_eq!(
+            a.apply(VehicleCommand::Arm, 0.0),
+            Ok(vec![Event::ArmedChanged(true)])
+        );
+        assert_eq!(a.step(0.004).output, Override::Parked);
+        a.apply(VehicleCommand::Disarm { forced: false }, 0.01)
+            .unwrap();
+        assert!(!a.armed());
+        // RTL prevents arming on the ground; a reposition is not for the ground.
+        a.apply(VehicleCommand::SetMode(FlightMode::Rtl), 0.01)
+            .unwrap();
+        assert_eq!(
+            a.apply(VehicleCommand::Arm, 0.01),
+            Err(Refusal::Arm(ArmRefusal::ModePreventsArming("AUTO.RTL")))
+        );
+        let e = a
+            .apply(
+                VehicleCommand::LoiterAt {
+                    center_ne_m: None,
+                    alt_up_m: Some(100.0),
+                    radius_m: None,
+                },
+                0.01,
+            )
+            .unwrap_err();
+        assert!(e.temporary(), "{e}");
+    }
+
+    #[test]
+    fn armed_without_a_takeoff_it_disarms_after_com_disarm_prflt() {
+        let mut a = grounded();
+        let c = Crude::at_rest();
+        a.observe(0.0, &c.obs(0.0));
+        a.apply(VehicleCommand::Arm, 0.0).unwrap();
+        let mut t = 0.0;
+        let mut ev = Vec::new();
+        while t < 12.0 {
+            t += 0.02;
+            a.observe(t, &c.obs(t));
+            ev.extend(a.step(t).events);
+            if !a.armed() {
+                break;
+            }
+        }
+        assert!((t - 10.0).abs() < 0.03, "disarmed at {t}");
+        assert!(ev.contains(&Event::ArmedChanged(false)));
+        assert!(texts(&ev)
+            .iter()
+            .any(|x| x == "Disarmed by auto preflight disarming"));
+    }
+
+    /// NAV_TAKEOFF on the ground, disarmed: accepted (AUTO.TAKEOFF, waiting); the arming starts
+    /// the runway takeoff on the runway's course; it goes through PX4's phases to a loiter at
+    /// the altitude, with the landed state ON_GROUND -> TAKEOFF -> IN_AIR.
+    #[test]
+    fn a_takeoff_command_then_arming_flies_the_runway_takeoff_to_a_loiter() {
+        let mut a = grounded();
+        let mut c = Crude::at_rest();
+        a.observe(0.0, &c.obs(0.0));
+        let ev = a
+            .apply(
+                VehicleCommand::Takeoff {
+                    alt_above_home_m: Some(60.0),
+                },
+                0.0,
+            )
+            .unwrap();
+        assert_eq!(ev, vec![Event::ModeChanged(FlightMode::Takeoff)]);
+        assert_eq!(a.step(0.0).output, Override::Neutral);
+        let ev = a.apply(VehicleCommand::Arm, 0.0).unwrap();
+        assert!(
+            texts(&ev)
+                .iter()
+                .any(|x| x.contains("course 90 deg to 60 m")),
+            "{ev:?}"
+        );
+        let (mut t, dt) = (0.0, 0.01);
+        let mut ev = Vec::new();
+        let mut states = vec![a.landed_state()];
+        let mut max_xt = 0.0f64;
+        while t < 200.0 && a.mode() != FlightMode::Loiter {
+            t += dt;
+            ev.extend(a.observe(t, &c.obs(t)));
+            let s = a.step(t);
+            if let Some(g) = &s.ground_roll {
+                assert!(g.cross_track_m(&c.pv.pos_ned_m.xy()).abs() < 1e-9);
+            }
+            max_xt = max_xt.max(c.pv.pos_ned_m.x.abs());
+            c.advance(&s, dt);
+            if states.last() != Some(&a.landed_state()) {
+                states.push(a.landed_state());
+            }
+            ev.extend(s.events);
+        }
+        assert_eq!(a.mode(), FlightMode::Loiter, "{:?}", texts(&ev));
+        assert!(a.armed());
+        assert_eq!(
+            states,
+            vec![
+                LandedState::OnGround,
+                LandedState::Takeoff,
+                LandedState::InAir
+            ]
+        );
+        let said = texts(&ev);
+        for want in [
+            "Takeoff detected",
+            "Takeoff: ground roll at takeoff throttle",
+            "Takeoff: rotation airspeed reached, rotating",
+            "Takeoff: airborne, climbout",
+            "Takeoff: climbout done, navigating",
+            "Takeoff: altitude reached, loitering",
+        ] {
+            assert!(said.iter().any(|x| x == want), "{want} not in {said:?}");
+        }
+        // The cascade takes over at the climb-out with fresh laws.
+        assert!(ev.iter().filter(|e| **e == Event::ResetLaws).count() >= 2);
+        assert!(-c.pv.pos_ned_m.z >= 50.0 - 1.0, "{}", c.pv.pos_ned_m);
+        assert!(
+            max_xt < 1e-6,
+            "stayed on the centre line (north = 0): {max_xt}"
+        );
+        // In the air now: a second takeoff is refused, nothing changes.
+        let before = format!("{a:?}");
+        assert!(a
+            .apply(
+                VehicleCommand::Takeoff {
+                    alt_above_home_m: None
+                },
+                t
+            )
+            .unwrap_err()
+            .temporary());
+        assert_eq!(format!("{a:?}"), before);
+    }
+
+    #[test]
+    fn a_ground_mission_must_start_with_a_takeoff_and_continues_after_it() {
+        use crate::vehicle::mission::item::{CMD_TAKEOFF, CMD_WAYPOINT};
+        let mut a = grounded();
+        let mut c = Crude::at_rest();
+        a.observe(0.0, &c.obs(0.0));
+        // Arming in AUTO.MISSION without a mission: refused.
+        a.mission_mut()
+            .replace(vec![mission_item(CMD_WAYPOINT, [0.0; 4])], 0)
+            .unwrap();
+        let e = a
+            .apply(VehicleCommand::SetMode(FlightMode::Mission), 0.0)
+            .unwrap_err();
+        assert!(e.to_string().contains("NAV_TAKEOFF"), "{e}");
+        assert_eq!(a.mode(), FlightMode::Loiter);
+        let mut tko = mission_item(CMD_TAKEOFF, [0.0; 4]);
+        tko.fields.x = 0;
+        tko.fields.y = 0;
+        let tko = MissionItem::decode(tko.fields).unwrap();
+        let items = vec![tko, mission_item(CMD_WAYPOINT, [0.0; 4])];
+        let ev = a.start_on_mission(items, &c.obs(0.0), 0.0).unwrap();
+        assert!(a.armed() && a.mode() == FlightMode::Mission, "{ev:?}");
+        let (mut t, dt) = (0.0, 0.01);
+        let mut ev = Vec::new();
+        while t < 200.0 && !ev.contains(&Event::Mission(MissionEvent::ItemReached(0))) {
+            t += dt;
+            a.observe(t, &c.obs(t));
+            let s = a.step(t);
+            c.advance(&s, dt);
+            ev.extend(s.events);
+        }
+        assert!(
+            ev.contains(&Event::Mission(MissionEvent::ItemReached(0))),
+            "{:?}",
+            texts(&ev)
+        );
+        // The takeoff item's altitude (100 m relative) less FW_CLMBOUT_DIFF.
+        assert!(-c.pv.pos_ned_m.z >= 89.0, "{}", c.pv.pos_ned_m);
+        assert_eq!(a.landed_state(), LandedState::InAir);
+    }
+
+    #[test]
+    fn after_a_landing_it_disarms_after_com_disarm_land() {
+        let mut a = autopilot();
+        let moving = PosVel {
+            pos_ned_m: Vector3::new(0.0, 0.0, -1.0),
+            vel_ned_mps: Vector3::new(0.0, 20.0, 0.0),
+        };
+        a.observe(0.0, &obs(moving, 0.0));
+        a.step(0.0);
+        let still = PosVel {
+            vel_ned_mps: Vector3::zeros(),
+            ..moving
+        };
+        let (mut t, mut ev, mut landed_at) = (0.0, Vec::new(), None);
+        while t < 10.0 && a.armed() {
+            t += 0.01;
+            let e = a.observe(t, &obs(still, t));
+            if e.contains(&info("Landing detected")) {
+                landed_at = Some(t);
+            }
+            ev.extend(e);
+            ev.extend(a.step(t).events);
+        }
+        let landed_at = landed_at.expect("landing detected");
+        assert!((landed_at - 2.0).abs() < 0.02, "{landed_at}");
+        assert!((t - landed_at - 2.0).abs() < 0.02, "disarmed {t} s");
+        assert!(texts(&ev)
+            .iter()
+            .any(|x| x == "Disarmed by auto disarm on land"));
+        assert_eq!(a.landed_state(), LandedState::OnGround);
     }
 }

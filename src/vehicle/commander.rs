@@ -12,16 +12,17 @@ use crate::vehicle::modes::FlightMode;
 pub enum VehicleCommand {
     /// Arm (refused when unhealthy).
     Arm,
-    /// Disarm. As PX4 does, refused in the air (and ndscd's aircraft is always in the air)
-    /// unless forced: MAV_CMD_COMPONENT_ARM_DISARM param2 = 21196 ([`FORCE_ARM_DISARM`]).
-    /// Forced, the aircraft glides on neutral surfaces.
+    /// Disarm. As PX4 does, refused in the air unless forced: MAV_CMD_COMPONENT_ARM_DISARM
+    /// param2 = 21196 ([`FORCE_ARM_DISARM`]); on the ground (the land detector says landed)
+    /// always accepted. Forced in the air, the aircraft glides on neutral surfaces.
     Disarm {
         /// param2 carried PX4's force value.
         forced: bool,
     },
     /// Switch mode.
     SetMode(FlightMode),
-    /// NAV_TAKEOFF: climb out to this altitude above home [m] (None = MIS_TAKEOFF_ALT).
+    /// NAV_TAKEOFF: on the ground, the runway takeoff to this altitude above home [m] (None =
+    /// MIS_TAKEOFF_ALT), then a loiter; refused in the air.
     Takeoff { alt_above_home_m: Option<f64> },
     /// DO_REPOSITION / NAV_LOITER_UNLIM: loiter around a point (NED [m]; None = here), at an
     /// altitude up [m] (None = the current one), radius [m] (None = NAV_LOITER_RAD).
@@ -55,6 +56,17 @@ pub enum Refusal {
     /// Disarm in the air without PX4's force value.
     #[error("Disarm refused: in the air (force with param2 = 21196, as PX4)")]
     DisarmInAir,
+    /// Not now, in this state (MAV_RESULT_TEMPORARILY_REJECTED): e.g. a takeoff in the air.
+    #[error("{0}")]
+    NotNow(String),
+}
+
+impl Refusal {
+    /// Whether the refusal is of the vehicle's present state rather than of the command
+    /// (MAV_RESULT_TEMPORARILY_REJECTED instead of MAV_RESULT_DENIED).
+    pub fn temporary(&self) -> bool {
+        matches!(self, Refusal::NotNow(_))
+    }
 }
 
 /// PX4's "force" value for MAV_CMD_COMPONENT_ARM_DISARM's param2 (PX4 Commander: a disarm in
@@ -83,6 +95,15 @@ impl Commander {
         }
     }
 
+    /// On the ground: DISARMED in AUTO.LOITER (PX4's HOLD, the mode PX4 boots into without RC).
+    pub fn on_ground() -> Self {
+        Self {
+            mode: FlightMode::Loiter,
+            armed: false,
+            ..Self::new()
+        }
+    }
+
     /// The mode flown.
     pub fn mode(&self) -> FlightMode {
         self.mode
@@ -93,7 +114,8 @@ impl Commander {
         self.armed
     }
 
-    /// Arms at `now_s` [s] after the pre-arm checks (already armed: nothing to do).
+    /// Arms at `now_s` [s] after the health check (already armed: nothing to do; the autopilot
+    /// runs the rest of the pre-arm checks first).
     pub fn arm(&mut self, now_s: f64) -> Result<(), Refusal> {
         if !self.armed {
             self.health.check_arm(now_s)?;
@@ -103,9 +125,9 @@ impl Commander {
         Ok(())
     }
 
-    /// Disarms; in the air only when `forced`.
-    pub fn disarm(&mut self, forced: bool) -> Result<(), Refusal> {
-        if self.armed && !forced {
+    /// Disarms; in the air only when `forced` (`landed`: on the ground, always).
+    pub fn disarm(&mut self, forced: bool, landed: bool) -> Result<(), Refusal> {
+        if self.armed && !forced && !landed {
             return Err(Refusal::DisarmInAir);
         }
         self.armed = false;

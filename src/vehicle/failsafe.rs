@@ -37,6 +37,10 @@ pub struct Observation {
     pub finite: bool,
     /// The simulator reported ground contact.
     pub crashed: bool,
+    /// True airspeed [m/s] (the land detector's LNDFW_AIRSPD_MAX, the takeoff's rotation).
+    pub airspeed_mps: f64,
+    /// Heading of the body x axis [rad] from north towards east (a takeoff's course at rest).
+    pub heading_rad: f64,
 }
 
 impl From<&crate::flight::StateSample> for Observation {
@@ -51,6 +55,8 @@ impl From<&crate::flight::StateSample> for Observation {
             sample_time_s: s.time_s,
             finite: v.is_finite(),
             crashed: s.crashed,
+            airspeed_mps: v.airspeed_mps,
+            heading_rad: crate::flight::mapping::heading_of(&v.q_nb),
         }
     }
 }

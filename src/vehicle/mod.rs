@@ -9,7 +9,8 @@
 //! | `autopilot.rs` | [`Autopilot`]: the one owner of the vehicle's state; the [`Event`]s it takes, its [`Step`] and [`Override`] |
 //! | `commander.rs` | the flight mode, arming, and what a ground command asks of the vehicle |
 //! | `modes.rs` | the flight modes ndscd flies, in PX4's terms |
-//! | `arming.rs` | the arming checks: armed only on a healthy state |
+//! | `arming.rs` | the pre-arm checks (health, frame, mode, mission) and the automatic disarms |
+//! | `land_detector.rs` | PX4's fixed-wing land detector and the landed state (ON_GROUND / TAKEOFF / IN_AIR / LANDING) |
 //! | `navigator.rs` | which reference source flies now, and the switches between them |
 //! | `failsafe.rs` | the failsafes (bad or stale state, crash, ground-link loss) and the [`Observation`] they watch |
 //! | `frame.rs` | [`Frame`]: the geodetic origin and home, global <-> local NED |
@@ -22,6 +23,7 @@ pub mod autopilot;
 pub mod commander;
 pub mod failsafe;
 pub mod frame;
+pub mod land_detector;
 pub mod mission;
 pub mod modes;
 pub mod navigator;

@@ -15,10 +15,13 @@ use nalgebra::Vector3;
 use crate::guidance::mission::{MissionEvent, MissionGuidance, NavParams};
 use crate::guidance::path::{Leader, LeaderLimits, PathTarget, PosVel};
 use crate::guidance::rtl::Rtl;
+use crate::guidance::runway::GroundRoll;
+use crate::guidance::runway_takeoff::{RunwayTakeoff, RunwayTakeoffParams, RunwayTakeoffPhase};
 use crate::guidance::takeoff::Takeoff;
 use crate::guidance::{Reference, ReferenceGenerator, TrajectoryReference};
 use crate::vehicle::commander::Refusal;
 use crate::vehicle::frame::Frame;
+use crate::vehicle::land_detector::NavPhase;
 use crate::vehicle::mission::MissionItem;
 use crate::vehicle::modes::FlightMode;
 use crate::vehicle::params::ParamStore;
@@ -102,6 +105,23 @@ pub enum Source {
     Mission(MissionGuidance),
     Rtl(Rtl),
     Takeoff(Takeoff),
+    /// On the ground, not flying (any mode while landed, until a takeoff starts): the reference
+    /// is the aircraft itself.
+    Parked,
+    /// The runway takeoff, then what follows it.
+    RunwayTakeoff {
+        takeoff: RunwayTakeoff,
+        then: AfterTakeoff,
+    },
+}
+
+/// What follows a runway takeoff's climb-out.
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub enum AfterTakeoff {
+    /// The climb to the takeoff altitude, then a loiter (a command or AUTO.TAKEOFF).
+    Loiter,
+    /// The mission, after its NAV_TAKEOFF item `takeoff_seq`.
+    Mission { takeoff_seq: u16 },
 }
 
 /// What one navigator step produced besides the reference.
@@ -113,6 +133,10 @@ pub struct NavNotes {
     pub mission: Vec<MissionEvent>,
     /// The climb-out reached its altitude on this step.
     pub climbed: bool,
+    /// The runway takeoff entered this phase on this step.
+    pub takeoff_phase: Option<RunwayTakeoffPhase>,
+    /// On the wheels: the ground roll to fly instead of the reference.
+    pub ground: Option<GroundRoll>,
 }
 
 /// The navigator.
@@ -125,6 +149,8 @@ pub struct Navigator {
     /// The last offboard setpoint NED [m] and when it came [s].
     setpoint: Option<(Vector3<f64>, f64)>,
     last_leash_s: Option<f64>,
+    /// The last airspeed observed [m/s] (the runway takeoff's rotation).
+    airspeed_mps: f64,
 }
 
 impl Navigator {
@@ -137,6 +163,63 @@ impl Navigator {
             speed_override_mps: None,
             setpoint: None,
             last_leash_s: None,
+            airspeed_mps: 0.0,
+        }
+    }
+
+    /// This tick's airspeed [m/s].
+    pub fn observe_airspeed(&mut self, airspeed_mps: f64) {
+        self.airspeed_mps = airspeed_mps;
+    }
+
+    /// On the ground: fly nothing (the reference is the aircraft).
+    pub fn park(&mut self) {
+        self.source = Source::Parked;
+        self.last_ref = None;
+    }
+
+    /// Starts the runway takeoff at `t_s` [s] from `pv` on the line through `from_ne_m` on
+    /// `course_rad` [rad], to `target_alt_up_m` [m up]; `then` follows the climb-out.
+    #[allow(clippy::too_many_arguments)]
+    pub fn runway_takeoff(
+        &mut self,
+        t_s: f64,
+        pv: &PosVel,
+        from_ne_m: Vector2<f64>,
+        course_rad: f64,
+        target_alt_up_m: f64,
+        then: AfterTakeoff,
+        p: &NavParams,
+        rp: RunwayTakeoffParams,
+    ) {
+        self.last_ref = None;
+        self.source = Source::RunwayTakeoff {
+            takeoff: RunwayTakeoff::new(t_s, pv, from_ne_m, course_rad, target_alt_up_m, *p, rp),
+            then,
+        };
+    }
+
+    /// The phase flown, for the landed state. A landing source reports
+    /// [`NavPhase::Landing`] here.
+    pub fn phase(&self) -> NavPhase {
+        match &self.source {
+            Source::RunwayTakeoff { .. } => NavPhase::Takeoff,
+            Source::Takeoff(g) if !g.climbed() => NavPhase::Takeoff,
+            _ => NavPhase::Cruise,
+        }
+    }
+
+    /// Whether the source flies on the wheels when the aircraft is landed (a takeoff roll; a
+    /// landing's roll-out): otherwise a landed aircraft is parked whatever the mode.
+    pub fn flies_on_ground(&self) -> bool {
+        matches!(&self.source, Source::RunwayTakeoff { .. })
+    }
+
+    /// The runway takeoff's phase, when one is flown.
+    pub fn runway_takeoff_phase(&self) -> Option<RunwayTakeoffPhase> {
+        match &self.source {
+            Source::RunwayTakeoff { takeoff, .. } => Some(takeoff.phase()),
+            _ => None,
         }
     }
 
@@ -343,7 +426,12 @@ impl Navigator {
     ) -> Option<String> {
         let last = self.last_ref?;
         let d = (last.pos_ned_m - pv.pos_ned_m).norm();
-        if d <= LEASH_M || matches!(self.source, Source::Builtin) {
+        if d <= LEASH_M
+            || matches!(
+                self.source,
+                Source::Builtin | Source::Parked | Source::RunwayTakeoff { .. }
+            )
+        {
             return None;
         }
         if self
@@ -356,7 +444,7 @@ impl Navigator {
         self.last_ref = None; // start from the aircraft
         let start = self.start_ref(pv);
         self.source = match &self.source {
-            Source::Builtin => return None,
+            Source::Builtin | Source::Parked | Source::RunwayTakeoff { .. } => return None,
             Source::Path {
                 target, alt_up_m, ..
             } => Source::Path {
@@ -409,9 +497,57 @@ impl Navigator {
                 notes.climbed = climbed;
                 r
             }
+            Source::Parked => Reference {
+                pos_ned_m: pv.pos_ned_m,
+                vel_ned_mps: pv.vel_ned_mps,
+                ..Reference::default()
+            },
+            Source::RunwayTakeoff { takeoff, .. } => {
+                let s = takeoff.step(t_s, pv, self.airspeed_mps);
+                notes.takeoff_phase = s.entered;
+                notes.ground = s.ground;
+                s.reference
+            }
         };
         self.last_ref = Some(r);
+        if notes.takeoff_phase == Some(RunwayTakeoffPhase::Done) {
+            self.after_takeoff(t_s, pv, p, frame, mission, &mut notes);
+        }
         (r, notes)
+    }
+
+    /// The climb-out is done: hand over to what follows it, from the reference flown.
+    fn after_takeoff(
+        &mut self,
+        t_s: f64,
+        pv: &PosVel,
+        p: &NavParams,
+        frame: &Frame,
+        mission: &[MissionItem],
+        notes: &mut NavNotes,
+    ) {
+        let Source::RunwayTakeoff { takeoff, then } = &self.source else {
+            return;
+        };
+        let start = self.start_ref(pv);
+        let target = takeoff.target_alt_up_m();
+        self.source = match *then {
+            AfterTakeoff::Mission { takeoff_seq } if !mission.is_empty() => {
+                let next = (takeoff_seq + 1).min(mission.len() as u16 - 1);
+                if next != takeoff_seq {
+                    notes.mission.push(MissionEvent::ItemReached(takeoff_seq));
+                }
+                Source::Mission(MissionGuidance::new(mission, next, *frame, *p, &start, t_s))
+            }
+            _ => {
+                // The air-start climb-out's end: climb the rest, then loiter.
+                let p2 = NavParams {
+                    takeoff_alt_m: target + frame.home_ned_m.z,
+                    ..*p
+                };
+                Source::Takeoff(Takeoff::new(&start, t_s, frame, p2))
+            }
+        };
     }
 
     /// Whether the climb-out is flown and has reached its altitude.

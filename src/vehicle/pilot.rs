@@ -2,11 +2,20 @@
 //! headless runs can share: a changed parameter set reconfigures the cascade, the autopilot's
 //! reference is tracked, the laws are reset on engage and at the end of a failsafe, and the
 //! output is replaced when disarmed (neutral) or in the bad-state failsafe (trim).
+//!
+//! On the wheels (the autopilot's step carries a [`GroundRoll`](crate::guidance::runway::GroundRoll):
+//! a takeoff's ground roll and rotation, a landing's roll-out) the ground-roll controller
+//! (`flight::ground_roll`) flies instead of the cascade: steering on the line with the yaw
+//! channel, wings level and the phase's pitch attitude by its own PD terms, throttle, brake.
+//! The cascade still steps on a reference at the aircraft (its errors zero, its output unused)
+//! and is reset when it takes over at the climb-out. Parked (armed and landed, nothing flown on
+//! the wheels): neutral surfaces, zero throttle, full brake.
 
 use anyhow::Context;
 use ndsc_sim::Airframe;
 
 use crate::airframe_model::NominalAirframe;
+use crate::flight::ground_roll::{ground_roll, GroundRollGains};
 use crate::flight::{ActuatorSetpoint, Cascade, CascadeConfig, CascadeInternals, VehicleState};
 use crate::guidance::Reference;
 use crate::protocol::Severity;
@@ -149,6 +158,14 @@ impl Pilot {
             Override::None => cmd,
             Override::FailsafeTrim => self.failsafe_cmd,
             Override::Neutral => ActuatorSetpoint::default(), // neutral surfaces, zero throttle
+            Override::Parked => ActuatorSetpoint {
+                brake: 1.0,
+                ..ActuatorSetpoint::default()
+            },
+        };
+        let cmd = match (&step.ground_roll, step.output) {
+            (Some(g), Override::None) => ground_roll(vs, g, &GroundRollGains::default()).0,
+            _ => cmd,
         };
         PilotStep {
             cmd,

@@ -30,13 +30,17 @@ pub enum Group {
     Guidance,
     /// Ground-link loss.
     Failsafe,
+    /// The runway takeoff.
+    Takeoff,
+    /// The land detector and the automatic disarms.
+    LandDetector,
     /// Read-only description of the simulated vehicle for ground stations.
     Vehicle,
 }
 
 impl Group {
     /// Every group, in reference order.
-    pub const ALL: [Group; 10] = [
+    pub const ALL: [Group; 12] = [
         Group::Controller,
         Group::Position,
         Group::PositionNdsc,
@@ -46,6 +50,8 @@ impl Group {
         Group::Limits,
         Group::Guidance,
         Group::Failsafe,
+        Group::Takeoff,
+        Group::LandDetector,
         Group::Vehicle,
     ];
 
@@ -61,6 +67,8 @@ impl Group {
             Group::Limits => "Flight envelope",
             Group::Guidance => "Guidance",
             Group::Failsafe => "Failsafes",
+            Group::Takeoff => "Runway takeoff",
+            Group::LandDetector => "Land detector and automatic disarm",
             Group::Vehicle => "Vehicle identity (read-only, for ground stations)",
         }
     }
@@ -191,6 +199,10 @@ const RC_IN_MODE_VALUES: &[(i32, &str)] =
 
 const PX4_COMMANDER: &str = "PX4 src/modules/commander/commander_params.yaml";
 const PX4_SITL_RCS: &str = "PX4 ROMFS/px4fmu_common/init.d-posix/rcS (SITL values)";
+const PX4_RWTO: &str = "PX4 src/modules/fw_pos_control/runway_takeoff/runway_takeoff_params.c";
+const PX4_FW_POS: &str = "PX4 src/modules/fw_pos_control/fw_pos_control_params.c";
+const PX4_LNDFW: &str =
+    "PX4 parameter reference, group Land Detector (src/modules/land_detector/land_detector_params_fw.c)";
 const QGC_SENSORS: &str = "QGC src/AutoPilotPlugins/PX4/SensorsComponent.cc";
 
 use Group::*;
@@ -391,6 +403,47 @@ pub static PARAMS: &[ParamDecl] = &[
     int("MAV_COMP_ID", Vehicle, "", 1.0, 1.0, Fixed(1.0),
         "MAVLink component id of ndscd (1, MAV_COMP_ID_AUTOPILOT1).")
         .read_only().src("PX4 src/modules/mavlink/mavlink_params.c; crate::protocol::OURS"),
+    // ----- Runway takeoff (PX4's names, meanings and defaults unless said) -----
+    real("RWTO_RAMP_TIME", Takeoff, "s", 1.0, 15.0, Fixed(2.0),
+        "Throttle ramp-up time of the runway takeoff, from 0 to RWTO_MAX_THR (PX4's range and default).")
+        .src(PX4_RWTO),
+    real("RWTO_MAX_THR", Takeoff, "", 0.0, 1.0, Fixed(1.0),
+        "Throttle of the runway takeoff's ground roll and rotation (PX4's default, full throttle).")
+        .src(PX4_RWTO),
+    real("RWTO_PSP", Takeoff, "deg", -10.0, 20.0, Fixed(0.0),
+        "Pitch setpoint of the ground roll, before the rotation airspeed (PX4's default: 0 deg, nose wheel on the runway).")
+        .src(PX4_RWTO),
+    real("RWTO_ROT_AIRSPD", Takeoff, "m/s", -1.0, 100.0, Fixed(-1.0),
+        "Rotation airspeed: the ground roll rotates above it. <= 0: 0.9 x the takeoff airspeed (PX4's rule), 31.5 m/s with the defaults, 1.13 x the Cessna 182's clean stall speed (the POH's 50 KIAS rotation is flown with 0-20 deg of flap; the model has no flaps, and its clean stall speed, 54 KIAS = 27.8 m/s, is above it). Capped at the takeoff airspeed.")
+        .src(PX4_RWTO),
+    real("RWTO_ROT_TIME", Takeoff, "s", 0.1, 10.0, Fixed(1.0),
+        "Time over which the rotation ramps the pitch setpoint from RWTO_PSP to FW_TKO_PITCH_MIN (PX4's default).")
+        .src(PX4_RWTO),
+    real("FW_TKO_AIRSPD", Takeoff, "m/s", -1.0, 100.0, Fixed(-1.0),
+        "Takeoff airspeed: the climb-out's commanded airspeed. <= 0: FW_AIRSPD_MIN (PX4's rule), 35 m/s by default.")
+        .src(PX4_FW_POS),
+    real("FW_TKO_PITCH_MIN", Takeoff, "deg", 0.0, 30.0, Fixed(10.0),
+        "Pitch setpoint the rotation ramps to; held until the aircraft is clear of the runway, then the cascade flies the climb-out (PX4's default, 10 deg).")
+        .src(PX4_FW_POS),
+    real("FW_CLMBOUT_DIFF", Takeoff, "m", 0.0, 150.0, Fixed(10.0),
+        "Climb-out altitude difference: the climb-out ends (and navigation starts) this far below the takeoff altitude (PX4's default, 10 m).")
+        .src(PX4_FW_POS),
+    // ----- Land detector and automatic disarm (PX4's defaults) -----
+    real("LNDFW_VEL_XY_MAX", LandDetector, "m/s", 0.5, 10.0, Fixed(5.0),
+        "Largest horizontal ground speed of the landed state.").src(PX4_LNDFW),
+    real("LNDFW_VEL_Z_MAX", LandDetector, "m/s", 0.1, 20.0, Fixed(1.0),
+        "Largest vertical speed (up or down) of the landed state.").src(PX4_LNDFW),
+    real("LNDFW_AIRSPD_MAX", LandDetector, "m/s", 2.0, 30.0, Fixed(6.0),
+        "Largest airspeed of the landed state.").src(PX4_LNDFW),
+    real("LNDFW_TRIG_TIME", LandDetector, "s", 0.1, 10.0, Fixed(2.0),
+        "How long every landed condition must hold before the vehicle counts as landed.")
+        .src(PX4_LNDFW),
+    real("COM_DISARM_LAND", LandDetector, "s", -1.0, 20.0, Fixed(2.0),
+        "Automatic disarm this long after a landing was detected; <= 0: off.")
+        .src(PX4_COMMANDER),
+    real("COM_DISARM_PRFLT", LandDetector, "s", -1.0, 60.0, Fixed(10.0),
+        "Automatic disarm when no takeoff follows the arming within this time; <= 0: off.")
+        .src(PX4_COMMANDER),
 ];
 
 /// The declaration named `name`, if any.

@@ -170,6 +170,47 @@ impl ParamStore {
         }
     }
 
+    /// The runway takeoff's settings, with PX4's rules for the unset airspeeds (FW_TKO_AIRSPD
+    /// <= 0: FW_AIRSPD_MIN; RWTO_ROT_AIRSPD <= 0: 0.9 x the takeoff airspeed, else capped at it).
+    pub fn runway_takeoff(&self) -> crate::guidance::runway_takeoff::RunwayTakeoffParams {
+        let tko = match self.f("FW_TKO_AIRSPD") {
+            v if v > 0.0 => v,
+            _ => self.f("FW_AIRSPD_MIN"),
+        };
+        let rot = match self.f("RWTO_ROT_AIRSPD") {
+            v if v > 0.0 => v.min(tko),
+            _ => 0.9 * tko,
+        };
+        crate::guidance::runway_takeoff::RunwayTakeoffParams {
+            ramp_time_s: self.f("RWTO_RAMP_TIME"),
+            max_throttle: self.f("RWTO_MAX_THR"),
+            roll_pitch_rad: self.f("RWTO_PSP").to_radians(),
+            rotation_airspeed_mps: rot,
+            takeoff_airspeed_mps: tko,
+            takeoff_pitch_rad: self.f("FW_TKO_PITCH_MIN").to_radians(),
+            rotation_time_s: self.f("RWTO_ROT_TIME"),
+            climbout_diff_m: self.f("FW_CLMBOUT_DIFF"),
+        }
+    }
+
+    /// The land detector's thresholds.
+    pub fn land_detector(&self) -> crate::vehicle::land_detector::LandDetectorParams {
+        crate::vehicle::land_detector::LandDetectorParams {
+            vel_xy_max_mps: self.f("LNDFW_VEL_XY_MAX"),
+            vel_z_max_mps: self.f("LNDFW_VEL_Z_MAX"),
+            airspeed_max_mps: self.f("LNDFW_AIRSPD_MAX"),
+            trigger_time_s: self.f("LNDFW_TRIG_TIME"),
+        }
+    }
+
+    /// The automatic disarms' times.
+    pub fn disarm(&self) -> crate::vehicle::arming::DisarmParams {
+        crate::vehicle::arming::DisarmParams {
+            after_landing_s: self.f("COM_DISARM_LAND"),
+            preflight_s: self.f("COM_DISARM_PRFLT"),
+        }
+    }
+
     /// Failsafe settings.
     pub fn failsafe(&self) -> FailsafeParams {
         FailsafeParams {
