@@ -28,6 +28,8 @@ from ndsc_tools import mav
 REPO = Path(__file__).resolve().parents[2]
 
 SCENARIO = REPO / "configs" / "scenarios" / "helix.toml"
+# The ground start: at rest on the runway, disarmed (configs/scenarios/airfield.toml).
+AIRFIELD = REPO / "configs" / "scenarios" / "airfield.toml"
 ADDR_LINE = re.compile(r"ndscd gcs (\S+) api (\S+)")
 START_WALL_S = 30.0  # bounded wait for the address line (the daemon starts in well under 1 s)
 STOP_WALL_S = 5.0  # SIGTERM, then SIGKILL after this
@@ -148,8 +150,8 @@ class Daemon:
 
 @pytest.fixture
 def ndscd_factory(tmp_path, request):
-    """Returns start(gcs_remote_port, api_remote_port=None, speed=20, state_dir=None, extra=())
-    -> Daemon. Every daemon started is stopped and reaped at teardown."""
+    """Returns start(gcs_remote_port, api_remote_port=None, speed=20, state_dir=None, extra=(),
+    scenario=SCENARIO) -> Daemon. Every daemon started is stopped and reaped at teardown."""
     started: list[Daemon] = []
     counter = [0]
 
@@ -159,6 +161,7 @@ def ndscd_factory(tmp_path, request):
         speed: float = 20.0,
         state_dir: Path | None = None,
         extra=(),
+        scenario: Path = SCENARIO,
     ) -> Daemon:
         binary = ndscd_bin()
         if not binary.exists():
@@ -177,7 +180,7 @@ def ndscd_factory(tmp_path, request):
             "--speed",
             str(speed),
             "--scenario",
-            str(SCENARIO),
+            str(scenario),
             "--duration",
             str(DURATION_S),
             "--gcs-bind",

@@ -398,4 +398,29 @@ mod tests {
         assert_eq!(g.airspeed_trim_mps, 50.0);
         assert_eq!(g.loiter_radius_m, 900.0);
     }
+
+    /// PX4's rules for the unset takeoff airspeeds: FW_TKO_AIRSPD <= 0 is FW_AIRSPD_MIN,
+    /// RWTO_ROT_AIRSPD <= 0 is 0.9 of it, a set rotation speed is capped at the takeoff one.
+    #[test]
+    fn runway_takeoff_speeds_follow_px4s_rules() {
+        let mut s = ParamStore::new();
+        let p = s.runway_takeoff();
+        assert_eq!(p.takeoff_airspeed_mps, 35.0);
+        assert!((p.rotation_airspeed_mps - 31.5).abs() < 1e-9);
+        assert_eq!(p.ramp_time_s, 2.0);
+        assert!((p.takeoff_pitch_rad - 10f64.to_radians()).abs() < 1e-9);
+        s.set("FW_TKO_AIRSPD", ParamValue::Real32(40.0)).unwrap();
+        assert!((s.runway_takeoff().rotation_airspeed_mps - 36.0).abs() < 1e-9);
+        s.set("RWTO_ROT_AIRSPD", ParamValue::Real32(45.0)).unwrap();
+        assert_eq!(s.runway_takeoff().rotation_airspeed_mps, 40.0);
+        s.set("RWTO_ROT_AIRSPD", ParamValue::Real32(30.0)).unwrap();
+        assert_eq!(s.runway_takeoff().rotation_airspeed_mps, 30.0);
+        let d = s.disarm();
+        assert_eq!((d.after_landing_s, d.preflight_s), (2.0, 10.0));
+        let l = s.land_detector();
+        assert_eq!(
+            (l.vel_xy_max_mps, l.vel_z_max_mps, l.airspeed_max_mps, l.trigger_time_s),
+            (5.0, 1.0, 6.0, 2.0)
+        );
+    }
 }

@@ -1,0 +1,136 @@
+//! The runway takeoff flown headless: `ndscd batch --scenario configs/scenarios/airfield.toml
+//! --mission configs/missions/runway_takeoff.plan` (a NAV_TAKEOFF on the runway's extended
+//! centre line to 80 m, then two waypoints). The aircraft starts at rest on the runway; the
+//! batch arms it on the mission, which starts the runway takeoff. Judged on the simulator's
+//! truth in the CSV: the ground roll stays within 3 m of the centre line, the rotation starts
+//! at the rotation airspeed (RWTO_ROT_AIRSPD unset: 0.9 x FW_AIRSPD_MIN = 31.5 m/s), the aircraft
+//! climbs to the takeoff altitude and the mission goes on; the landed state goes ON_GROUND ->
+//! TAKEOFF -> IN_AIR.
+
+mod common;
+
+use std::path::Path;
+
+use common::{ndscd, root, run_ok, scratch};
+
+/// The runway's centre line is north = 0 (configs/scenarios/airfield.toml: threshold at the
+/// origin, heading 090).
+const CENTRE_LINE_N_M: f64 = 0.0;
+/// 0.9 x FW_AIRSPD_MIN (35 m/s), PX4's rule for an unset RWTO_ROT_AIRSPD.
+const ROTATION_MPS: f64 = 31.5;
+/// The plan's takeoff altitude above home [m].
+const TAKEOFF_ALT_M: f64 = 80.0;
+
+struct Csv {
+    header: Vec<String>,
+    rows: Vec<Vec<String>>,
+}
+
+impl Csv {
+    fn read(path: &Path) -> Self {
+        let text = std::fs::read_to_string(path).unwrap();
+        let mut lines = text.lines();
+        let header = lines.next().unwrap().split(',').map(String::from).collect();
+        let rows = lines
+            .map(|l| l.split(',').map(String::from).collect())
+            .collect();
+        Self { header, rows }
+    }
+
+    fn col(&self, name: &str) -> usize {
+        self.header
+            .iter()
+            .position(|h| h == name)
+            .unwrap_or_else(|| panic!("no column {name} in {:?}", self.header))
+    }
+
+    fn f(&self, row: usize, name: &str) -> f64 {
+        self.rows[row][self.col(name)].parse().unwrap()
+    }
+
+    fn s(&self, row: usize, name: &str) -> &str {
+        &self.rows[row][self.col(name)]
+    }
+}
+
+#[test]
+fn batch_runway_takeoff_rolls_on_the_centre_line_rotates_and_climbs() {
+    let dir = scratch("runway_takeoff");
+    let out = dir.join("batch.csv");
+    let r = root();
+    run_ok(
+        ndscd()
+            .arg("batch")
+            .arg("--scenario")
+            .arg(r.join("configs/scenarios/airfield.toml"))
+            .arg("--mission")
+            .arg(r.join("configs/missions/runway_takeoff.plan"))
+            .args(["--duration", "120", "--out"])
+            .arg(&out),
+    );
+    let c = Csv::read(&out);
+    let n = c.rows.len();
+    assert!(n > 1000, "{n} rows");
+    // The trailing columns, in order.
+    let tail: Vec<&str> = c.header[c.header.len() - 3..]
+        .iter()
+        .map(String::as_str)
+        .collect();
+    assert_eq!(tail, ["on_ground", "landed_state", "brake"]);
+
+    let mut max_off_m = 0.0f64;
+    let mut rotation: Option<(f64, f64)> = None; // (t, airspeed)
+    let mut liftoff: Option<(f64, f64)> = None;
+    let mut rolled_m = 0.0f64;
+    let mut states: Vec<String> = Vec::new();
+    let mut max_alt = f64::NEG_INFINITY;
+    // The pitch at rest on the gear (its static attitude).
+    let theta0 = c.f(0, "theta");
+    for k in 0..n {
+        let on_ground = c.s(k, "on_ground") == "1";
+        let (t, pn, pe) = (c.f(k, "t"), c.f(k, "pn"), c.f(k, "pe"));
+        let alt = -c.f(k, "pd");
+        assert_eq!(c.s(k, "crashed"), "0", "crashed at t = {t}");
+        let ls = c.s(k, "landed_state").to_string();
+        if states.last() != Some(&ls) {
+            states.push(ls);
+        }
+        if on_ground && liftoff.is_none() {
+            max_off_m = max_off_m.max((pn - CENTRE_LINE_N_M).abs());
+            rolled_m = pe;
+            // The rotation: the pitch rises more than 2 deg above its attitude at rest.
+            if rotation.is_none() && c.f(k, "theta") - theta0 > 2f64.to_radians() {
+                rotation = Some((t, c.f(k, "airspeed")));
+            }
+            assert_eq!(c.f(k, "brake"), 0.0, "brake on the takeoff roll at {t}");
+        }
+        if !on_ground && liftoff.is_none() && pe > 20.0 {
+            liftoff = Some((t, c.f(k, "airspeed")));
+        }
+        max_alt = max_alt.max(alt);
+    }
+    let (t_rot, v_rot) = rotation.expect("no rotation on the ground roll");
+    let (t_off, v_off) = liftoff.expect("never left the ground");
+    println!(
+        "ground roll {rolled_m:.0} m, max {max_off_m:.2} m off the centre line; rotation at \
+         t = {t_rot:.1} s, {v_rot:.1} m/s; lift-off t = {t_off:.1} s, {v_off:.1} m/s; max \
+         altitude {max_alt:.1} m"
+    );
+    assert!(max_off_m < 3.0, "{max_off_m} m off the centre line");
+    // The rotation starts at the rotation airspeed: the phase changes there and the pitch
+    // needs a fraction of RWTO_ROT_TIME (1 s, about 3 m/s of speed at takeoff thrust) to rise.
+    assert!(
+        (ROTATION_MPS..ROTATION_MPS + 3.0).contains(&v_rot),
+        "rotation at {v_rot} m/s"
+    );
+    assert!(rolled_m < 1200.0, "{rolled_m} m: off the runway's end");
+    // Climbed to the takeoff altitude (the mission's next legs climb on to 100 m).
+    assert!(max_alt >= TAKEOFF_ALT_M - 10.0, "max altitude {max_alt} m");
+    let last = n - 1;
+    assert!(
+        c.f(last, "reached") >= 0.0,
+        "the takeoff item was never reached"
+    );
+    assert_eq!(c.s(last, "mode"), "AUTO.MISSION");
+    assert_eq!(states, ["ON_GROUND", "TAKEOFF", "IN_AIR"], "{states:?}");
+}
