@@ -41,6 +41,10 @@ pub struct Airframe {
     pub propulsion: Propulsion,
     /// Control-surface travel and actuator dynamics.
     pub actuators: Actuators,
+    /// Landing gear and strike points (`[ground]`); without it any ground contact is a crash
+    /// and the airframe can only start in the air.
+    #[serde(default)]
+    pub ground: Option<crate::ground::GroundParams>,
 }
 
 /// Mass and inertia about body FRD axes through the centre of gravity.
@@ -322,6 +326,9 @@ impl Airframe {
             "actuators.surface_rate_max_radps",
             act.surface_rate_max_radps,
         )?;
+        if let Some(g) = &self.ground {
+            g.validate().map_err(SimError::Airframe)?;
+        }
         pos("actuators.throttle_tau_s", act.throttle_tau_s)?;
         pos(
             "actuators.throttle_rate_max_per_s",

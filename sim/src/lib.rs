@@ -16,6 +16,7 @@
 //! | `propulsion.rs` | thrust along body x and the propeller's reaction torque |
 //! | `actuators.rs` | actuator dynamics: first-order lag, rate and travel limits |
 //! | `wind.rs` | steady wind plus Dryden turbulence |
+//! | `ground.rs` | ground contact: landing gear, friction, steering, strike points, crash criteria |
 //! | `rigid_body.rs` | the rigid-body equations of motion (the paper's eq. 1) |
 //! | `integrator.rs` | the classical fourth-order Runge-Kutta step |
 //! | `simulator.rs` | [`Simulator`]: one aircraft advanced at a fixed physics step; [`SimError`] |
@@ -31,6 +32,7 @@ pub mod aero;
 pub mod airframe;
 pub mod atmosphere;
 pub mod diag;
+pub mod ground;
 pub mod integrator;
 pub mod model;
 pub mod paths;

@@ -1,10 +1,19 @@
-//! The simulator facade: one aircraft, its actuators, the atmosphere and the wind, advanced
-//! with RK4 at a fixed physics step (default 1 ms). Pure: no I/O, no clock.
+//! The simulator facade: one aircraft, its actuators, the atmosphere, the wind and the ground,
+//! advanced with RK4 at a fixed physics step (default 1 ms). Pure: no I/O, no clock.
+//!
+//! The ground (NED down = 0 everywhere): an airframe with a `[ground]` section rolls on its
+//! gear ([`crate::ground`]: forces in the RK4 derivative, friction anchors and crash criteria
+//! after each step); one without crashes when its CG reaches the ground. The gear's stiffest
+//! mode (JSBSim's C182 struts and the tyre friction elements) has eigenvalues below about
+//! 60 1/s, so the 1 ms step keeps |lambda h| < 0.1, far inside RK4's stability region (2.78):
+//! no contact sub-stepping. With the CG higher above the ground than the farthest contact
+//! point, the ground costs one comparison per derivative.
 use nalgebra::Vector3;
 
 use crate::actuators::{ActuatorModel, ActuatorState};
 use crate::aero::AirData;
 use crate::atmosphere;
+use crate::ground::{self, CrashReason, GroundInputs, GroundParams, GroundState};
 use crate::integrator::rk4;
 use crate::model;
 use crate::rigid_body::{self, Inertia, StateVec};
@@ -26,6 +35,32 @@ pub enum SimError {
     Trim(String),
     #[error("physics step: {0}")]
     Step(String),
+    #[error("on-ground start: {0}")]
+    OnGround(String),
+}
+
+/// The gear model of an airframe with a `[ground]` section.
+#[derive(Clone, Debug)]
+struct Gear {
+    params: GroundParams,
+    state: GroundState,
+    /// [`GroundParams::reach_m`] [m].
+    reach_m: f64,
+}
+
+impl Gear {
+    fn new(af: &Airframe) -> Option<Self> {
+        af.ground.as_ref().map(|p| Self {
+            state: GroundState::new(p),
+            reach_m: p.reach_m(),
+            params: p.clone(),
+        })
+    }
+
+    /// Some point may touch at state `x` (CG no higher than the reach).
+    fn near(&self, x: &StateVec) -> bool {
+        -x[2] <= self.reach_m
+    }
 }
 
 /// One simulated aircraft.
@@ -42,6 +77,10 @@ pub struct Simulator {
     h_s: f64,
     time_s: f64,
     crashed: bool,
+    crash_reason: Option<CrashReason>,
+    gear: Option<Gear>,
+    /// Ground inputs of the last step (steering from the rudder, brake from the command).
+    ground_in: GroundInputs,
     trim: TrimResult,
     trim_cmd: ActuatorCommand,
     state: SimState,
@@ -99,28 +138,43 @@ impl Simulator {
             h_s: DEFAULT_STEP_S,
             time_s: 0.0,
             crashed: false,
+            crash_reason: None,
+            gear: None,
+            ground_in: GroundInputs::default(),
             trim: t,
             trim_cmd,
             state: placeholder_state(),
         };
+        sim.gear = Gear::new(&sim.af);
         sim.update_outputs();
         Ok(sim)
     }
 
-    /// At rest on the ground at the scenario's north/east, facing its heading, engine idle,
-    /// surfaces neutral (placeholder until the gear model lands: placed level 1 m up).
+    /// At rest on the gear at the scenario's north/east, facing its heading, wings level, CG
+    /// height and pitch from the gear's static equilibrium under the weight (no aero at rest,
+    /// no thrust at idle), engine idle, surfaces neutral, brakes released. The "trim" is that
+    /// attitude with all commands zero.
     fn new_on_ground(airframe: Airframe, scenario: &Scenario) -> Result<Self, SimError> {
         let i = &scenario.initial;
+        let Some(gp) = airframe.ground.as_ref() else {
+            return Err(SimError::OnGround(format!(
+                "airframe `{}` has no [ground] section (air start only)",
+                airframe.name
+            )));
+        };
+        let weight = airframe.mass.mass_kg * airframe.gravity_mps2;
+        let (pd, theta) = ground::static_equilibrium(gp, weight)
+            .ok_or_else(|| SimError::OnGround("no static equilibrium on the gear".into()))?;
         let body = crate::RigidBodyState {
-            pos_ned_m: Vector3::new(i.pos_ned_m[0], i.pos_ned_m[1], -1.0),
+            pos_ned_m: Vector3::new(i.pos_ned_m[0], i.pos_ned_m[1], pd),
             vel_body_mps: Vector3::zeros(),
-            q_nb: nalgebra::UnitQuaternion::from_euler_angles(0.0, 0.0, i.heading_rad),
+            q_nb: nalgebra::UnitQuaternion::from_euler_angles(0.0, theta, i.heading_rad),
             omega_body_radps: Vector3::zeros(),
         };
         let t = TrimResult {
             alpha: 0.0,
             beta: 0.0,
-            theta: 0.0,
+            theta,
             phi: 0.0,
             elevator: 0.0,
             aileron: 0.0,
@@ -128,10 +182,10 @@ impl Simulator {
             throttle: 0.0,
             residual: 0.0,
         };
-        let trim_cmd = ActuatorCommand::default();
         let mut sim = Self {
             inertia: model::inertia(&airframe),
             act_model: ActuatorModel::new(&airframe, DEFAULT_STEP_S),
+            gear: Gear::new(&airframe),
             af: airframe,
             x: rigid_body::pack(&body),
             act: ActuatorState {
@@ -144,10 +198,16 @@ impl Simulator {
             h_s: DEFAULT_STEP_S,
             time_s: 0.0,
             crashed: false,
+            crash_reason: None,
+            ground_in: GroundInputs::default(),
             trim: t,
-            trim_cmd,
+            trim_cmd: ActuatorCommand::default(),
             state: placeholder_state(),
         };
+        if let Some(g) = sim.gear.as_mut() {
+            let r_nb = rigid_body::rotation_nb(&sim.x);
+            g.state.settle(&g.params, &sim.x, &r_nb);
+        }
         sim.update_outputs();
         Ok(sim)
     }
@@ -199,35 +259,77 @@ impl Simulator {
             return;
         }
         self.act_model.step(&self.af, &mut self.act, cmd, h);
+        if let Some(g) = &self.gear {
+            // Nose-wheel steering is linked to the rudder (after its actuator): positive yaw
+            // command = trailing edge left = nose right = steer right.
+            let yaw = -self.act.surfaces.rudder_rad / self.af.actuators.rudder_max_rad;
+            self.ground_in = GroundInputs {
+                steer_rad: g.params.max_steer_rad * yaw.clamp(-1.0, 1.0),
+                brake: cmd.brake,
+            };
+        }
         let alt = -self.x[2];
         // Density once per step: altitude changes by centimetres in 1 ms.
         let rho = atmosphere::density_kgpm3(alt);
         let g = self.dryden.step(h, alt, self.state.airspeed_mps);
         self.gust_body = Vector3::new(g[0], g[1], g[2]);
-        let (af, inertia, act, wind_ned, gust) = (
+        let (af, inertia, act, wind_ned, gust, gear, g_in) = (
             &self.af,
             &self.inertia,
             &self.act,
             self.steady_wind_ned,
             self.gust_body,
+            &self.gear,
+            self.ground_in,
         );
         let next = rk4(&self.x, h, |x| {
             let r_nb = rigid_body::rotation_nb(x);
             let wind_body = r_nb.transpose() * wind_ned + gust;
-            model::state_derivative(af, inertia, rho, x, &act.surfaces, act.throttle, &wind_body)
+            let mut d = model::state_derivative(
+                af,
+                inertia,
+                rho,
+                x,
+                &act.surfaces,
+                act.throttle,
+                &wind_body,
+            );
+            if let Some(g) = gear.as_ref().filter(|g| g.near(x)) {
+                // The rigid-body equations are linear in force and moment: add the ground's.
+                let (f, m) = g.state.forces(&g.params, x, &r_nb, &g_in);
+                let dv = f / inertia.mass_kg;
+                let dw = inertia.j_inv * m;
+                for k in 0..3 {
+                    d[3 + k] += dv[k];
+                    d[10 + k] += dw[k];
+                }
+            }
+            d
         });
         self.time_s += h;
         if next.iter().any(|v| !v.is_finite()) {
             // Numerical blow-up: final, like a crash, with the last good state kept.
             self.crashed = true;
+            self.crash_reason = Some(CrashReason::NumericalBlowUp);
             return;
         }
         self.x = next;
         rigid_body::normalize_quaternion(&mut self.x);
+        if let Some(g) = self.gear.as_mut() {
+            if g.near(&self.x) || g.state.on_ground() {
+                let r_nb = rigid_body::rotation_nb(&self.x);
+                if let Some(why) = g.state.update(&g.params, &self.x, &r_nb, &self.ground_in) {
+                    self.crashed = true;
+                    self.crash_reason = Some(why);
+                    return;
+                }
+            }
+        }
         if self.x[2] >= 0.0 {
-            // Ground contact (ground at NED down = 0): a crash, final for the run.
+            // The CG at the ground (ground at NED down = 0): a crash, final for the run.
             self.x[2] = 0.0;
             self.crashed = true;
+            self.crash_reason = Some(CrashReason::GroundContact);
         }
     }
 
@@ -238,7 +340,7 @@ impl Simulator {
         let v_air = body.vel_body_mps - wind_body;
         let ad = AirData::from_body(&v_air);
         let rho = atmosphere::density_kgpm3(-self.x[2]);
-        let (f, _) = model::forces_moments(
+        let (mut f, _) = model::forces_moments(
             &self.af,
             rho,
             &v_air,
@@ -246,12 +348,18 @@ impl Simulator {
             &self.act.surfaces,
             self.act.throttle,
         );
+        let mut on_ground = false;
+        if let Some(g) = self.gear.as_ref().filter(|g| g.near(&self.x)) {
+            // The ground's reaction is a non-gravitational force: the accelerometer feels it.
+            f += g.state.forces(&g.params, &self.x, &r_nb, &self.ground_in).0;
+            on_ground = g.state.on_ground();
+        }
         self.state = SimState {
             time_s: self.time_s,
             body,
             vel_ned_mps: r_nb * body.vel_body_mps,
-            // Accelerometer: non-gravitational force per unit mass (zero after a crash would be
-            // the ground reaction; we report the airborne model's value).
+            // Accelerometer: non-gravitational force (aero, thrust, gear) per unit mass (after
+            // a crash, the last such force; the impact itself is not modelled).
             specific_force_body_mps2: f / self.inertia.mass_kg,
             airspeed_mps: ad.airspeed_mps,
             alpha_rad: ad.alpha_rad,
@@ -260,7 +368,7 @@ impl Simulator {
             air_density_kgpm3: rho,
             surfaces: self.act.surfaces,
             throttle: self.act.throttle,
-            on_ground: false,
+            on_ground,
             crashed: self.crashed,
         };
     }
@@ -268,6 +376,45 @@ impl Simulator {
     /// The current state.
     pub fn state(&self) -> &SimState {
         &self.state
+    }
+
+    /// Why the run ended, once crashed.
+    pub fn crash_reason(&self) -> Option<&CrashReason> {
+        self.crash_reason.as_ref()
+    }
+
+    /// Some main wheel touches the ground (for touchdown detection: `SimState::on_ground` is
+    /// any wheel).
+    pub fn mains_on_ground(&self) -> bool {
+        self.gear
+            .as_ref()
+            .is_some_and(|g| g.state.mains_on_ground())
+    }
+
+    /// Each wheel's name and normal force [N] now (empty without a `[ground]` section).
+    pub fn wheel_loads_n(&self) -> Vec<(String, f64)> {
+        let Some(g) = &self.gear else {
+            return Vec::new();
+        };
+        let r_nb = rigid_body::rotation_nb(&self.x);
+        let loads = g.state.normal_loads(&g.params, &self.x, &r_nb);
+        g.params
+            .gear
+            .iter()
+            .map(|w| w.name.clone())
+            .zip(loads)
+            .collect()
+    }
+
+    /// Puts the rigid body at `body` (tests and tools: a drop, a roll at speed), friction
+    /// anchors at the wheels that touch there; the actuators, wind and time are kept.
+    pub fn place(&mut self, body: &crate::RigidBodyState) {
+        self.x = rigid_body::pack(body);
+        if let Some(g) = self.gear.as_mut() {
+            let r_nb = rigid_body::rotation_nb(&self.x);
+            g.state.settle(&g.params, &self.x, &r_nb);
+        }
+        self.update_outputs();
     }
 
     /// The airframe flown.

@@ -352,7 +352,11 @@ impl Shell {
         let s = *self.sim.state();
         if s.crashed && !self.crash_reported {
             self.crash_reported = true;
-            let text = format!("ndsc-sim: CRASHED t={:.2}s ground contact", s.time_s);
+            let why = self
+                .sim
+                .crash_reason()
+                .map_or_else(|| "ground contact".to_string(), |r| r.to_string());
+            let text = format!("ndsc-sim: CRASHED t={:.2}s {why}", s.time_s);
             tracing::warn!(
                 "{text} at NED [{:.1}, {:.1}, {:.1}] m",
                 s.body.pos_ned_m.x,
