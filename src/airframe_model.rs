@@ -176,3 +176,15 @@ impl AircraftModel for NominalAirframe {
         self.limits
     }
 }
+
+/// Height of the CG above the ground when the main wheels (struts extended) touch it, wings
+/// and nose level [m]: the landing's "on the gear" height (0 without a gear model).
+pub fn main_gear_height_m(airframe: &Airframe) -> f64 {
+    airframe.ground.as_ref().map_or(0.0, |g| {
+        g.gear
+            .iter()
+            .filter(|w| w.role == ndsc_sim::ground::GearRole::Main)
+            .map(|w| w.pos_body_m[2])
+            .fold(0.0, f64::max)
+    })
+}

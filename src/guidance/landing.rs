@@ -334,6 +334,7 @@ impl Landing {
         }
         let r = match self.phase {
             LandPhase::Final => self.final_reference(t_s),
+            LandPhase::Flare => self.flare_reference(t_s, vehicle),
             _ => self.on_centre_line(vehicle),
         };
         let status = LandingStatus {
@@ -378,8 +379,35 @@ impl Landing {
         r
     }
 
-    /// The flare and the roll-out: on the centre line abeam the aircraft, at the profile's
-    /// height there, moving with the aircraft along the course.
+    /// The flare: along track the aircraft's own position and speed, across track the
+    /// leader's (still converging onto the centre line: no lateral jump at the flare's start),
+    /// the profile's height at the aircraft.
+    fn flare_reference(&mut self, t_s: f64, vehicle: &PosVel) -> Reference {
+        let a = self.approach;
+        let target = super::path::PathTarget::Line {
+            from_ne_m: a.point_at(-1000.0),
+            to_ne_m: a.land_ne_m,
+        };
+        self.leader.advance(
+            t_s,
+            &target,
+            self.params.approach_speed_mps,
+            self.leader.alt_m,
+            &self.limits,
+        );
+        let l = self.leader.reference();
+        let right = Vector3::new(-a.course.y, a.course.x, 0.0);
+        let (_, e) = a.along_cross(&l.pos_ned_m.xy());
+        let mut r = self.on_centre_line(vehicle);
+        r.pos_ned_m += right * e;
+        r.vel_ned_mps += right * l.vel_ned_mps.dot(&right);
+        r.acc_ned_mps2 += right * l.acc_ned_mps2.dot(&right);
+        r.jerk_ned_mps3 += right * l.jerk_ned_mps3.dot(&right);
+        r
+    }
+
+    /// The flare's along-track part and the roll-out: on the centre line abeam the aircraft,
+    /// at the profile's height there, moving with the aircraft along the course.
     fn on_centre_line(&self, vehicle: &PosVel) -> Reference {
         let a = self.approach;
         let (s, _) = a.along_cross(&vehicle.pos_ned_m.xy());
@@ -418,6 +446,17 @@ pub struct RunwayGeometry {
     pub length_m: f64,
     /// Width [m].
     pub width_m: f64,
+}
+
+impl From<&super::runway::Runway> for RunwayGeometry {
+    fn from(r: &super::runway::Runway) -> Self {
+        Self {
+            threshold_ne_m: r.threshold_ne_m(),
+            course: r.along(),
+            length_m: r.length_m(),
+            width_m: r.width_m(),
+        }
+    }
 }
 
 impl RunwayGeometry {
@@ -776,6 +815,8 @@ mod tests {
         let mut phases = vec![LandPhase::Final];
         let mut touchdown = None;
         let mut last_sink = 0.0;
+        let mut last_ref: Option<Vector2<f64>> = None;
+        let mut max_jump = 0.0f64;
         for k in 1..=20_000 {
             let t = k as f64 * dt;
             let pv = PosVel {
@@ -783,6 +824,15 @@ mod tests {
                 vel_ned_mps: vel,
             };
             let (r, st) = land.step(t, &pv);
+            if let Some(p) = last_ref {
+                // Across-track continuity (the flare's start included).
+                let (_, e0) = approach.along_cross(&p);
+                let (_, e1) = approach.along_cross(&r.pos_ned_m.xy());
+                if st.phase != LandPhase::Rollout && st.phase != LandPhase::Stopped {
+                    max_jump = f64::max(max_jump, (e1 - e0).abs());
+                }
+            }
+            last_ref = Some(r.pos_ned_m.xy());
             if st.changed {
                 phases.push(st.phase);
                 if st.phase == LandPhase::Rollout {
@@ -822,7 +872,13 @@ mod tests {
         assert!(sink < 1.0, "sink at touchdown {sink}");
         let (s, e) = approach.along_cross(&td.xy());
         assert!(s > -50.0 && s < 250.0, "touchdown {s} m from the point");
-        assert!(e.abs() < 1.0, "{e} m off the centre line");
+        // The acceptance bound of a runway landing (within 5 m of the centre line); the start
+        // 20 m off is still being corrected by the leader's line field at the flare.
+        assert!(e.abs() < 5.0, "{e} m off the centre line");
+        assert!(
+            max_jump < 0.05,
+            "the reference jumps {max_jump} m across track"
+        );
         let (_, e_stop) = approach.along_cross(&pos.xy());
         assert!(e_stop.abs() < 1.0);
     }

@@ -321,6 +321,14 @@ impl MissionGuidance {
         }
     }
 
+    /// The approach of the LAND item being flown, if one is.
+    pub fn landing_approach(&self) -> Option<Approach> {
+        match &self.phase {
+            Phase::Land { landing, .. } => Some(*landing.approach()),
+            _ => None,
+        }
+    }
+
     /// The sequence number of the LAND item being flown, if one is.
     pub fn landing_seq(&self) -> Option<u16> {
         match self.phase {
@@ -481,6 +489,32 @@ impl MissionGuidance {
         self.finish_at(hold);
     }
 
+    /// A loiter-down before a landing on the runway is drawn tangent to the extended centre
+    /// line (QGC's pattern: the tangent exit is the final's start). When the circle flown is
+    /// wider than the item's (never tighter than [`LOITER_RADIUS_MARGIN`] turn radii), its
+    /// centre moves away from the centre line by the difference, so the exit stays on the line
+    /// (measured: a 300 m item flown at 514 m put the exit 230 m beside the line and the
+    /// touchdown 9 m off it).
+    fn keep_tangent_to_runway(
+        &self,
+        c: Vector2<f64>,
+        radius: &crate::vehicle::mission::LoiterRadius,
+        speed: f64,
+        land: Option<Vector2<f64>>,
+    ) -> Vector2<f64> {
+        let (Some(rw), Some(land), Some(r_item)) = (self.params.runway, land, radius.radius_m)
+        else {
+            return c;
+        };
+        if !rw.contains(&land) {
+            return c;
+        }
+        let flown = self.params.loiter_radius_m(Some(r_item), speed);
+        let right = Vector2::new(-rw.course.y, rw.course.x);
+        let side = (c - rw.threshold_ne_m).dot(&right).signum();
+        c + right * (side * (flown - r_item as f64))
+    }
+
     /// FW_LND_AIRSPD within FW_AIRSPD_MIN/MAX [m/s].
     fn approach_speed_mps(&self) -> f64 {
         self.params
@@ -626,6 +660,7 @@ impl MissionGuidance {
                 let exit_towards = heading_required
                     .then(|| self.next_point_after(seq))
                     .flatten();
+                let c = self.keep_tangent_to_runway(c, &radius, speed, exit_towards);
                 Phase::Orbit {
                     seq,
                     orbit: orbit(c, &radius),

@@ -16,10 +16,13 @@ use crate::guidance::landing::{AutoLand, LandPhase, LandingParams, LandingStatus
 use crate::guidance::mission::{MissionEvent, MissionGuidance, NavParams};
 use crate::guidance::path::{Leader, LeaderLimits, PathTarget, PosVel};
 use crate::guidance::rtl::Rtl;
+use crate::guidance::runway::{GroundRoll, GroundThrottle};
+use crate::guidance::runway_takeoff::{RunwayTakeoff, RunwayTakeoffParams, RunwayTakeoffPhase};
 use crate::guidance::takeoff::Takeoff;
 use crate::guidance::{Reference, ReferenceGenerator, TrajectoryReference};
 use crate::vehicle::commander::Refusal;
 use crate::vehicle::frame::Frame;
+use crate::vehicle::land_detector::NavPhase;
 use crate::vehicle::mission::{land_start_seq, MissionItem};
 use crate::vehicle::modes::FlightMode;
 use crate::vehicle::params::ParamStore;
@@ -42,6 +45,10 @@ pub const LEASH_HOLDOFF_S: f64 = 5.0;
 /// An offboard setpoint older than this is not used when OFFBOARD is entered [s] (PX4's
 /// COM_OF_LOSS_T default is 1 s; ours is looser because a fixed-wing setpoint is a place to go).
 pub const SETPOINT_FRESH_S: f64 = 2.0;
+
+/// The landing's roll-out brake [0, 1]: full, as the parked aircraft's (the wheels' friction
+/// bounds what it does).
+pub const ROLLOUT_BRAKE: f64 = 1.0;
 
 /// NAV_FW_ALT_RAD: altitude acceptance of a fixed-wing climb [m] (PX4's default, 10 m).
 pub const ALT_ACCEPTANCE_M: f64 = 10.0;
@@ -121,6 +128,23 @@ pub enum Source {
     Land(AutoLand),
     /// MAV_CMD_DO_GO_AROUND: the climb-out along the approach course, then a loiter.
     GoAround(Takeoff),
+    /// On the ground, not flying (any mode while landed, until a takeoff starts): the reference
+    /// is the aircraft itself.
+    Parked,
+    /// The runway takeoff, then what follows it.
+    RunwayTakeoff {
+        takeoff: RunwayTakeoff,
+        then: AfterTakeoff,
+    },
+}
+
+/// What follows a runway takeoff's climb-out.
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub enum AfterTakeoff {
+    /// The climb to the takeoff altitude, then a loiter (a command or AUTO.TAKEOFF).
+    Loiter,
+    /// The mission, after its NAV_TAKEOFF item `takeoff_seq`.
+    Mission { takeoff_seq: u16 },
 }
 
 /// What one navigator step produced besides the reference.
@@ -134,6 +158,10 @@ pub struct NavNotes {
     pub climbed: bool,
     /// The landing's status, while a landing is flown (mission LAND item, AUTO.LAND).
     pub land: Option<LandingStatus>,
+    /// The runway takeoff entered this phase on this step.
+    pub takeoff_phase: Option<RunwayTakeoffPhase>,
+    /// On the wheels: the ground roll to fly instead of the reference.
+    pub ground: Option<GroundRoll>,
 }
 
 /// The navigator.
@@ -148,6 +176,9 @@ pub struct Navigator {
     last_leash_s: Option<f64>,
     runway: Option<RunwayGeometry>,
     land_status: Option<LandingStatus>,
+    gear_height_m: f64,
+    /// The last airspeed observed [m/s] (the runway takeoff's rotation).
+    airspeed_mps: f64,
 }
 
 impl Navigator {
@@ -162,6 +193,66 @@ impl Navigator {
             last_leash_s: None,
             runway: None,
             land_status: None,
+            gear_height_m: 0.0,
+            airspeed_mps: 0.0,
+        }
+    }
+
+    /// This tick's airspeed [m/s].
+    pub fn observe_airspeed(&mut self, airspeed_mps: f64) {
+        self.airspeed_mps = airspeed_mps;
+    }
+
+    /// On the ground: fly nothing (the reference is the aircraft).
+    pub fn park(&mut self) {
+        self.source = Source::Parked;
+        self.last_ref = None;
+    }
+
+    /// Starts the runway takeoff at `t_s` [s] from `pv` on the line through `from_ne_m` on
+    /// `course_rad` [rad], to `target_alt_up_m` [m up]; `then` follows the climb-out.
+    #[allow(clippy::too_many_arguments)]
+    pub fn runway_takeoff(
+        &mut self,
+        t_s: f64,
+        pv: &PosVel,
+        from_ne_m: Vector2<f64>,
+        course_rad: f64,
+        target_alt_up_m: f64,
+        then: AfterTakeoff,
+        p: &NavParams,
+        rp: RunwayTakeoffParams,
+    ) {
+        self.last_ref = None;
+        self.source = Source::RunwayTakeoff {
+            takeoff: RunwayTakeoff::new(t_s, pv, from_ne_m, course_rad, target_alt_up_m, *p, rp),
+            then,
+        };
+    }
+
+    /// The phase flown, for the landed state. A landing source reports
+    /// [`NavPhase::Landing`] here.
+    pub fn phase(&self) -> NavPhase {
+        match &self.source {
+            Source::RunwayTakeoff { .. } => NavPhase::Takeoff,
+            Source::Takeoff(g) if !g.climbed() => NavPhase::Takeoff,
+            _ if self.land_status.is_some() => NavPhase::Landing,
+            _ => NavPhase::Cruise,
+        }
+    }
+
+    /// Whether the source flies on the wheels when the aircraft is landed (a takeoff roll; a
+    /// landing's roll-out): otherwise a landed aircraft is parked whatever the mode.
+    pub fn flies_on_ground(&self) -> bool {
+        matches!(&self.source, Source::RunwayTakeoff { .. })
+            || matches!(self.land_phase(), Some(LandPhase::Rollout))
+    }
+
+    /// The runway takeoff's phase, when one is flown.
+    pub fn runway_takeoff_phase(&self) -> Option<RunwayTakeoffPhase> {
+        match &self.source {
+            Source::RunwayTakeoff { takeoff, .. } => Some(takeoff.phase()),
+            _ => None,
         }
     }
 
@@ -170,12 +261,20 @@ impl Navigator {
         self.runway = runway;
     }
 
-    /// `p` with the runway.
+    /// The CG's height above the ground when the main wheels touch it [m] (the landing's
+    /// ground reference).
+    pub fn set_gear_height_m(&mut self, h_m: f64) {
+        self.gear_height_m = if h_m.is_finite() { h_m.max(0.0) } else { 0.0 };
+    }
+
+    /// `p` with the runway and the gear height.
     fn with_runway(&self, p: &NavParams) -> NavParams {
-        NavParams {
+        let mut q = NavParams {
             runway: self.runway,
             ..*p
-        }
+        };
+        q.landing.gear_height_m = self.gear_height_m;
+        q
     }
 
     /// The landing's phase while one is flown (what the land detector is told: LANDING from
@@ -482,7 +581,12 @@ impl Navigator {
     ) -> Option<String> {
         let last = self.last_ref?;
         let d = (last.pos_ned_m - pv.pos_ned_m).norm();
-        if d <= LEASH_M || matches!(self.source, Source::Builtin) {
+        if d <= LEASH_M
+            || matches!(
+                self.source,
+                Source::Builtin | Source::Parked | Source::RunwayTakeoff { .. }
+            )
+        {
             return None;
         }
         if self
@@ -496,7 +600,7 @@ impl Navigator {
         self.last_ref = None; // start from the aircraft
         let start = self.start_ref(pv);
         self.source = match &self.source {
-            Source::Builtin => return None,
+            Source::Builtin | Source::Parked | Source::RunwayTakeoff { .. } => return None,
             Source::Path {
                 target, alt_up_m, ..
             } => Source::Path {
@@ -526,12 +630,14 @@ impl Navigator {
         frame: &Frame,
         mission: &[MissionItem],
     ) -> (Reference, NavNotes) {
+        let p = &self.with_runway(p);
         let speed = self.speed_cmd_mps(p);
         let mut notes = NavNotes {
             leash: self.leash(t_s, pv, p, frame, mission),
             ..NavNotes::default()
         };
         let mut land = None;
+        let mut land_approach = None;
         let r = match &mut self.source {
             Source::Builtin => self.builtin.sample(t_s),
             Source::Path {
@@ -546,11 +652,13 @@ impl Navigator {
                 let (r, ev) = m.step(t_s, pv);
                 notes.mission = ev;
                 land = m.land_status();
+                land_approach = m.landing_approach();
                 r
             }
             Source::Land(g) => {
                 let (r, st) = g.step(t_s, pv);
                 land = st;
+                land_approach = Some(*g.approach());
                 r
             }
             Source::GoAround(g) => g.step(t_s, pv).0,
@@ -560,11 +668,72 @@ impl Navigator {
                 notes.climbed = climbed;
                 r
             }
+            Source::Parked => Reference {
+                pos_ned_m: pv.pos_ned_m,
+                vel_ned_mps: pv.vel_ned_mps,
+                ..Reference::default()
+            },
+            Source::RunwayTakeoff { takeoff, .. } => {
+                let s = takeoff.step(t_s, pv, self.airspeed_mps);
+                notes.takeoff_phase = s.entered;
+                notes.ground = s.ground;
+                s.reference
+            }
         };
         self.land_status = land;
         notes.land = land;
+        // The roll-out on the wheels: the ground-roll controller on the centre line, engine
+        // idle (a target speed of 0), brake on.
+        if let (Some(st), Some(a)) = (land, land_approach) {
+            if matches!(st.phase, LandPhase::Rollout | LandPhase::Stopped) {
+                notes.ground = Some(GroundRoll {
+                    from_ne_m: a.land_ne_m,
+                    course_rad: a.course.y.atan2(a.course.x),
+                    throttle: GroundThrottle::Speed(0.0),
+                    brake: ROLLOUT_BRAKE,
+                    pitch_rad: 0.0,
+                });
+            }
+        }
         self.last_ref = Some(r);
+        if notes.takeoff_phase == Some(RunwayTakeoffPhase::Done) {
+            self.after_takeoff(t_s, pv, p, frame, mission, &mut notes);
+        }
         (r, notes)
+    }
+
+    /// The climb-out is done: hand over to what follows it, from the reference flown.
+    fn after_takeoff(
+        &mut self,
+        t_s: f64,
+        pv: &PosVel,
+        p: &NavParams,
+        frame: &Frame,
+        mission: &[MissionItem],
+        notes: &mut NavNotes,
+    ) {
+        let Source::RunwayTakeoff { takeoff, then } = &self.source else {
+            return;
+        };
+        let start = self.start_ref(pv);
+        let target = takeoff.target_alt_up_m();
+        self.source = match *then {
+            AfterTakeoff::Mission { takeoff_seq } if !mission.is_empty() => {
+                let next = (takeoff_seq + 1).min(mission.len() as u16 - 1);
+                if next != takeoff_seq {
+                    notes.mission.push(MissionEvent::ItemReached(takeoff_seq));
+                }
+                Source::Mission(MissionGuidance::new(mission, next, *frame, *p, &start, t_s))
+            }
+            _ => {
+                // The air-start climb-out's end: climb the rest, then loiter.
+                let p2 = NavParams {
+                    takeoff_alt_m: target + frame.home_ned_m.z,
+                    ..*p
+                };
+                Source::Takeoff(Takeoff::new(&start, t_s, frame, p2))
+            }
+        };
     }
 
     /// Whether the climb-out is flown and has reached its altitude.
