@@ -170,6 +170,47 @@ impl ParamStore {
         }
     }
 
+    /// The runway takeoff's settings, with PX4's rules for the unset airspeeds (FW_TKO_AIRSPD
+    /// <= 0: FW_AIRSPD_MIN; RWTO_ROT_AIRSPD <= 0: 0.9 x the takeoff airspeed, else capped at it).
+    pub fn runway_takeoff(&self) -> crate::guidance::runway_takeoff::RunwayTakeoffParams {
+        let tko = match self.f("FW_TKO_AIRSPD") {
+            v if v > 0.0 => v,
+            _ => self.f("FW_AIRSPD_MIN"),
+        };
+        let rot = match self.f("RWTO_ROT_AIRSPD") {
+            v if v > 0.0 => v.min(tko),
+            _ => 0.9 * tko,
+        };
+        crate::guidance::runway_takeoff::RunwayTakeoffParams {
+            ramp_time_s: self.f("RWTO_RAMP_TIME"),
+            max_throttle: self.f("RWTO_MAX_THR"),
+            roll_pitch_rad: self.f("RWTO_PSP").to_radians(),
+            rotation_airspeed_mps: rot,
+            takeoff_airspeed_mps: tko,
+            takeoff_pitch_rad: self.f("FW_TKO_PITCH_MIN").to_radians(),
+            rotation_time_s: self.f("RWTO_ROT_TIME"),
+            climbout_diff_m: self.f("FW_CLMBOUT_DIFF"),
+        }
+    }
+
+    /// The land detector's thresholds.
+    pub fn land_detector(&self) -> crate::vehicle::land_detector::LandDetectorParams {
+        crate::vehicle::land_detector::LandDetectorParams {
+            vel_xy_max_mps: self.f("LNDFW_VEL_XY_MAX"),
+            vel_z_max_mps: self.f("LNDFW_VEL_Z_MAX"),
+            airspeed_max_mps: self.f("LNDFW_AIRSPD_MAX"),
+            trigger_time_s: self.f("LNDFW_TRIG_TIME"),
+        }
+    }
+
+    /// The automatic disarms' times.
+    pub fn disarm(&self) -> crate::vehicle::arming::DisarmParams {
+        crate::vehicle::arming::DisarmParams {
+            after_landing_s: self.f("COM_DISARM_LAND"),
+            preflight_s: self.f("COM_DISARM_PRFLT"),
+        }
+    }
+
     /// Failsafe settings.
     pub fn failsafe(&self) -> FailsafeParams {
         FailsafeParams {
@@ -356,5 +397,30 @@ mod tests {
         assert_eq!(g.acceptance_radius_m, 50.0);
         assert_eq!(g.airspeed_trim_mps, 50.0);
         assert_eq!(g.loiter_radius_m, 900.0);
+    }
+
+    /// PX4's rules for the unset takeoff airspeeds: FW_TKO_AIRSPD <= 0 is FW_AIRSPD_MIN,
+    /// RWTO_ROT_AIRSPD <= 0 is 0.9 of it, a set rotation speed is capped at the takeoff one.
+    #[test]
+    fn runway_takeoff_speeds_follow_px4s_rules() {
+        let mut s = ParamStore::new();
+        let p = s.runway_takeoff();
+        assert_eq!(p.takeoff_airspeed_mps, 35.0);
+        assert!((p.rotation_airspeed_mps - 31.5).abs() < 1e-9);
+        assert_eq!(p.ramp_time_s, 2.0);
+        assert!((p.takeoff_pitch_rad - 10f64.to_radians()).abs() < 1e-9);
+        s.set("FW_TKO_AIRSPD", ParamValue::Real32(40.0)).unwrap();
+        assert!((s.runway_takeoff().rotation_airspeed_mps - 36.0).abs() < 1e-9);
+        s.set("RWTO_ROT_AIRSPD", ParamValue::Real32(45.0)).unwrap();
+        assert_eq!(s.runway_takeoff().rotation_airspeed_mps, 40.0);
+        s.set("RWTO_ROT_AIRSPD", ParamValue::Real32(30.0)).unwrap();
+        assert_eq!(s.runway_takeoff().rotation_airspeed_mps, 30.0);
+        let d = s.disarm();
+        assert_eq!((d.after_landing_s, d.preflight_s), (2.0, 10.0));
+        let l = s.land_detector();
+        assert_eq!(
+            (l.vel_xy_max_mps, l.vel_z_max_mps, l.airspeed_max_mps, l.trigger_time_s),
+            (5.0, 1.0, 6.0, 2.0)
+        );
     }
 }
