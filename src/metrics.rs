@@ -8,6 +8,8 @@
 //!   [`STEADY_FROM_S`], "throttle at limit");
 //! - [`SweepMetrics`]: the figures of one row of the sweep's summary.csv (settling in
 //!   [`CAPTURE_BAND_M`], success within [`SUCCESS_BAND_M`] over the steady window);
+//! - [`TouchdownMetrics`]: the landing's touchdown figures from the simulator's truth (the
+//!   batch's end line and summary.csv's `td_*` columns);
 //! - [`ErrorStats`]: the status line's position error over a daemon run;
 //! - [`Running`] and [`LogHistogram`]: the daemon loop's timing statistics.
 //!
@@ -249,6 +251,198 @@ pub struct AircraftSummary {
     /// Share of control ticks on which the mapping cut the command (bank, load factor, alpha)
     /// or the climb guard acted.
     pub envelope_limited_share: f64,
+    /// The touchdown figures (the batch fills them from the simulator's truth when the
+    /// scenario has a runway).
+    pub touchdown: TouchdownOutcome,
+}
+
+/// An aircraft must have had no wheel on the ground for this long before a main-wheel contact
+/// counts as a touchdown [s] (so the take-off roll's last contact and a wheel skipping at
+/// lift-off are not one).
+pub const TOUCHDOWN_AIRBORNE_MIN_S: f64 = 2.0;
+/// The touchdown sink rate is the CG's mean descent rate over its last this much of height
+/// before touchdown [m].
+pub const TOUCHDOWN_SINK_HEIGHT_M: f64 = 1.0;
+/// Stopped: on the ground with a horizontal speed below this [m/s].
+pub const STOPPED_SPEED_MPS: f64 = 0.5;
+/// How much airborne history the sink rate may look back [s].
+const SINK_HISTORY_S: f64 = 60.0;
+
+/// The runway as the touchdown figures see it (local NED, metres).
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct RunwayBox {
+    /// The threshold, north/east [m].
+    pub threshold_ne_m: [f64; 2],
+    /// Course along the runway, clockwise from north [rad].
+    pub course_rad: f64,
+    /// Length from the threshold [m].
+    pub length_m: f64,
+    /// Width [m].
+    pub width_m: f64,
+}
+
+impl RunwayBox {
+    /// Along (from the threshold, along the course) and across (right positive) of `ne` [m].
+    pub fn along_across(&self, ne: [f64; 2]) -> (f64, f64) {
+        along_across(self.threshold_ne_m, self.course_rad, ne)
+    }
+
+    /// `ne` lies on the runway's rectangle.
+    pub fn contains(&self, ne: [f64; 2]) -> bool {
+        let (a, c) = self.along_across(ne);
+        (0.0..=self.length_m).contains(&a) && c.abs() <= 0.5 * self.width_m
+    }
+}
+
+fn along_across(origin: [f64; 2], course_rad: f64, ne: [f64; 2]) -> (f64, f64) {
+    let (s, c) = course_rad.sin_cos();
+    let (dn, de) = (ne[0] - origin[0], ne[1] - origin[1]);
+    (dn * c + de * s, -dn * s + de * c)
+}
+
+/// One landing's touchdown figures.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct TouchdownFigures {
+    /// Time of the first main-wheel contact after being airborne [s].
+    pub t_s: f64,
+    /// The CG's mean sink rate over its last [`TOUCHDOWN_SINK_HEIGHT_M`] before touchdown
+    /// [m/s] (NaN if the history does not reach that high).
+    pub sink_mps: f64,
+    /// The CG's touchdown point along the runway course from the land point [m] (positive =
+    /// beyond it).
+    pub along_m: f64,
+    /// ... and across it, right of the course positive [m].
+    pub cross_m: f64,
+    /// Horizontal distance from the touchdown point to where it stopped [m] (None: not
+    /// stopped by the end of the run, or crashed).
+    pub rollout_m: Option<f64>,
+    /// Stopped, and on the runway's rectangle.
+    pub stopped_on_runway: bool,
+}
+
+/// What the touchdown figures of a run are.
+#[derive(Clone, Copy, Debug, Default, PartialEq)]
+pub enum TouchdownOutcome {
+    /// The scenario has no runway: no touchdown figures (the end line says nothing).
+    #[default]
+    NoRunway,
+    /// A runway, but no touchdown after being airborne.
+    None,
+    /// The first touchdown.
+    Touchdown(TouchdownFigures),
+}
+
+/// Touchdown detection and figures from the simulator's truth, one sample per tick.
+#[derive(Clone, Debug)]
+pub struct TouchdownMetrics {
+    land_ne_m: [f64; 2],
+    runway: RunwayBox,
+    /// Since when no wheel has touched [s].
+    airborne_since: Option<f64>,
+    /// (time, CG down) while airborne, the last [`SINK_HISTORY_S`].
+    history: std::collections::VecDeque<(f64, f64)>,
+    touchdown: Option<(TouchdownFigures, [f64; 2])>,
+    crashed: bool,
+}
+
+impl TouchdownMetrics {
+    /// For a landing on `runway` aiming at `land_ne_m` (north/east [m]).
+    pub fn new(runway: RunwayBox, land_ne_m: [f64; 2]) -> Self {
+        Self {
+            land_ne_m,
+            runway,
+            airborne_since: None,
+            history: std::collections::VecDeque::new(),
+            touchdown: None,
+            crashed: false,
+        }
+    }
+
+    /// One sample: time [s], CG position and velocity NED [m], [m/s], any wheel / a main wheel
+    /// on the ground, crashed.
+    pub fn on_sample(
+        &mut self,
+        t_s: f64,
+        pos_ned_m: &Vector3<f64>,
+        vel_ned_mps: &Vector3<f64>,
+        on_ground: bool,
+        mains_on_ground: bool,
+        crashed: bool,
+    ) {
+        self.crashed |= crashed;
+        let ne = [pos_ned_m.x, pos_ned_m.y];
+        if let Some((f, td_ne)) = self.touchdown.as_mut() {
+            let stopped = on_ground && vel_ned_mps.xy().norm() < STOPPED_SPEED_MPS;
+            if f.rollout_m.is_none() && stopped && !self.crashed {
+                f.rollout_m =
+                    Some(((ne[0] - td_ne[0]).powi(2) + (ne[1] - td_ne[1]).powi(2)).sqrt());
+                f.stopped_on_runway = self.runway.contains(ne);
+            }
+            return;
+        }
+        let airborne_long = self
+            .airborne_since
+            .is_some_and(|t0| t_s - t0 >= TOUCHDOWN_AIRBORNE_MIN_S - 1e-9);
+        if mains_on_ground && airborne_long {
+            let (along_m, cross_m) = along_across(self.land_ne_m, self.runway.course_rad, ne);
+            let f = TouchdownFigures {
+                t_s,
+                sink_mps: self.sink_rate(t_s, pos_ned_m.z),
+                along_m,
+                cross_m,
+                rollout_m: None,
+                stopped_on_runway: false,
+            };
+            self.touchdown = Some((f, ne));
+            return;
+        }
+        if on_ground {
+            self.airborne_since = None;
+            self.history.clear();
+        } else {
+            self.airborne_since.get_or_insert(t_s);
+            self.history.push_back((t_s, pos_ned_m.z));
+            while self
+                .history
+                .front()
+                .is_some_and(|&(t0, _)| t0 < t_s - SINK_HISTORY_S)
+            {
+                self.history.pop_front();
+            }
+        }
+    }
+
+    /// 1 m over the time since the CG was last [`TOUCHDOWN_SINK_HEIGHT_M`] higher than at
+    /// `down_m` (linear between the samples either side).
+    fn sink_rate(&self, t_s: f64, down_m: f64) -> f64 {
+        let level = down_m - TOUCHDOWN_SINK_HEIGHT_M;
+        let mut later = (t_s, down_m);
+        for &(t, z) in self.history.iter().rev() {
+            if z <= level {
+                let (t1, z1) = later;
+                let tc = if z1 > z {
+                    t + (level - z) / (z1 - z) * (t1 - t)
+                } else {
+                    t
+                };
+                return if t_s > tc {
+                    TOUCHDOWN_SINK_HEIGHT_M / (t_s - tc)
+                } else {
+                    f64::NAN
+                };
+            }
+            later = (t, z);
+        }
+        f64::NAN
+    }
+
+    /// The outcome so far.
+    pub fn finish(&self) -> TouchdownOutcome {
+        match self.touchdown {
+            Some((f, _)) => TouchdownOutcome::Touchdown(f),
+            None => TouchdownOutcome::None,
+        }
+    }
 }
 
 impl AircraftMetrics {
@@ -301,6 +495,7 @@ impl AircraftMetrics {
             eps_rate_peak: self.eps_peak,
             eta_exceeded_share: self.eta_ticks.map(|n| n as f64 / ticks),
             envelope_limited_share: self.env_ticks as f64 / ticks,
+            touchdown: TouchdownOutcome::NoRunway,
         }
     }
 }
@@ -921,5 +1116,115 @@ mod tests {
         assert!((r.mean() - mean).abs() < 1e-12);
         assert!((r.std() - var.sqrt()).abs() < 1e-12);
         assert_eq!((r.min, r.max, r.n), (3.9, 4.5, 5));
+    }
+
+    fn runway() -> RunwayBox {
+        RunwayBox {
+            threshold_ne_m: [0.0, 0.0],
+            course_rad: std::f64::consts::FRAC_PI_2,
+            length_m: 1200.0,
+            width_m: 30.0,
+        }
+    }
+
+    /// A landing east at 30 m/s, 3 m north of the centre line, sinking 2 m/s from 20 m up to
+    /// touchdown at CG down -1.4 m, then braking at 3 m/s^2 to a stop; sampled at 100 Hz.
+    fn land(td: &mut TouchdownMetrics, start_on_ground: bool) {
+        let dt = 0.01;
+        let mut t = 0.0;
+        if start_on_ground {
+            for _ in 0..100 {
+                let p = Vector3::new(3.0, 10.0, -1.4);
+                td.on_sample(t, &p, &Vector3::zeros(), true, true, false);
+                t += dt;
+            }
+        }
+        let (mut e, mut z, mut v) = (100.0, -20.0, 30.0);
+        while z < -1.4 {
+            td.on_sample(
+                t,
+                &Vector3::new(3.0, e, z),
+                &Vector3::new(0.0, v, 2.0),
+                false,
+                false,
+                false,
+            );
+            e += v * dt;
+            z += 2.0 * dt;
+            t += dt;
+        }
+        while v > 0.0 {
+            td.on_sample(
+                t,
+                &Vector3::new(3.0, e, -1.4),
+                &Vector3::new(0.0, v, 0.0),
+                true,
+                true,
+                false,
+            );
+            e += v * dt;
+            v -= 3.0 * dt;
+            t += dt;
+        }
+        td.on_sample(
+            t,
+            &Vector3::new(3.0, e, -1.4),
+            &Vector3::zeros(),
+            true,
+            true,
+            false,
+        );
+    }
+
+    #[test]
+    fn touchdown_figures_of_a_synthetic_landing() {
+        let mut td = TouchdownMetrics::new(runway(), [0.0, 100.0]);
+        land(&mut td, true);
+        let TouchdownOutcome::Touchdown(f) = td.finish() else {
+            panic!("no touchdown");
+        };
+        // 18.6 m of descent at 2 m/s: 9.3 s at 30 m/s = 279 m past the land point (one sample
+        // of 0.3 m either way); 3 m north of an eastbound course is 3 m left.
+        assert!((f.t_s - 1.0 - 9.3).abs() < 0.011, "{}", f.t_s);
+        // 1 m in 0.5 s, give or take one 0.01 s sample at the touchdown end.
+        assert!(
+            (f.sink_mps - 2.0).abs() < 2.0 * 0.011 / 0.5,
+            "{}",
+            f.sink_mps
+        );
+        assert!((f.along_m - 279.0).abs() < 0.31, "{}", f.along_m);
+        assert!((f.cross_m + 3.0).abs() < 1e-9, "{}", f.cross_m);
+        // v^2 / (2 a) = 150 m, within one sample's 0.3 m.
+        assert!(
+            (f.rollout_m.unwrap() - 150.0).abs() < 0.31,
+            "{:?}",
+            f.rollout_m
+        );
+        assert!(f.stopped_on_runway);
+    }
+
+    #[test]
+    fn a_short_hop_is_no_touchdown_and_no_runway_means_off_it() {
+        // Wheels off for 1 s (under the 2 s) and back: not a touchdown.
+        let mut td = TouchdownMetrics::new(runway(), [0.0, 0.0]);
+        let p = Vector3::new(0.0, 50.0, -1.5);
+        for k in 0..300 {
+            let t = k as f64 * 0.01;
+            let air = (100..200).contains(&k);
+            td.on_sample(t, &p, &Vector3::new(0.0, 20.0, 0.0), !air, !air, false);
+        }
+        assert_eq!(td.finish(), TouchdownOutcome::None);
+        // A stop beyond the runway's end is not on the runway.
+        let short = RunwayBox {
+            length_m: 400.0,
+            ..runway()
+        };
+        let mut td = TouchdownMetrics::new(short, [0.0, 100.0]);
+        land(&mut td, false);
+        let TouchdownOutcome::Touchdown(f) = td.finish() else {
+            panic!("no touchdown");
+        };
+        assert!(f.rollout_m.is_some() && !f.stopped_on_runway);
+        assert!(!short.contains([0.0, -1.0]) && short.contains([14.0, 399.0]));
     }
 }

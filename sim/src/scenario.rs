@@ -103,6 +103,10 @@ pub struct Runway {
     pub length_m: f64,
     /// Width, centred on the centre line [m].
     pub width_m: f64,
+    /// The intended touchdown point in local NED [m], which the headless touchdown figures
+    /// measure from when the mission has no NAV_LAND (default: the threshold).
+    #[serde(default)]
+    pub land_point_ned_m: Option<[f64; 3]>,
 }
 
 /// Initial state. In the air (the default): the simulator trims the aircraft for straight
@@ -293,6 +297,11 @@ impl Scenario {
             }
             if !(r.width_m.is_finite() && r.width_m > 0.0) {
                 return bad("runway.width_m", "must be finite and > 0");
+            }
+            if r.land_point_ned_m
+                .is_some_and(|p| p.iter().any(|x| !x.is_finite()))
+            {
+                return bad("runway.land_point_ned_m", "must be finite");
             }
         }
         if self.wind.steady_ned_mps.iter().any(|x| !x.is_finite()) {

@@ -22,7 +22,7 @@ use crate::vehicle::params::ParamStore;
 use crate::vehicle::{Event, Observation, Pilot};
 
 use super::csv::{BaseRow, CsvWriter};
-use crate::metrics::AircraftMetrics;
+use crate::metrics::{AircraftMetrics, RunwayBox, TouchdownMetrics, TouchdownOutcome};
 pub use crate::metrics::{AircraftSummary, CAPTURE_BAND_M, STEADY_FROM_S};
 use crate::record::{NoSink, TickRecord, TickSink};
 
@@ -165,9 +165,20 @@ pub fn simulate_observed<W: Write>(
     };
 
     let mut metrics = AircraftMetrics::new(n_ticks);
+    let mut touchdown = touchdown_metrics(scenario);
     for k in 0..=n_ticks {
         let t = k as f64 * dt;
         let s = *sim.state();
+        if let Some(td) = touchdown.as_mut() {
+            td.on_sample(
+                s.time_s,
+                &s.body.pos_ned_m,
+                &s.vel_ned_mps,
+                s.on_ground,
+                sim.mains_on_ground(),
+                s.crashed,
+            );
+        }
         let vs = VehicleState::from(&s);
         pilot.autopilot_mut().observe(t, &observation(&s));
         let tick = pilot.step(t, &vs, dt);
@@ -233,7 +244,46 @@ pub fn simulate_observed<W: Write>(
         }
         sim.step(&cmd.into(), dt);
     }
-    Ok(metrics.finish())
+    let mut summary = metrics.finish();
+    if let Some(td) = touchdown {
+        summary.touchdown = td.finish();
+    }
+    Ok(summary)
+}
+
+/// The touchdown figures' accumulator for a scenario with a runway (None without one). The
+/// land point: the runway's `land_point_ned_m`, else its threshold.
+pub fn touchdown_metrics(scenario: &Scenario) -> Option<TouchdownMetrics> {
+    let r = scenario.runway.as_ref()?;
+    let land = r.land_point_ned_m.unwrap_or(r.threshold_ned_m);
+    Some(TouchdownMetrics::new(
+        RunwayBox {
+            threshold_ne_m: [r.threshold_ned_m[0], r.threshold_ned_m[1]],
+            course_rad: r.heading_deg.to_radians(),
+            length_m: r.length_m,
+            width_m: r.width_m,
+        },
+        [land[0], land[1]],
+    ))
+}
+
+/// The touchdown part of the end line ("" without a runway, so air-start lines are unchanged).
+pub fn touchdown_text(t: &TouchdownOutcome) -> String {
+    match t {
+        TouchdownOutcome::NoRunway => String::new(),
+        TouchdownOutcome::None => "; touchdown none".into(),
+        TouchdownOutcome::Touchdown(f) => format!(
+            "; touchdown t={:.2} s sink={:.2} m/s along={:.1} m cross={:.1} m rollout={} \
+             stopped_on_runway={}",
+            f.t_s,
+            f.sink_mps,
+            f.along_m,
+            f.cross_m,
+            f.rollout_m
+                .map_or_else(|| "none".to_string(), |d| format!("{d:.1} m")),
+            f.stopped_on_runway
+        ),
+    }
 }
 
 /// The [`MISSION_COLUMNS`] of one row.
@@ -403,7 +453,7 @@ pub fn summary_line(run: &AircraftRun, s: &AircraftSummary, wall_s: f64, out: &P
     format!(
         "aircraft {law} rate={} Hz t={:.1} s: within {CAPTURE_BAND_M} m from {cap}; t>={STEADY_FROM_S} s rms={:.3} m \
          max={:.3} m; at limit ail={a:.1}% ele={e:.1}% rud={r:.1}% thr={t:.1}%; envelope cut {:.1}%; crashed={}; held={}; \
-         max|eps'| pos={:.3} (>eta {:.1}%) att={:.3} (>eta {:.1}%); {:.0}x real time; csv={}",
+         max|eps'| pos={:.3} (>eta {:.1}%) att={:.3} (>eta {:.1}%){}; {:.0}x real time; csv={}",
         run.rate_hz,
         s.duration_s,
         s.rms_steady_m,
@@ -415,6 +465,7 @@ pub fn summary_line(run: &AircraftRun, s: &AircraftSummary, wall_s: f64, out: &P
         100.0 * s.eta_exceeded_share[0],
         s.eps_rate_peak[1],
         100.0 * s.eta_exceeded_share[1],
+        touchdown_text(&s.touchdown),
         if wall_s > 0.0 { s.duration_s / wall_s } else { f64::INFINITY },
         out.display()
     )

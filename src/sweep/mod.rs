@@ -32,7 +32,7 @@ use crate::batch::{aircraft, nominal, Plant};
 use crate::control::{LawKind, LawParams};
 use crate::flight::CascadeConfig;
 
-pub use crate::metrics::{RunFigures, SweepMetrics};
+pub use crate::metrics::{RunFigures, SweepMetrics, TouchdownOutcome};
 pub use config::{Case, SweepConfig};
 pub use perturb::Perturbation;
 
@@ -57,7 +57,9 @@ pub struct SweepArgs {
 }
 
 /// The columns of summary.csv.
-pub const SUMMARY_COLUMNS: [&str; 60] = [
+/// The last six are the touchdown figures of a landing (`nan`, and `-` for
+/// `stopped_on_runway`, without a touchdown; see [`crate::metrics::TouchdownFigures`]).
+pub const SUMMARY_COLUMNS: [&str; 66] = [
     "case",
     "plant",
     "scenario",
@@ -118,6 +120,12 @@ pub const SUMMARY_COLUMNS: [&str; 60] = [
     "wall_s",
     "sim_duration_s",
     "csv",
+    "td_t_s",
+    "td_sink_mps",
+    "td_along_m",
+    "td_cross_m",
+    "rollout_m",
+    "stopped_on_runway",
 ];
 
 /// The outcome of one case: the parameters actually flown and the figures.
@@ -147,6 +155,8 @@ pub struct CaseResult {
     pub wall_s: f64,
     /// The per-run CSV, relative to the output directory.
     pub csv: Option<String>,
+    /// The touchdown figures (aircraft runs on a scenario with a runway).
+    pub touchdown: TouchdownOutcome,
 }
 
 /// One row of summary.csv: the fields are the columns, in [`SUMMARY_COLUMNS`] order (a test
@@ -216,6 +226,12 @@ pub struct SummaryRow {
     pub wall_s: Fixed3,
     pub sim_duration_s: Num,
     pub csv: String,
+    pub td_t_s: OptNum,
+    pub td_sink_mps: OptNum,
+    pub td_along_m: OptNum,
+    pub td_cross_m: OptNum,
+    pub rollout_m: OptNum,
+    pub stopped_on_runway: String,
 }
 
 /// A number written with `Display` (`1`, not `1.0`; `NaN` as `NaN`).
@@ -265,6 +281,10 @@ impl CaseResult {
         let [peak_un_n, peak_un_e, peak_un_d] = f.peak_un_mps2.map(Num);
         let [tv_un_n, tv_un_e, tv_un_d] = f.tv_un_mps2.map(Num);
         let [sat_ail, sat_ele, sat_rud, sat_thr] = f.sat_surf_share.map(Num);
+        let td = match self.touchdown {
+            TouchdownOutcome::Touchdown(f) => Some(f),
+            _ => None,
+        };
         SummaryRow {
             case: c.id(),
             plant: match c.plant {
@@ -329,6 +349,13 @@ impl CaseResult {
             wall_s: Fixed3(self.wall_s),
             sim_duration_s: Num(f.duration_s),
             csv: self.csv.clone().unwrap_or_else(|| "-".into()),
+            td_t_s: OptNum(td.map(|f| f.t_s)),
+            td_sink_mps: OptNum(td.map(|f| f.sink_mps)),
+            td_along_m: OptNum(td.map(|f| f.along_m)),
+            td_cross_m: OptNum(td.map(|f| f.cross_m)),
+            rollout_m: OptNum(td.and_then(|f| f.rollout_m)),
+            stopped_on_runway: td
+                .map_or_else(|| "-".into(), |f| u8::from(f.stopped_on_runway).to_string()),
         }
     }
 }
@@ -386,6 +413,7 @@ pub fn run_case(
             s
         }
     };
+    let mut touchdown = TouchdownOutcome::NoRunway;
     let (tau_s, switching, derivative, mapping, turbulence) = match case.plant {
         Plant::Nominal => {
             let mut params = LawParams::position_loop();
@@ -456,7 +484,7 @@ pub fn run_case(
                 },
             };
             let mut csv = open(&aircraft::EXTRA_COLUMNS, &aircraft::MISSION_COLUMNS)?;
-            aircraft::simulate_observed(
+            let summary = aircraft::simulate_observed(
                 &scenario,
                 truth,
                 &run,
@@ -471,6 +499,7 @@ pub fn run_case(
             if let Some(w) = csv {
                 w.finish()?;
             }
+            touchdown = summary.touchdown;
             (
                 config.position.tau_s,
                 nondefault(case.controller, config.position.switching.clone()),
@@ -493,6 +522,7 @@ pub fn run_case(
         figures: metrics.finish(),
         wall_s: wall.elapsed().as_secs_f64(),
         csv: csv_rel,
+        touchdown,
     })
 }
 
@@ -645,6 +675,7 @@ mod tests {
             figures: SweepMetrics::new(0.0, 1.0).finish(),
             wall_s: 0.12345,
             csv: None,
+            touchdown: TouchdownOutcome::NoRunway,
         };
         (cfg, r)
     }
