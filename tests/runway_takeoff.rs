@@ -53,22 +53,76 @@ impl Csv {
     }
 }
 
-#[test]
-fn batch_runway_takeoff_rolls_on_the_centre_line_rotates_and_climbs() {
-    let dir = scratch("runway_takeoff");
+/// `ndscd batch` of `scenario` with the takeoff plan for `duration` [s], its CSV.
+fn batch(dir: &Path, scenario: &Path, duration: &str) -> Csv {
     let out = dir.join("batch.csv");
-    let r = root();
     run_ok(
         ndscd()
             .arg("batch")
             .arg("--scenario")
-            .arg(r.join("configs/scenarios/airfield.toml"))
+            .arg(scenario)
             .arg("--mission")
-            .arg(r.join("configs/missions/runway_takeoff.plan"))
-            .args(["--duration", "120", "--out"])
+            .arg(root().join("configs/missions/runway_takeoff.plan"))
+            .args(["--duration", duration, "--out"])
             .arg(&out),
     );
-    let c = Csv::read(&out);
+    Csv::read(&out)
+}
+
+/// The steering in the closed loop: the aircraft starts 4 m right of the centre line (south of
+/// it, still on the 30 m runway) with a 5 m/s crosswind from the right (from the south on this
+/// eastward runway). It never moves further from the line, and past 150 m of roll (about 9 s,
+/// three of the Stanley law's 3 s time constants) it stays within 3 m until lift-off, the
+/// weathercocking while the wheels unload at rotation included.
+#[test]
+fn the_ground_roll_joins_the_centre_line_from_an_offset_in_a_crosswind() {
+    let dir = scratch("runway_takeoff_crosswind");
+    let text = std::fs::read_to_string(root().join("configs/scenarios/airfield.toml")).unwrap();
+    let airframe = root().join("configs/airframes/cessna182.toml");
+    let text = text
+        .replace(
+            "airframe = \"../airframes/cessna182.toml\"",
+            &format!("airframe = {:?}", airframe.display().to_string()),
+        )
+        .replace(
+            "pos_ned_m = [0.0, 10.0, 0.0]",
+            "pos_ned_m = [-4.0, 10.0, 0.0]",
+        )
+        .replace(
+            "steady_ned_mps = [0.0, 0.0, 0.0]",
+            "steady_ned_mps = [5.0, 0.0, 0.0]",
+        );
+    assert!(text.contains("[-4.0, 10.0, 0.0]") && text.contains("[5.0, 0.0, 0.0]"));
+    let scenario = dir.join("crosswind.toml");
+    std::fs::write(&scenario, text).unwrap();
+    let c = batch(&dir, &scenario, "40");
+    let mut worst_after_150 = 0.0f64;
+    let mut worst = 0.0f64;
+    let mut lifted = false;
+    for k in 0..c.rows.len() {
+        let (pn, pe) = (c.f(k, "pn"), c.f(k, "pe"));
+        assert_eq!(c.s(k, "crashed"), "0");
+        if c.s(k, "on_ground") != "1" && pe > 20.0 {
+            lifted = true;
+        }
+        if lifted {
+            continue;
+        }
+        worst = worst.max((pn - CENTRE_LINE_N_M).abs());
+        if pe > 150.0 {
+            worst_after_150 = worst_after_150.max((pn - CENTRE_LINE_N_M).abs());
+        }
+    }
+    println!("crosswind: within {worst_after_150:.2} m of the centre line past 150 m, {worst:.2} m overall");
+    assert!(lifted, "never lifted off");
+    assert!(worst <= 4.0 + 1e-6, "{worst} m: moved away from the line");
+    assert!(worst_after_150 < 3.0, "{worst_after_150} m off past 150 m");
+}
+
+#[test]
+fn batch_runway_takeoff_rolls_on_the_centre_line_rotates_and_climbs() {
+    let dir = scratch("runway_takeoff");
+    let c = batch(&dir, &root().join("configs/scenarios/airfield.toml"), "120");
     let n = c.rows.len();
     assert!(n > 1000, "{n} rows");
     // The trailing columns, in order.
@@ -84,8 +138,6 @@ fn batch_runway_takeoff_rolls_on_the_centre_line_rotates_and_climbs() {
     let mut rolled_m = 0.0f64;
     let mut states: Vec<String> = Vec::new();
     let mut max_alt = f64::NEG_INFINITY;
-    // The pitch at rest on the gear (its static attitude).
-    let theta0 = c.f(0, "theta");
     for k in 0..n {
         let on_ground = c.s(k, "on_ground") == "1";
         let (t, pn, pe) = (c.f(k, "t"), c.f(k, "pn"), c.f(k, "pe"));
@@ -98,8 +150,9 @@ fn batch_runway_takeoff_rolls_on_the_centre_line_rotates_and_climbs() {
         if on_ground && liftoff.is_none() {
             max_off_m = max_off_m.max((pn - CENTRE_LINE_N_M).abs());
             rolled_m = pe;
-            // The rotation: the pitch rises more than 2 deg above its attitude at rest.
-            if rotation.is_none() && c.f(k, "theta") - theta0 > 2f64.to_radians() {
+            // The rotation: the nose starts to rise (pitch rate above 0.5 deg/s; on the roll it
+            // stays within +-0.1 deg/s).
+            if rotation.is_none() && c.f(k, "q") > 0.5f64.to_radians() {
                 rotation = Some((t, c.f(k, "airspeed")));
             }
             assert_eq!(c.f(k, "brake"), 0.0, "brake on the takeoff roll at {t}");
@@ -117,8 +170,8 @@ fn batch_runway_takeoff_rolls_on_the_centre_line_rotates_and_climbs() {
          altitude {max_alt:.1} m"
     );
     assert!(max_off_m < 3.0, "{max_off_m} m off the centre line");
-    // The rotation starts at the rotation airspeed: the phase changes there and the pitch
-    // needs a fraction of RWTO_ROT_TIME (1 s, about 3 m/s of speed at takeoff thrust) to rise.
+    // The rotation starts at the rotation airspeed: the phase changes there and the nose needs
+    // a fraction of RWTO_ROT_TIME (1 s, about 2.5 m/s of speed at takeoff thrust) to move.
     assert!(
         (ROTATION_MPS..ROTATION_MPS + 3.0).contains(&v_rot),
         "rotation at {v_rot} m/s"

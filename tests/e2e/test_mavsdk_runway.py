@@ -6,8 +6,8 @@ vehicle ends in the air (landed state IN_AIR), holding the takeoff altitude in H
 The altitude tolerance: after the climb-out the takeoff loiters with its reference exactly at
 the takeoff altitude (the leader's altitude command), and the cascade tracks a steady reference
 to well under a metre (README: 0.045 m RMS on the helix); NAV_FW_ALT_RAD (10 m) is only the
-climb's acceptance, so the loiter must do better: 5 m covers the first turn onto the circle
-after the handover.
+climb's acceptance (HOLD starts that far below, the rest is climbed in HOLD), so once the
+altitude is reached the loiter must do better: 5 m covers the turn onto the circle.
 """
 
 import asyncio
@@ -33,7 +33,9 @@ async def runway_takeoff(ndscd_factory, log):
     config = Configuration.create_with_component_type(ComponentType.GROUND_STATION)
     async with Mavsdk(config) as sdk:
         await sdk.add_any_connection(f"udpin://127.0.0.1:{port}")
-        daemon = ndscd_factory(free_udp_port(), api_remote_port=port, speed=SPEED, scenario=AIRFIELD)
+        daemon = ndscd_factory(
+            free_udp_port(), api_remote_port=port, speed=SPEED, scenario=AIRFIELD
+        )
         log["daemon"] = daemon
         system = await sdk.first_autopilot(timeout_s=10.0)
         assert system is not None, "MAVSDK found no autopilot within 10 s"
@@ -63,6 +65,13 @@ async def runway_takeoff(ndscd_factory, log):
         assert ls == LandedState.IN_AIR
         assert await mc.first(d.telemetry.subscribe_armed(), lambda x: True, 5.0)
 
+        # HOLD comes within NAV_FW_ALT_RAD (10 m) below the altitude (PX4's acceptance); the
+        # loiter's reference climbs the rest at up to FW_T_CLMB_MAX: reached within 30 s.
+        await mc.first(
+            d.telemetry.subscribe_position(),
+            lambda p: abs(p.relative_altitude_m - TAKEOFF_ALT_M) < 1.0,
+            wall_for(30.0),
+        )
         # Holding the altitude: 20 s of vehicle time of relative altitudes.
         alts = []
 

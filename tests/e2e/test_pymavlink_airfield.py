@@ -74,7 +74,13 @@ def test_armed_on_the_ground_without_a_takeoff_it_disarms_after_com_disarm_prflt
     assert got is not None, "still armed 15 s after arming"
     dt = v.sim_time_s() - t0
     assert 9.0 <= dt <= 11.5, dt  # 10 s plus a heartbeat period
-    assert any("auto preflight disarming" in t for _, t in v.statustexts), v.statustexts
+
+    # The STATUSTEXT follows the heartbeat that showed the disarm.
+    def said():
+        return any("auto preflight disarming" in t for _, t in v.statustexts)
+
+    v.wait(lambda m: said(), wall_s=wall_for(2.0), sim_s=2.0)
+    assert said(), v.statustexts
 
 
 @pytest.mark.timeout(60)

@@ -419,7 +419,12 @@ mod tests {
         assert_eq!((d.after_landing_s, d.preflight_s), (2.0, 10.0));
         let l = s.land_detector();
         assert_eq!(
-            (l.vel_xy_max_mps, l.vel_z_max_mps, l.airspeed_max_mps, l.trigger_time_s),
+            (
+                l.vel_xy_max_mps,
+                l.vel_z_max_mps,
+                l.airspeed_max_mps,
+                l.trigger_time_s
+            ),
             (5.0, 1.0, 6.0, 2.0)
         );
     }
