@@ -90,7 +90,10 @@ fn a_qgc_shaped_plan_takes_off_flies_the_pattern_and_lands_on_the_runway() {
         "touchdown {:.0} m from the land point",
         e_td - LAND_E_M
     );
-    assert!(n_td.abs() <= 5.0, "touchdown {n_td:.2} m off the centre line");
+    assert!(
+        n_td.abs() <= 5.0,
+        "touchdown {n_td:.2} m off the centre line"
+    );
     // The roll-out: on the wheels from the touchdown on, within 3 m of the centre line.
     let worst = (touchdown..n)
         .map(|i| c.f(i, "pn").abs())

@@ -540,6 +540,8 @@ impl OwnPattern {
     }
 }
 
+// One AutoLand per flight: the size of the landing variant does not matter.
+#[allow(clippy::large_enum_variant)]
 #[derive(Clone, Copy, Debug, PartialEq)]
 enum AutoStage {
     /// Circling down beside the extended centre line.
@@ -843,10 +845,12 @@ mod tests {
             let ground = -(p.gear_height_m);
             if st.throttle_cut {
                 // Along track: drag only; the reference follows the aircraft there.
-                a.y = -1.0 * vel.y.signum() * (vel.y.abs() > 0.05) as u8 as f64;
-                if st.phase != LandPhase::Flare {
-                    a.y = -3.0 * (vel.y > 0.05) as u8 as f64; // brakes
-                }
+                let rolling = vel.y > 0.05;
+                a.y = match (rolling, st.phase) {
+                    (false, _) => 0.0,
+                    (true, LandPhase::Flare) => -1.0,
+                    (true, _) => -3.0, // brakes
+                };
             }
             last_sink = vel.z;
             vel += a * dt;

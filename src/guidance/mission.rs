@@ -145,6 +145,8 @@ enum Until {
 /// The tangent exit: the course is within this of the bearing to the next item [rad].
 pub const EXIT_COURSE_TOL_RAD: f64 = 0.05;
 
+// One phase per mission: the size of the landing variant does not matter.
+#[allow(clippy::large_enum_variant)]
 #[derive(Clone, Copy, Debug, PartialEq)]
 enum Phase {
     /// Flying the leg `from -> to`, reached by the acceptance radius or the crossing rule.
