@@ -263,6 +263,8 @@ pub struct LogsConfig {
     pub dir: PathBuf,
     /// Write a MAVLink `.tlog` of the simulator link.
     pub tlog: bool,
+    /// Write a MAVLink `.tlog` of the GCS link, both directions (`<stem>.gcs.tlog`).
+    pub gcs_tlog: bool,
     /// Write the controller CSV.
     pub csv: bool,
     /// CSV rows per simulated second [Hz].
@@ -274,6 +276,7 @@ impl Default for LogsConfig {
         Self {
             dir: PathBuf::from("logs"),
             tlog: true,
+            gcs_tlog: true,
             csv: true,
             csv_rate_hz: 50.0,
         }

@@ -1,5 +1,6 @@
-//! Run logs of the daemon loop: a MAVLink `.tlog` of the simulator link and the controller CSV
-//! (the batch CSV's columns, `crate::batch::csv`, plus the loop's own figures).
+//! Run logs of the daemon loop: a MAVLink `.tlog` of the simulator link, one of the ground
+//! (GCS) link ([`GroundTlog`]) and the controller CSV (the batch CSV's columns,
+//! `crate::batch::csv`, plus the loop's own figures).
 
 use std::fs::File;
 use std::io::{self, BufWriter, Write};
@@ -134,6 +135,65 @@ impl TickSink for TlogSink {
             w.finish()?;
         }
         Ok(())
+    }
+}
+
+/// Every frame of the GCS link, both directions, in the order the link task sent or received
+/// them, stamped with the wall clock [us since 1970] when it did (what a ground station's own
+/// `.tlog` holds: QGroundControl and MAVProxy stamp their logs on receipt). Stamps never go
+/// backwards (a clock step back repeats the last one). Buffered, flushed at least every
+/// [`TLOG_FLUSH_PERIOD`] and when dropped; a write error is reported once and ends the log,
+/// never the link.
+pub struct GroundTlog {
+    w: Option<TlogWriter<BufWriter<File>>>,
+    last_us: u64,
+    last_flush: Instant,
+    path: std::path::PathBuf,
+}
+
+impl GroundTlog {
+    /// Creates `path`.
+    pub fn create(path: &Path) -> io::Result<Self> {
+        Ok(Self {
+            w: Some(TlogWriter::new(BufWriter::new(File::create(path)?))),
+            last_us: 0,
+            last_flush: Instant::now(),
+            path: path.to_path_buf(),
+        })
+    }
+
+    fn failed(&mut self, e: &io::Error) {
+        tracing::warn!("ground .tlog {}: {e}; no more records", self.path.display());
+        self.w = None;
+    }
+
+    /// One raw frame, stamped now.
+    pub fn frame(&mut self, frame: &[u8]) {
+        let t = unix_now_us().max(self.last_us);
+        self.last_us = t;
+        if let Some(w) = self.w.as_mut() {
+            if let Err(e) = w.frame(t, frame) {
+                self.failed(&e);
+            }
+        }
+    }
+
+    /// Writes the buffer to the file when [`TLOG_FLUSH_PERIOD`] has passed since the last time.
+    pub fn flush_if_due(&mut self) {
+        if self.last_flush.elapsed() >= TLOG_FLUSH_PERIOD {
+            self.last_flush = Instant::now();
+            if let Some(Err(e)) = self.w.as_mut().map(|w| w.flush()) {
+                self.failed(&e);
+            }
+        }
+    }
+}
+
+impl Drop for GroundTlog {
+    fn drop(&mut self) {
+        if let Some(Err(e)) = self.w.as_mut().map(|w| w.flush()) {
+            self.failed(&e);
+        }
     }
 }
 

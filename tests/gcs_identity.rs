@@ -67,6 +67,8 @@ fn autopilot_version_on_request_message_and_on_520() {
                 | C::MAV_PROTOCOL_CAPABILITY_MISSION_INT
                 | C::MAV_PROTOCOL_CAPABILITY_COMMAND_INT
                 | C::MAV_PROTOCOL_CAPABILITY_PARAM_ENCODE_BYTEWISE
+                | C::MAV_PROTOCOL_CAPABILITY_MISSION_FENCE
+                | C::MAV_PROTOCOL_CAPABILITY_MISSION_RALLY
         ));
         assert!(!v.capabilities.contains(C::MAV_PROTOCOL_CAPABILITY_FTP));
         // PX4's encoding major<<24 | minor<<16 | patch<<8 | type: at least 1.4.1.

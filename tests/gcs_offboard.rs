@@ -1,7 +1,7 @@
 //! OFFBOARD setpoints end to end: a SET_POSITION_TARGET_LOCAL_NED position 3 km away makes the
 //! reference (POSITION_TARGET_GLOBAL_INT) go there and circle it at NAV_LOITER_RAD, at the
-//! setpoint's altitude. Loopback, ephemeral ports, `--speed 20`; waits bounded, judged on the
-//! vehicle's own time stamps.
+//! setpoint's altitude; setpoints that stop take COM_OBL_RC_ACT after COM_OF_LOSS_T of vehicle
+//! time. Loopback, ephemeral ports; waits bounded, judged on the vehicle's own time stamps.
 
 mod common;
 
@@ -11,6 +11,98 @@ use common::gcs::Gs;
 use mav::MavMessage;
 use ndsc_link::mav;
 use ndscd::guidance::geo::GeoOrigin;
+use ndscd::protocol::identity::custom_mode;
+use ndscd::vehicle::modes::FlightMode;
+
+fn setpoint(sp: nalgebra::Vector3<f64>) -> MavMessage {
+    MavMessage::SET_POSITION_TARGET_LOCAL_NED(mav::SET_POSITION_TARGET_LOCAL_NED_DATA {
+        x: sp.x as f32,
+        y: sp.y as f32,
+        z: sp.z as f32,
+        type_mask: mav::PositionTargetTypemask::from_bits_truncate(0b0000_1111_1111_1000),
+        target_system: 1,
+        target_component: 1,
+        coordinate_frame: mav::MavFrame::MAV_FRAME_LOCAL_NED,
+        ..Default::default()
+    })
+}
+
+/// The vehicle's time [ms] of a telemetry frame that carries one.
+fn time_ms(m: &MavMessage) -> Option<u32> {
+    match m {
+        MavMessage::GLOBAL_POSITION_INT(p) => Some(p.time_boot_ms),
+        MavMessage::POSITION_TARGET_GLOBAL_INT(p) => Some(p.time_boot_ms),
+        MavMessage::ATTITUDE(a) => Some(a.time_boot_ms),
+        _ => None,
+    }
+}
+
+/// At real time (vehicle time = wall time, so the test's stream is judged as sent): a stream of
+/// setpoints at 10 Hz for 3 s keeps OFFBOARD (COM_OF_LOSS_T = 1 s, PX4's default); once it
+/// stops, the vehicle says so and enters COM_OBL_RC_ACT = 3's AUTO.RTL, about COM_OF_LOSS_T of
+/// vehicle time after the last setpoint.
+#[test]
+fn setpoints_that_stop_take_com_obl_rc_act_after_com_of_loss_t() {
+    let mut gs = Gs::start("offboard-loss", None);
+    gs.set_int("COM_OBL_RC_ACT", 3);
+    let sp = nalgebra::Vector3::new(0.0, 3000.0, -150.0);
+    let start = Instant::now();
+    let mut next = Instant::now();
+    let mut seen_ms = 0u32;
+    let mut last_sent_ms = 0u32;
+    while start.elapsed() < Duration::from_secs(3) {
+        if Instant::now() >= next {
+            gs.send(setpoint(sp));
+            last_sent_ms = seen_ms;
+            next += Duration::from_millis(100);
+        }
+        let Some(f) = gs.next(Instant::now() + Duration::from_millis(20)) else {
+            continue;
+        };
+        seen_ms = time_ms(&f.msg).unwrap_or(seen_ms).max(seen_ms);
+        if let MavMessage::STATUSTEXT(t) = &f.msg {
+            let t = String::from_utf8_lossy(&t.text[..]);
+            assert!(
+                !t.contains("Offboard setpoints lost"),
+                "lost while streaming: {t}"
+            );
+        }
+        if let MavMessage::HEARTBEAT(h) = &f.msg {
+            if f.header.system_id == 1 {
+                assert_eq!(
+                    h.custom_mode,
+                    custom_mode(FlightMode::Offboard),
+                    "left OFFBOARD while streaming"
+                );
+            }
+        }
+    }
+    assert!(last_sent_ms > 0, "no telemetry while streaming");
+    // Stopped: the text, then the heartbeat in AUTO.RTL.
+    let deadline = Instant::now() + Duration::from_secs(10);
+    let lost_ms = loop {
+        let f = gs.next(deadline).expect("the offboard loss was never said");
+        if let Some(t) = time_ms(&f.msg) {
+            seen_ms = seen_ms.max(t);
+        }
+        if matches!(&f.msg, MavMessage::STATUSTEXT(t)
+            if String::from_utf8_lossy(&t.text[..]).contains("Offboard setpoints lost for 1.0 s: AUTO.RTL"))
+        {
+            break seen_ms;
+        }
+    };
+    let elapsed_s = (lost_ms - last_sent_ms) as f64 / 1e3;
+    // The last setpoint arrived after `last_sent_ms` and the loss came before `lost_ms` plus
+    // one telemetry period: about COM_OF_LOSS_T, never much less.
+    assert!(
+        (0.8..2.0).contains(&elapsed_s),
+        "lost {elapsed_s:.2} s of vehicle time after the last setpoint"
+    );
+    gs.until(|f| {
+        matches!(&f.msg, MavMessage::HEARTBEAT(h)
+            if f.header.system_id == 1 && h.custom_mode == custom_mode(FlightMode::Rtl))
+    });
+}
 
 #[test]
 fn a_position_setpoint_is_flown_to_and_circled() {
@@ -22,19 +114,13 @@ fn a_position_setpoint_is_flown_to_and_circled() {
         MavMessage::GLOBAL_POSITION_INT(_)
     ) {}
 
+    // The flight below lasts minutes of vehicle time at --speed 20: the setpoint is repeated
+    // every 10 s of it, well inside a COM_OF_LOSS_T of 60 s, so the offboard-loss failsafe
+    // stays quiet whatever the machine's load.
+    gs.set_real("COM_OF_LOSS_T", 60.0);
     let sp = nalgebra::Vector3::new(0.0, 3000.0, -150.0);
-    gs.send(MavMessage::SET_POSITION_TARGET_LOCAL_NED(
-        mav::SET_POSITION_TARGET_LOCAL_NED_DATA {
-            x: sp.x as f32,
-            y: sp.y as f32,
-            z: sp.z as f32,
-            type_mask: mav::PositionTargetTypemask::from_bits_truncate(0b0000_1111_1111_1000),
-            target_system: 1,
-            target_component: 1,
-            coordinate_frame: mav::MavFrame::MAV_FRAME_LOCAL_NED,
-            ..Default::default()
-        },
-    ));
+    gs.send(setpoint(sp));
+    let mut last_sent_ms: Option<u32> = None;
 
     // NAV_LOITER_RAD's default (read back from the vehicle).
     let origin = GeoOrigin::default();
@@ -51,6 +137,10 @@ fn a_position_setpoint_is_flown_to_and_circled() {
             continue;
         };
         let t0 = *t_set.get_or_insert(p.time_boot_ms);
+        if p.time_boot_ms > last_sent_ms.unwrap_or(t0) + 10_000 {
+            gs.send(setpoint(sp));
+            last_sent_ms = Some(p.time_boot_ms);
+        }
         let r = origin.to_ned(
             p.lat_int as f64 * 1e-7,
             p.lon_int as f64 * 1e-7,

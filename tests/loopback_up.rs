@@ -17,6 +17,8 @@ fn files_with(dir: &Path, ext: &str) -> Vec<PathBuf> {
         .unwrap()
         .map(|e| e.unwrap().path())
         .filter(|p| p.extension().is_some_and(|e| e == ext))
+        // the ground link's log (`<stem>.gcs.tlog`) is not the simulator link's
+        .filter(|p| !p.to_string_lossy().ends_with(".gcs.tlog"))
         .collect()
 }
 

@@ -101,6 +101,8 @@ fn tlogs(dir: &Path) -> Vec<PathBuf> {
         .map(|r| {
             r.filter_map(|e| e.ok().map(|e| e.path()))
                 .filter(|p| p.extension().is_some_and(|x| x == "tlog"))
+                // the simulator link's logs (the ground link's `.gcs.tlog` is another file)
+                .filter(|p| !p.to_string_lossy().ends_with(".gcs.tlog"))
                 .collect()
         })
         .unwrap_or_default()

@@ -171,6 +171,7 @@ impl Controller for VehicleController {
                     home_ned_m: ap.frame().home_ned_m,
                     armable: ap.health().armable(t_s),
                     state_bad: ap.failsafe_active() || state.crashed,
+                    fence_breached: ap.fence_breached(),
                     airspeed_target_mps: ap.airspeed_target_mps(),
                 };
                 g.send(OutBatch {

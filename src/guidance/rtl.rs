@@ -48,6 +48,18 @@ impl Rtl {
         }
     }
 
+    /// The same return (its circle and altitude) restarted at `t_s` [s] from `start` (the
+    /// navigator's leash): a return to a rally point stays one.
+    pub fn restart(&self, start: &Reference, t_s: f64, params: NavParams) -> Self {
+        Self {
+            leader: Leader::from_reference(start, t_s, &params.limits),
+            target: self.target,
+            alt_m: self.alt_m,
+            params,
+            progress: OrbitProgress::default(),
+        }
+    }
+
     /// Whether the aircraft's reference is on the circle over home.
     pub fn arrived(&self) -> bool {
         self.progress.on_since_s.is_some()

@@ -10,6 +10,9 @@
 //! unknown frames counted and dropped); MAVLink 1 input is accepted, output is always MAVLink 2
 //! from sysid 1, compid 1.
 //!
+//! With a [`GroundTlog`] every frame the GCS link sends or receives is logged as it goes
+//! (the API link is not logged: it carries the same telemetry).
+//!
 //! The heartbeat is the one message on the wall clock: besides those the session sends on the
 //! loop's clock (1 Hz simulated, and at once on a mode change), the task sends the latest
 //! heartbeat whenever a wall-clock second passed without one, so a slow or stalled loop never
@@ -33,6 +36,7 @@ use tokio::net::UdpSocket;
 use tokio::sync::mpsc;
 
 use super::translate::{self, Geo, Wire};
+use crate::logs::GroundTlog;
 use crate::protocol::identity::HeartbeatInfo;
 use crate::protocol::mission::MissionCurrent;
 use crate::protocol::router::{GroundIn, LinkId, Out, Route};
@@ -160,6 +164,8 @@ struct Link {
     remote: Option<SocketAddr>,
     /// The frames of the last datagram (reused).
     frames: Vec<FrameAt>,
+    /// The log of this link's frames, both directions.
+    tlog: Option<GroundTlog>,
 }
 
 impl Link {
@@ -188,6 +194,9 @@ impl Link {
         for wire in wires {
             let before = dgram.len();
             wire.encode(&mut self.sock.encoder, &mut dgram);
+            if let (Some(t), Some(f)) = (self.tlog.as_mut(), dgram.get(before..)) {
+                t.frame(f);
+            }
             if dgram.len() > DATAGRAM_BUDGET && before > 0 {
                 // this frame starts the next datagram
                 self.flush(&dests, dgram.get(..before).unwrap_or_default(), n);
@@ -214,6 +223,16 @@ impl Link {
 /// one (said on stderr; the printed address line tells the truth). `first` is the heartbeat
 /// sent until the loop produces one.
 pub async fn start(addrs: GcsAddrs, first: HeartbeatInfo, geo: Geo) -> io::Result<GcsHandle> {
+    start_logged(addrs, first, geo, None).await
+}
+
+/// As [`start`], logging the GCS link's frames to `tlog`.
+pub async fn start_logged(
+    addrs: GcsAddrs,
+    first: HeartbeatInfo,
+    geo: Geo,
+    tlog: Option<GroundTlog>,
+) -> io::Result<GcsHandle> {
     let gcs = bind_or_ephemeral(addrs.gcs_bind, "GCS link").await?;
     let api = bind_or_ephemeral(addrs.api_bind, "API link").await?;
     let (in_tx, in_rx) = mpsc::channel(INBOUND_QUEUE);
@@ -226,15 +245,16 @@ pub async fn start(addrs: GcsAddrs, first: HeartbeatInfo, geo: Geo) -> io::Resul
         api_addr: api.local_addr()?,
         stats: stats.clone(),
     };
-    let mk = |id, sock, remote| Link {
+    let mk = |id, sock, remote, tlog| Link {
         id,
         sock: AsyncMavSocket::from_socket(sock, OURS.system_id, OURS.component_id),
         remote,
         frames: Vec::new(),
+        tlog,
     };
     let links = [
-        mk(GCS, gcs, addrs.gcs_remote),
-        mk(API, api, addrs.api_remote),
+        mk(GCS, gcs, addrs.gcs_remote, tlog),
+        mk(API, api, addrs.api_remote, None),
     ];
     let verifier = addrs.signing_key.map(super::signing::Verifier::new);
     tokio::spawn(run(links, in_tx, out_rx, stats, first, geo, verifier));
@@ -292,6 +312,11 @@ async fn run(
                 None
             }
             _ = tick.tick() => {
+                for l in links.iter_mut() {
+                    if let Some(t) = l.tlog.as_mut() {
+                        t.flush_if_due();
+                    }
+                }
                 if let Some(t) = last_gcs_hb {
                     let msg = GroundIn::LinkSilence { wall_s: t.elapsed().as_secs_f64() };
                     let from = Endpoint { system_id: 0, component_id: 0 };
@@ -315,6 +340,13 @@ async fn run(
             match r {
                 Ok(info) => {
                     let datagram = l.sock.datagram();
+                    if let Some(t) = l.tlog.as_mut() {
+                        for f in &l.frames {
+                            if let Some(b) = datagram.get(f.span.clone()) {
+                                t.frame(b);
+                            }
+                        }
+                    }
                     // A command whose MAV_CMD the dialect lacks fails to parse after its CRC
                     // passed: decode it by hand so it gets its UNSUPPORTED. It starts where the
                     // decoded frames end (unless frames of unknown messages were skipped).

@@ -406,8 +406,8 @@ pub fn heartbeat(h: &HeartbeatInfo) -> MavMessage {
 }
 
 /// Our capabilities (AUTOPILOT_VERSION): MAVLink 2, MISSION_INT, COMMAND_INT, bytewise
-/// parameters, position-target setpoints. No FTP, fence or rally (QGC asks for those only when
-/// the bits say so).
+/// parameters, position-target setpoints, fence and rally transfers (QGC sends and asks for a
+/// plan's geofence and rally points only when those two bits are set). No FTP.
 pub fn capabilities() -> mav::MavProtocolCapability {
     use mav::MavProtocolCapability as C;
     C::MAV_PROTOCOL_CAPABILITY_MAVLINK2
@@ -416,6 +416,8 @@ pub fn capabilities() -> mav::MavProtocolCapability {
         | C::MAV_PROTOCOL_CAPABILITY_PARAM_ENCODE_BYTEWISE
         | C::MAV_PROTOCOL_CAPABILITY_SET_POSITION_TARGET_LOCAL_NED
         | C::MAV_PROTOCOL_CAPABILITY_SET_POSITION_TARGET_GLOBAL_INT
+        | C::MAV_PROTOCOL_CAPABILITY_MISSION_FENCE
+        | C::MAV_PROTOCOL_CAPABILITY_MISSION_RALLY
 }
 
 /// The crate's enum of a number the protocol layer keeps as an integer. Every number reaching

@@ -8,8 +8,8 @@
 //!   fix, QGC shows the count).
 //! - SYS_STATUS: gyro, accel, mag, baro, airspeed (differential pressure), GPS and AHRS present,
 //!   enabled and healthy (unhealthy when the state is bad); PREARM_CHECK healthy when arming
-//!   would pass (MAVSDK's `is_armable`); GEOFENCE healthy (MAVProxy prints "fence breach"
-//!   otherwise; there is no fence). No RC receiver (COM_RC_IN_MODE says none).
+//!   would pass (MAVSDK's `is_armable`); GEOFENCE healthy unless the
+//!   vehicle is outside its fence (MAVProxy prints "fence breach" while the bit is clear). No RC receiver (COM_RC_IN_MODE says none).
 //! - Battery: there is no battery model: voltage, current and remaining are "unknown" (UINT16_MAX
 //!   and -1 as MAVLink defines them), never invented.
 //! - NAV_CONTROLLER_OUTPUT, ATTITUDE_TARGET, POSITION_TARGET_GLOBAL_INT: the reference and the
@@ -74,8 +74,10 @@ pub fn sys_status_bits(t: &Telemetry) -> (u32, u32, u32) {
     if t.armable {
         health |= S::MAV_SYS_STATUS_PREARM_CHECK;
     }
-    // MAVProxy prints "fence breach" unless the geofence bit is healthy (no fence here).
-    health |= S::MAV_SYS_STATUS_GEOFENCE;
+    // MAVProxy prints "fence breach" while the geofence bit is not healthy.
+    if !t.fence_breached {
+        health |= S::MAV_SYS_STATUS_GEOFENCE;
+    }
     (present.bits(), present.bits(), health.bits())
 }
 

@@ -327,6 +327,8 @@ impl Router {
                         self.events(ap, n, now_s, &mut out);
                     }
                     mproto::MissionChange::CurrentSet(seq) => ap.mission_current_set(seq),
+                    mproto::MissionChange::Fence => ap.fence_changed(),
+                    mproto::MissionChange::Rally => {}
                 },
                 m @ (mproto::Outgoing::Current(_)
                 | mproto::Outgoing::ItemReached(_)
@@ -404,7 +406,7 @@ impl Router {
             }
             GroundIn::Mission(m) => {
                 self.mission_link = link;
-                let o = self.mission.handle(ap.mission_mut(), m, from, now_s);
+                let o = self.mission.handle(&mut ap.plan_stores(), m, from, now_s);
                 out.extend(self.mission_out(ap, link, o, now_s));
             }
             GroundIn::PositionTarget {

@@ -248,6 +248,8 @@ pub struct Telemetry {
     pub armable: bool,
     /// The state is stale or not finite (SYS_STATUS health bits cleared, MAV_STATE_CRITICAL).
     pub state_bad: bool,
+    /// The vehicle is outside its geofence (SYS_STATUS GEOFENCE health cleared).
+    pub fence_breached: bool,
     /// Target airspeed [m/s] (NAV_CONTROLLER_OUTPUT.aspd_error).
     pub airspeed_target_mps: f64,
 }

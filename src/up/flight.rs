@@ -55,6 +55,7 @@ async fn ground_controller(
     scenario: &Scenario,
     airframe: &Airframe,
     mission: Option<Vec<MissionItem>>,
+    gcs_tlog: Option<&std::path::Path>,
 ) -> anyhow::Result<Option<VehicleController>> {
     if cfg.control_loop.controller != ControllerKind::Cascade {
         anyhow::ensure!(
@@ -104,7 +105,14 @@ async fn ground_controller(
         Some(p) => Some(crate::link::signing::load_key(p)?),
         None => None,
     };
-    let handle = gcs::start(
+    let tlog = match gcs_tlog {
+        Some(p) => Some(
+            crate::logs::GroundTlog::create(p)
+                .with_context(|| format!("creating {}", p.display()))?,
+        ),
+        None => None,
+    };
+    let handle = gcs::start_logged(
         GcsAddrs {
             gcs_bind: g.gcs_bind,
             gcs_remote: Some(g.gcs_address),
@@ -114,6 +122,7 @@ async fn ground_controller(
         },
         router.heartbeat(&autopilot, 0.0),
         *autopilot.frame(),
+        tlog,
     )
     .await
     .context("binding the ground links")?;
@@ -143,7 +152,37 @@ pub(super) fn fly(f: Flight) -> anyhow::Result<(StopReason, LoopStats)> {
         .enable_all()
         .build()
         .context("tokio runtime")?;
-    let ground = rt.block_on(ground_controller(cfg, f.scenario, &f.airframe, f.mission))?;
+    let base = format!(
+        "{}-{}",
+        f.scenario.name,
+        crate::logs::unix_now_us() / 1_000_000
+    );
+    let mut paths = Vec::new();
+    if cfg.logs.tlog || cfg.logs.csv || cfg.logs.gcs_tlog {
+        std::fs::create_dir_all(&f.log_dir)
+            .with_context(|| format!("creating {}", f.log_dir.display()))?;
+    }
+    // A run started in the same second as the last one (a restart) must not truncate its logs.
+    let taken = |stem: &str| {
+        ["tlog", "csv", "gcs.tlog"]
+            .iter()
+            .any(|ext| f.log_dir.join(format!("{stem}.{ext}")).exists())
+    };
+    let mut stem = base.clone();
+    let mut k = 0;
+    while taken(&stem) {
+        k += 1;
+        stem = format!("{base}-{k}");
+    }
+    let gcs_tlog = (cfg.logs.gcs_tlog && cfg.gcs_link.enabled)
+        .then(|| f.log_dir.join(format!("{stem}.gcs.tlog")));
+    let ground = rt.block_on(ground_controller(
+        cfg,
+        f.scenario,
+        &f.airframe,
+        f.mission,
+        gcs_tlog.as_deref(),
+    ))?;
     let addrs = ground.as_ref().and_then(|g| g.addrs());
     match (&f.banner, addrs) {
         (Some(b), Some((g, a))) => println!("{b} | ndscd gcs {g} api {a}"),
@@ -165,27 +204,6 @@ pub(super) fn fly(f: Flight) -> anyhow::Result<(StopReason, LoopStats)> {
         }
     };
     let mut sinks = Sinks::default();
-    let base = format!(
-        "{}-{}",
-        f.scenario.name,
-        crate::logs::unix_now_us() / 1_000_000
-    );
-    let mut paths = Vec::new();
-    if cfg.logs.tlog || cfg.logs.csv {
-        std::fs::create_dir_all(&f.log_dir)
-            .with_context(|| format!("creating {}", f.log_dir.display()))?;
-    }
-    // A run started in the same second as the last one (a restart) must not truncate its logs.
-    let taken = |stem: &str| {
-        f.log_dir.join(format!("{stem}.tlog")).exists()
-            || f.log_dir.join(format!("{stem}.csv")).exists()
-    };
-    let mut stem = base.clone();
-    let mut k = 0;
-    while taken(&stem) {
-        k += 1;
-        stem = format!("{base}-{k}");
-    }
     if cfg.logs.tlog {
         let p = f.log_dir.join(format!("{stem}.tlog"));
         sinks.0.push(Box::new(
@@ -245,6 +263,9 @@ pub(super) fn fly(f: Flight) -> anyhow::Result<(StopReason, LoopStats)> {
         .await
     });
     drop(ctl); // flushes the parameter file, closes the ground links
+    if let Some(p) = gcs_tlog.filter(|_| addrs.is_some()) {
+        paths.push(p);
+    }
     for p in &paths {
         println!("log: {}", p.display());
     }

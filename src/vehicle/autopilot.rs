@@ -14,12 +14,17 @@ use crate::guidance::{Reference, TrajectoryReference};
 use crate::protocol::Severity;
 use crate::vehicle::arming::Health;
 use crate::vehicle::commander::{Commander, Refusal, VehicleCommand};
-use crate::vehicle::failsafe::{LinkChange, LinkFailsafe, Observation, StateFailsafe};
+use crate::vehicle::failsafe::{
+    LinkChange, LinkFailsafe, Observation, OffboardFailsafe, StateFailsafe,
+};
 use crate::vehicle::frame::Frame;
+use crate::vehicle::geofence::{self, Breach, FenceError, FenceStore, RallyStore};
 use crate::vehicle::mission::{ItemError, MissionItem, MissionStore};
 use crate::vehicle::modes::FlightMode;
 use crate::vehicle::navigator::{nav_params, Navigator};
-use crate::vehicle::params::{DatalinkLossAction, ParamStore};
+use crate::vehicle::params::{
+    DatalinkLossAction, FenceAction, OffboardLossAction, ParamStore, RtlType,
+};
 
 /// Something the ground (or the shell) should hear about.
 #[derive(Clone, Debug, PartialEq)]
@@ -86,6 +91,11 @@ pub struct Autopilot {
     frame: Frame,
     state_fs: StateFailsafe,
     link_fs: LinkFailsafe,
+    fence: FenceStore,
+    rally: RallyStore,
+    /// Why the vehicle is outside its fence (None: inside, or not checked).
+    fence_breach: Option<Breach>,
+    offboard_fs: OffboardFailsafe,
     nav: NavParams,
     nav_generation: u64,
     /// The vehicle's position and velocity of this tick's observation.
@@ -106,6 +116,10 @@ impl Autopilot {
             frame,
             state_fs: StateFailsafe::default(),
             link_fs: LinkFailsafe::default(),
+            fence: FenceStore::default(),
+            rally: RallyStore::default(),
+            fence_breach: None,
+            offboard_fs: OffboardFailsafe::default(),
             pv: PosVel::default(),
         }
     }
@@ -154,6 +168,80 @@ impl Autopilot {
     /// ([`Autopilot::mission_replaced`], [`Autopilot::mission_current_set`]).
     pub fn mission_mut(&mut self) -> &mut MissionStore {
         &mut self.mission
+    }
+
+    /// The geofence store.
+    pub fn fence(&self) -> &FenceStore {
+        &self.fence
+    }
+
+    /// The rally points.
+    pub fn rally(&self) -> &RallyStore {
+        &self.rally
+    }
+
+    /// The mission, fence and rally stores and the frame, for the mission protocol: it must
+    /// report what it changed ([`Autopilot::mission_replaced`], [`Autopilot::fence_changed`]).
+    pub fn plan_stores(&mut self) -> crate::protocol::mission::PlanStores<'_> {
+        crate::protocol::mission::PlanStores {
+            mission: &mut self.mission,
+            fence: &mut self.fence,
+            rally: &mut self.rally,
+            frame: &self.frame,
+        }
+    }
+
+    /// The fence was replaced or cleared: the breach is judged afresh (a breach of the new
+    /// fence is acted on).
+    pub fn fence_changed(&mut self) {
+        self.fence_breach = None;
+    }
+
+    /// A geofence given outside the mission protocol (a plan file before the flight): the same
+    /// validation as an upload, against the current home. Refused: the store stays.
+    pub fn load_fence(
+        &mut self,
+        items: Vec<crate::vehicle::mission::ItemFields>,
+    ) -> Result<(), FenceError> {
+        self.fence.replace(items, &self.frame)?;
+        self.fence_changed();
+        Ok(())
+    }
+
+    /// Rally points given outside the mission protocol (a plan file). Refused: the store stays.
+    pub fn load_rally(
+        &mut self,
+        items: Vec<crate::vehicle::mission::ItemFields>,
+    ) -> Result<(), FenceError> {
+        self.rally.replace(items)
+    }
+
+    /// The vehicle is outside its geofence (or beyond GF_MAX_HOR_DIST / GF_MAX_VER_DIST).
+    pub fn fence_breached(&self) -> bool {
+        self.fence_breach.is_some()
+    }
+
+    /// The frame AUTO.RTL flies in: home moved (horizontally) to the rally point RTL_TYPE
+    /// chooses, the return altitude still RTL_RETURN_ALT above the real home. The rally point
+    /// chosen, if any.
+    fn rtl_frame(&self) -> (Frame, Option<nalgebra::Vector3<f64>>) {
+        let pos = self.pv.pos_ned_m;
+        let Some(r) = self.rally.nearest(&self.frame, &pos) else {
+            return (self.frame, None);
+        };
+        let home = self.frame.home_ned_m;
+        let to_rally = (r.xy() - pos.xy()).norm();
+        let to_home = (home.xy() - pos.xy()).norm();
+        let use_rally = match self.params.safety().rtl_type {
+            RtlType::ClosestRally => true,
+            RtlType::ClosestSafePoint => to_rally < to_home,
+        };
+        if !use_rally {
+            return (self.frame, None);
+        }
+        let mut f = self.frame;
+        f.home_ned_m = nalgebra::Vector3::new(r.x, r.y, home.z);
+        (f, Some(r))
     }
 
     /// The navigation parameters in force.
@@ -208,6 +296,8 @@ impl Autopilot {
         let was_armed = self.commander.armed;
         let (pv, p, frame) = (self.pv, self.nav, self.frame);
         let mut home_changed = false;
+        let (rtl_frame, rally) = self.rtl_frame();
+        let mut to_rally = None;
         let nav = &mut self.navigator;
         let items = self.mission.items();
         let current = self.mission.current();
@@ -216,8 +306,16 @@ impl Autopilot {
             VehicleCommand::Disarm { forced } => self.commander.disarm(forced)?,
             VehicleCommand::SetMode(m) => {
                 if m != self.commander.mode {
-                    nav.enter(m, &pv, now_s, &p, &frame, items, current)?;
+                    let f = if m == FlightMode::Rtl {
+                        &rtl_frame
+                    } else {
+                        &frame
+                    };
+                    nav.enter(m, &pv, now_s, &p, f, items, current)?;
                     self.commander.mode = m;
+                    if m == FlightMode::Rtl {
+                        to_rally = rally;
+                    }
                 }
             }
             VehicleCommand::Takeoff { alt_above_home_m } => {
@@ -279,6 +377,12 @@ impl Autopilot {
         }
         if home_changed {
             events.push(Event::HomeChanged);
+        }
+        if let Some(r) = to_rally {
+            let d = (r.xy() - pv.pos_ned_m.xy()).norm();
+            events.push(info(format!(
+                "Return to the nearest rally point, {d:.0} m away"
+            )));
         }
         Ok(events)
     }
@@ -367,9 +471,80 @@ impl Autopilot {
         self.navigator.mission_set_current(seq);
     }
 
+    /// A mode change taken by a failsafe: said with `why`, then applied (a refusal is said).
+    fn failsafe_mode(&mut self, m: FlightMode, why: String, now_s: f64) -> Vec<Event> {
+        let mut events = vec![Event::Text(Severity::Critical, why)];
+        if m != self.commander.mode {
+            match self.apply(VehicleCommand::SetMode(m), now_s) {
+                Ok(n) => events.extend(n),
+                Err(e) => events.push(Event::Text(Severity::Critical, e.to_string())),
+            }
+        }
+        events
+    }
+
+    /// The geofence (GF_ACTION) and offboard-loss (COM_OF_LOSS_T, COM_OBL_RC_ACT) checks of
+    /// this tick, on the state last observed; armed only.
+    fn safety_checks(&mut self, now_s: f64) -> Vec<Event> {
+        let s = self.params.safety();
+        let mut events = Vec::new();
+        let fenced =
+            !self.fence.fence().is_empty() || s.fence_max_hor_m > 0.0 || s.fence_max_ver_m > 0.0;
+        let breach = if self.armed() && fenced {
+            geofence::breach(
+                self.fence.fence(),
+                &self.pv.pos_ned_m,
+                &self.frame.home_ned_m,
+                s.fence_max_hor_m,
+                s.fence_max_ver_m,
+            )
+        } else {
+            None
+        };
+        match (self.fence_breach, breach) {
+            (None, Some(why)) => {
+                let what = format!("Geofence breached: {why}");
+                events.extend(match s.fence_action {
+                    FenceAction::None => Vec::new(),
+                    FenceAction::Warn => vec![Event::Text(Severity::Critical, what)],
+                    FenceAction::Hold => {
+                        self.failsafe_mode(FlightMode::Loiter, format!("{what}, holding"), now_s)
+                    }
+                    FenceAction::Return => {
+                        self.failsafe_mode(FlightMode::Rtl, format!("{what}, returning"), now_s)
+                    }
+                });
+            }
+            (Some(_), None) if self.armed() && s.fence_action != FenceAction::None => {
+                events.push(info("Geofence: back inside"));
+            }
+            _ => {}
+        }
+        self.fence_breach = breach;
+        if self.armed() && self.commander.mode == FlightMode::Offboard {
+            let since = self.navigator.setpoint_flown_since_s();
+            if self
+                .offboard_fs
+                .lost(now_s, since, s.offboard_loss_timeout_s)
+            {
+                let m = match s.offboard_loss_action {
+                    OffboardLossAction::Hold => FlightMode::Loiter,
+                    OffboardLossAction::Return => FlightMode::Rtl,
+                };
+                let why = format!(
+                    "Offboard setpoints lost for {:.1} s: {m}",
+                    s.offboard_loss_timeout_s
+                );
+                events.extend(self.failsafe_mode(m, why, now_s));
+            }
+        }
+        events
+    }
+
     /// The tick at `now_s` [s]: the reference, what happened, and the output override.
     pub fn step(&mut self, now_s: f64) -> Step {
         self.refresh_nav();
+        let safety = self.safety_checks(now_s);
         let (reference, notes) = self.navigator.step(
             now_s,
             &self.pv,
@@ -377,7 +552,7 @@ impl Autopilot {
             &self.frame,
             self.mission.items(),
         );
-        let mut events = Vec::new();
+        let mut events = safety;
         if let Some(t) = notes.leash {
             events.push(info(t));
         }
@@ -803,5 +978,174 @@ mod tests {
             Ok(vec![Event::HomeChanged])
         );
         assert_eq!(a.frame().home_ned_m, h);
+    }
+
+    fn at(n: f64, e: f64, up: f64) -> PosVel {
+        PosVel {
+            pos_ned_m: Vector3::new(n, e, -up),
+            vel_ned_mps: Vector3::new(50.0, 0.0, 0.0),
+        }
+    }
+
+    /// The texts of `ev`, but the leash's (these tests move the aircraft by hand).
+    fn texts(ev: &[Event]) -> Vec<String> {
+        ev.iter()
+            .filter_map(|e| match e {
+                Event::Text(_, t) if !t.contains("re-anchored") => Some(t.clone()),
+                _ => None,
+            })
+            .collect()
+    }
+
+    /// Leaving the inclusion circle takes GF_ACTION once, says it, and clears the health; back
+    /// inside is said; disarmed nothing is checked.
+    #[test]
+    fn a_geofence_breach_takes_gf_action_once() {
+        use crate::vehicle::geofence::tests::{item, ll};
+        use crate::vehicle::geofence::CMD_FENCE_CIRCLE_INCLUSION;
+        let mut a = autopilot();
+        a.params_mut()
+            .set("GF_ACTION", ParamValue::Int32(3))
+            .unwrap();
+        a.load_fence(vec![item(CMD_FENCE_CIRCLE_INCLUSION, 1000.0, ll(0.0, 0.0))])
+            .unwrap();
+        let s = tick(&mut a, 0.0, at(900.0, 0.0, 100.0));
+        assert!(!a.fence_breached());
+        assert!(s.events.is_empty(), "{:?}", s.events);
+        let s = tick(&mut a, 0.004, at(1001.0, 0.0, 100.0));
+        assert!(a.fence_breached());
+        assert_eq!(
+            texts(&s.events),
+            vec!["Geofence breached: outside the fence, returning".to_string()]
+        );
+        assert!(s.events.contains(&Event::ModeChanged(FlightMode::Rtl)));
+        // Still outside: not again, even in another mode.
+        a.apply(VehicleCommand::SetMode(FlightMode::Loiter), 0.008)
+            .unwrap();
+        let s = tick(&mut a, 0.008, at(1100.0, 0.0, 100.0));
+        assert!(s.events.is_empty(), "{:?}", s.events);
+        assert_eq!(a.mode(), FlightMode::Loiter);
+        let s = tick(&mut a, 0.012, at(500.0, 0.0, 100.0));
+        assert!(!a.fence_breached());
+        assert_eq!(texts(&s.events), vec!["Geofence: back inside".to_string()]);
+        // GF_ACTION 2 holds; GF_MAX_VER_DIST counts as a fence of its own.
+        a.params_mut()
+            .set("GF_ACTION", ParamValue::Int32(2))
+            .unwrap();
+        a.params_mut()
+            .set("GF_MAX_VER_DIST", ParamValue::Real32(150.0))
+            .unwrap();
+        a.apply(VehicleCommand::SetMode(FlightMode::Rtl), 0.016)
+            .unwrap();
+        let s = tick(&mut a, 0.016, at(0.0, 0.0, 151.0));
+        assert_eq!(
+            texts(&s.events),
+            vec!["Geofence breached: above GF_MAX_VER_DIST over home, holding".to_string()]
+        );
+        assert_eq!(a.mode(), FlightMode::Loiter);
+        // Disarmed: not checked, not breached.
+        a.apply(VehicleCommand::Disarm { forced: true }, 0.02)
+            .unwrap();
+        let s = tick(&mut a, 0.02, at(5000.0, 0.0, 300.0));
+        assert!(!a.fence_breached());
+        assert!(!texts(&s.events).iter().any(|t| t.contains("Geofence")));
+    }
+
+    /// A fence that excludes home is refused by the core as by an upload: the old one stays.
+    #[test]
+    fn a_fence_excluding_home_is_refused_by_the_core() {
+        use crate::vehicle::geofence::tests::{item, ll, square_and_hole};
+        use crate::vehicle::geofence::CMD_FENCE_CIRCLE_EXCLUSION;
+        let mut a = autopilot();
+        a.load_fence(square_and_hole(1000.0)).unwrap();
+        assert!(a
+            .load_fence(vec![item(CMD_FENCE_CIRCLE_EXCLUSION, 50.0, ll(0.0, 0.0))])
+            .is_err());
+        assert_eq!(a.fence().items(), &square_and_hole(1000.0)[..]);
+    }
+
+    /// OFFBOARD flying a setpoint: COM_OF_LOSS_T of vehicle time after the last one, the
+    /// COM_OBL_RC_ACT mode, said once; the built-in trajectory is never "lost".
+    #[test]
+    fn offboard_setpoints_lost_take_com_obl_rc_act() {
+        let mut a = autopilot();
+        // The built-in helix for 5 s: no setpoint stream, no loss.
+        let (r, ev) = fly(&mut a, 0.0, 5.0);
+        assert!(texts(&ev).is_empty(), "{ev:?}");
+        a.params_mut()
+            .set("COM_OBL_RC_ACT", ParamValue::Int32(3))
+            .unwrap();
+        let timeout = a.params().safety().offboard_loss_timeout_s;
+        let sp = r.pos_ned_m + Vector3::new(0.0, 2000.0, 0.0);
+        a.apply(VehicleCommand::OffboardPosition(sp), 5.0).unwrap();
+        let (_, ev) = fly(&mut a, 5.0, 5.0 + timeout - 0.01);
+        assert!(texts(&ev).is_empty(), "{ev:?}");
+        assert_eq!(a.mode(), FlightMode::Offboard);
+        let (_, ev) = fly(&mut a, 5.0 + timeout - 0.01, 5.0 + timeout + 0.1);
+        assert_eq!(
+            texts(&ev),
+            vec![format!(
+                "Offboard setpoints lost for {timeout:.1} s: AUTO.RTL"
+            )]
+        );
+        assert!(ev.contains(&Event::ModeChanged(FlightMode::Rtl)));
+        // Back in OFFBOARD with the old setpoint: too old to fly, the built-in trajectory
+        // flies and nothing is lost.
+        a.apply(VehicleCommand::SetMode(FlightMode::Offboard), 10.0)
+            .unwrap();
+        let (_, ev) = fly(&mut a, 10.0, 12.0);
+        assert!(texts(&ev).is_empty(), "{ev:?}");
+        assert_eq!(a.mode(), FlightMode::Offboard);
+    }
+
+    /// RTL_TYPE 0 returns to the closer of home and the nearest rally point; 1 to the rally
+    /// point whatever the distance.
+    #[test]
+    fn rtl_goes_to_the_rally_point_rtl_type_chooses() {
+        use crate::vehicle::geofence::tests::{item, ll};
+        use crate::vehicle::geofence::CMD_RALLY_POINT;
+        let mut a = autopilot();
+        a.load_rally(vec![
+            item(CMD_RALLY_POINT, 0.0, ll(3000.0, 0.0)),
+            item(CMD_RALLY_POINT, 0.0, ll(0.0, 5000.0)),
+        ])
+        .unwrap();
+        tick(&mut a, 0.0, at(2500.0, 0.0, 100.0));
+        let ev = a
+            .apply(VehicleCommand::SetMode(FlightMode::Rtl), 0.0)
+            .unwrap();
+        assert_eq!(
+            texts(&ev),
+            vec!["Return to the nearest rally point, 500 m away".to_string()]
+        );
+        // It flies to that point: the RTL circle ends around it.
+        let (r, _) = fly(&mut a, 0.004, 200.0);
+        let p = *a.nav();
+        let want = p.loiter_radius_m(None, p.cruise_speed_mps);
+        let d = (r.pos_ned_m.xy() - nalgebra::Vector2::new(3000.0, 0.0)).norm();
+        assert!(
+            (d - want).abs() < 30.0,
+            "{d} m from the rally point, want {want}"
+        );
+        // Nearer home than any rally point: home (RTL_TYPE 0), the rally point (RTL_TYPE 1).
+        a.apply(VehicleCommand::SetMode(FlightMode::Loiter), 200.0)
+            .unwrap();
+        tick(&mut a, 200.0, at(-100.0, 0.0, 100.0));
+        let ev = a
+            .apply(VehicleCommand::SetMode(FlightMode::Rtl), 200.0)
+            .unwrap();
+        assert!(texts(&ev).is_empty(), "{ev:?}");
+        a.apply(VehicleCommand::SetMode(FlightMode::Loiter), 200.0)
+            .unwrap();
+        a.params_mut()
+            .set("RTL_TYPE", ParamValue::Int32(1))
+            .unwrap();
+        let ev = a
+            .apply(VehicleCommand::SetMode(FlightMode::Rtl), 200.0)
+            .unwrap();
+        assert_eq!(
+            texts(&ev),
+            vec!["Return to the nearest rally point, 3100 m away".to_string()]
+        );
     }
 }

@@ -1,5 +1,6 @@
 //! The failsafes (pure): a bad simulator state (not finite, or stale), the crash notice, and
-//! the ground-link loss (PX4's COM_DL_LOSS_T / NAV_DLL_ACT).
+//! the ground-link loss (PX4's COM_DL_LOSS_T / NAV_DLL_ACT), the offboard loss (COM_OF_LOSS_T /
+//! COM_OBL_RC_ACT).
 //!
 //! Bad state: a state that is not finite, or one whose simulator time has not moved for
 //! [`STATE_STALE_S`] of loop time (realtime mode reuses the last sample), replaces the armed
@@ -15,6 +16,13 @@
 //! Link loss: the ground stations' heartbeats come on the wall clock, so their silence is
 //! judged on it too (on the loop's clock a sped-up run would see a 1 Hz heartbeat as 20 s of
 //! silence at --speed 20); the shell measures it and hands it in.
+
+//!
+//! Offboard loss: armed in OFFBOARD and flying a ground setpoint, no new setpoint for
+//! COM_OF_LOSS_T of vehicle time (the setpoints come with the loop's messages, so their age is
+//! judged on the loop's clock, simulated in lockstep) takes COM_OBL_RC_ACT, once per setpoint
+//! (PX4's commander: `offboard_control_signal_lost` after `COM_OF_LOSS_T`). A new setpoint
+//! re-arms it. The built-in trajectory is the vehicle's own: nothing to lose.
 
 use crate::guidance::path::PosVel;
 use crate::protocol::Severity;
@@ -167,5 +175,47 @@ impl LinkFailsafe {
     /// The link is lost.
     pub fn lost(&self) -> bool {
         self.lost
+    }
+}
+
+/// The offboard-loss failsafe.
+#[derive(Clone, Debug, Default)]
+pub struct OffboardFailsafe {
+    /// The arrival time of the setpoint whose loss was already acted on [s].
+    tripped_for_s: Option<f64>,
+}
+
+impl OffboardFailsafe {
+    /// At `now_s` [s], flying the setpoint that arrived at `setpoint_s` [s] (`None`: no setpoint
+    /// is flown), with COM_OF_LOSS_T = `timeout_s`: true once when the setpoint is too old.
+    pub fn lost(&mut self, now_s: f64, setpoint_s: Option<f64>, timeout_s: f64) -> bool {
+        match setpoint_s {
+            Some(t) if now_s - t > timeout_s && self.tripped_for_s != Some(t) => {
+                self.tripped_for_s = Some(t);
+                true
+            }
+            _ => false,
+        }
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn offboard_loss_trips_once_per_setpoint_after_the_timeout() {
+        let mut f = OffboardFailsafe::default();
+        assert!(!f.lost(10.0, None, 1.0));
+        assert!(!f.lost(10.0, Some(9.5), 1.0));
+        assert!(
+            !f.lost(10.5, Some(9.5), 1.0),
+            "exactly the timeout is not a loss"
+        );
+        assert!(f.lost(10.504, Some(9.5), 1.0));
+        assert!(!f.lost(12.0, Some(9.5), 1.0), "said once");
+        // A new setpoint re-arms it.
+        assert!(!f.lost(12.0, Some(11.5), 1.0));
+        assert!(f.lost(12.6, Some(11.5), 1.0));
     }
 }

@@ -11,8 +11,9 @@
 //! | `modes.rs` | the flight modes ndscd flies, in PX4's terms |
 //! | `arming.rs` | the arming checks: armed only on a healthy state |
 //! | `navigator.rs` | which reference source flies now, and the switches between them |
-//! | `failsafe.rs` | the failsafes (bad or stale state, crash, ground-link loss) and the [`Observation`] they watch |
+//! | `failsafe.rs` | the failsafes (bad or stale state, crash, ground-link loss, offboard loss) and the [`Observation`] they watch |
 //! | `frame.rs` | [`Frame`]: the geodetic origin and home, global <-> local NED |
+//! | `geofence.rs` | the geofence and rally-point stores, their validation, the pure breach check |
 //! | `params/` | the parameter registry: declarations, values, snapshots for the flight code, the parameter file, the generated reference |
 //! | `mission/` | the mission store, its items, and mission files (`.plan`, `QGC WPL 110`) |
 //! | `pilot.rs` | [`Pilot`]: the autopilot and the flight cascade per tick, [`PilotStep`] |
@@ -22,6 +23,7 @@ pub mod autopilot;
 pub mod commander;
 pub mod failsafe;
 pub mod frame;
+pub mod geofence;
 pub mod mission;
 pub mod modes;
 pub mod navigator;

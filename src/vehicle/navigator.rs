@@ -319,6 +319,16 @@ impl Navigator {
         Ok(())
     }
 
+    /// When the offboard setpoint flown now arrived [s]: `Some` only while a ground setpoint is
+    /// the source (a path to it), `None` on the built-in trajectory or any other source. What
+    /// the offboard-loss failsafe watches in OFFBOARD.
+    pub fn setpoint_flown_since_s(&self) -> Option<f64> {
+        match (&self.source, self.setpoint) {
+            (Source::Path { .. }, Some((_, t))) => Some(t),
+            _ => None,
+        }
+    }
+
     /// Loiter here instead of what is flown.
     pub fn hold(&mut self, pv: &PosVel, now_s: f64, p: &NavParams) {
         self.source = self.loiter_here(pv, now_s, p);
@@ -368,7 +378,7 @@ impl Navigator {
                 let cur = m.current();
                 Source::Mission(MissionGuidance::new(mission, cur, *frame, *p, &start, t_s))
             }
-            Source::Rtl(_) => Source::Rtl(Rtl::new(&start, t_s, frame, *p)),
+            Source::Rtl(g) => Source::Rtl(g.restart(&start, t_s, *p)),
             Source::Takeoff(_) => Source::Takeoff(Takeoff::new(&start, t_s, frame, *p)),
         };
         Some(format!("Guidance: reference re-anchored ({d:.0} m away)"))

@@ -177,6 +177,41 @@ impl Gs {
         }
     }
 
+    /// PARAM_SET of a REAL32, waiting for its PARAM_VALUE echo.
+    #[track_caller]
+    pub fn set_real(&mut self, name: &str, v: f32) {
+        self.send(MavMessage::PARAM_SET(mav::PARAM_SET_DATA {
+            param_value: v,
+            target_system: 1,
+            target_component: 1,
+            param_id: name.into(),
+            param_type: mav::MavParamType::MAV_PARAM_TYPE_REAL32,
+        }));
+        self.until(|f| {
+            matches!(&f.msg, MavMessage::PARAM_VALUE(p)
+                if String::from_utf8_lossy(&p.param_id[..]).trim_end_matches('\0') == name
+                    && p.param_value == v)
+        });
+    }
+
+    /// PARAM_SET of an INT32 (its bytes in the float field, MAVLink's parameter protocol),
+    /// waiting for its PARAM_VALUE echo.
+    #[track_caller]
+    pub fn set_int(&mut self, name: &str, v: i32) {
+        self.send(MavMessage::PARAM_SET(mav::PARAM_SET_DATA {
+            param_value: f32::from_bits(v as u32),
+            target_system: 1,
+            target_component: 1,
+            param_id: name.into(),
+            param_type: mav::MavParamType::MAV_PARAM_TYPE_INT32,
+        }));
+        self.until(|f| {
+            matches!(&f.msg, MavMessage::PARAM_VALUE(p)
+                if String::from_utf8_lossy(&p.param_id[..]).trim_end_matches('\0') == name
+                    && p.param_value.to_bits() == v as u32)
+        });
+    }
+
     #[track_caller]
     pub fn text(&mut self, needle: &str) -> String {
         let f = self.until(|f| {

@@ -164,6 +164,9 @@ async def flow(ndscd_factory, log):
         tn = here_n + 2500.0 * math.cos(course + 2.0)
         te = here_e + 2500.0 * math.sin(course + 2.0)
         tlat, tlon = geo.offset(home.latitude_deg, home.longitude_deg, tn, te)
+        # MAVSDK streams on the wall clock (20 Hz), the vehicle judges COM_OF_LOSS_T on its own
+        # clock, here SPEED times faster: the loss time is widened for the run.
+        await d.param.set_param_float("COM_OF_LOSS_T", 60.0)
         await d.offboard.set_position_ned(PositionNedYaw(tn, te, -150.0, 0.0))
         await d.offboard.start()
         mode = await mc.first(

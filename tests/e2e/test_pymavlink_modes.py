@@ -65,6 +65,10 @@ def test_offboard_position_setpoint(flying):
     # A place 3 km to the side of the helix.
     tlat, tlon = geo.offset(lat, lon, 3000 * math.cos(course + 1.2), 3000 * math.sin(course + 1.2))
     assert v.mode() == "OFFBOARD"
+    # The script below answers the vehicle's clock at --speed 20, where a wall-clock hiccup of
+    # 50 ms is 1 s of vehicle time: COM_OF_LOSS_T widened so its offboard loss stays quiet.
+    got = v.set_param("COM_OF_LOSS_T", 10.0, mavlink.MAV_PARAM_TYPE_REAL32)
+    assert got is not None and got[0] == 10.0, got
 
     def dist():
         gp = v.last["GLOBAL_POSITION_INT"]

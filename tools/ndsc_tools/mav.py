@@ -340,10 +340,13 @@ class Vehicle:
 
     # -- missions ------------------------------------------------------------------------------
 
-    def upload_mission(self, items: list[Item], wall_s: float = 10.0) -> UploadResult:
-        """MISSION_COUNT, then one MISSION_ITEM_INT per request, until MISSION_ACK."""
+    def upload_mission(
+        self, items: list[Item], wall_s: float = 10.0, mission_type: int = 0
+    ) -> UploadResult:
+        """MISSION_COUNT, then one MISSION_ITEM_INT per request, until MISSION_ACK; of
+        `mission_type` (0 mission, 1 fence, 2 rally)."""
         res = UploadResult()
-        self.m.mav.mission_count_send(VEHICLE_SYSID, VEHICLE_COMPID, len(items), 0)
+        self.m.mav.mission_count_send(VEHICLE_SYSID, VEHICLE_COMPID, len(items), mission_type)
         end = time.monotonic() + wall_s
         while time.monotonic() < end:
             msg = self.recv(0.1)
@@ -351,21 +354,22 @@ class Vehicle:
                 continue
             t = msg.get_type()
             if t in ("MISSION_REQUEST_INT", "MISSION_REQUEST"):
-                if getattr(msg, "mission_type", 0) != 0:
+                if getattr(msg, "mission_type", 0) != mission_type:
                     continue
                 res.requests.append((t, msg.seq))
                 if 0 <= msg.seq < len(items):
-                    items[msg.seq].send(self.m, msg.seq)
-            elif t == "MISSION_ACK" and getattr(msg, "mission_type", 0) == 0:
+                    items[msg.seq].send(self.m, msg.seq, mission_type)
+            elif t == "MISSION_ACK" and getattr(msg, "mission_type", 0) == mission_type:
                 res.ack = msg.type
                 return res
         return res
 
-    def download_mission(self, wall_s: float = 10.0) -> list[Item] | None:
+    def download_mission(self, wall_s: float = 10.0, mission_type: int = 0) -> list[Item] | None:
         """MISSION_REQUEST_LIST, then MISSION_REQUEST_INT for each item; None on a timeout."""
-        self.m.mav.mission_request_list_send(VEHICLE_SYSID, VEHICLE_COMPID, 0)
+        mt = mission_type
+        self.m.mav.mission_request_list_send(VEHICLE_SYSID, VEHICLE_COMPID, mt)
         cnt = self.wait_type(
-            "MISSION_COUNT", 3.0, cond=lambda m: getattr(m, "mission_type", 0) == 0
+            "MISSION_COUNT", 3.0, cond=lambda m: getattr(m, "mission_type", 0) == mt
         )
         if cnt is None:
             return None
@@ -374,12 +378,16 @@ class Vehicle:
         for seq in range(cnt.count):
             got = None
             while got is None and time.monotonic() < end:
-                self.m.mav.mission_request_int_send(VEHICLE_SYSID, VEHICLE_COMPID, seq, 0)
-                got = self.wait_type("MISSION_ITEM_INT", 0.5, cond=lambda m, s=seq: m.seq == s)
+                self.m.mav.mission_request_int_send(VEHICLE_SYSID, VEHICLE_COMPID, seq, mt)
+                got = self.wait_type(
+                    "MISSION_ITEM_INT",
+                    0.5,
+                    cond=lambda m, s=seq: m.seq == s and getattr(m, "mission_type", 0) == mt,
+                )
             if got is None:
                 return None
             out.append(Item.from_msg(got))
-        self.m.mav.mission_ack_send(VEHICLE_SYSID, VEHICLE_COMPID, 0, 0)
+        self.m.mav.mission_ack_send(VEHICLE_SYSID, VEHICLE_COMPID, 0, mt)
         return out
 
 
@@ -463,7 +471,7 @@ class Item:
     def is_nav(self) -> bool:
         return self.command < mavlink.MAV_CMD_NAV_LAST
 
-    def send(self, m, seq: int) -> None:
+    def send(self, m, seq: int, mission_type: int = 0) -> None:
         m.mav.mission_item_int_send(
             VEHICLE_SYSID,
             VEHICLE_COMPID,
@@ -476,7 +484,7 @@ class Item:
             self.x,
             self.y,
             self.z,
-            0,
+            mission_type,
         )
 
     @staticmethod

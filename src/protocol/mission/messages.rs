@@ -178,7 +178,7 @@ impl MissionItemInt {
         }
     }
 
-    pub(super) fn from_fields(seq: u16, f: &ItemFields, current: bool) -> Self {
+    pub(super) fn from_fields(seq: u16, f: &ItemFields, current: bool, mission_type: u8) -> Self {
         Self {
             seq,
             frame: f.frame,
@@ -192,7 +192,7 @@ impl MissionItemInt {
             x: f.x,
             y: f.y,
             z: f.z,
-            mission_type: MISSION_TYPE_MISSION,
+            mission_type,
         }
     }
 }
@@ -274,6 +274,10 @@ pub enum MissionChange {
     Cleared,
     /// The current item was set by the ground.
     CurrentSet(u16),
+    /// The geofence was replaced or cleared.
+    Fence,
+    /// The rally points were replaced or cleared.
+    Rally,
 }
 
 /// What to send, or what changed.

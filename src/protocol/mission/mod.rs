@@ -33,12 +33,15 @@
 //!   plain request: [`Outgoing::Item::int_form`]) until the partner's MISSION_ACK, or until
 //!   [`PROTOCOL_TIMEOUT_S`] of silence (PX4). A seq out of range ends the download with
 //!   MAV_MISSION_INVALID_SEQUENCE.
-//! - Fence (1) and rally (2) missions: this vehicle stores none. An upload of a non-empty one is
-//!   refused with MAV_MISSION_UNSUPPORTED (what PX4's mission manager answers for a mission type
-//!   it does not handle); a download gets MISSION_COUNT 0 of that type (what PX4 answers when no
-//!   fence or rally points are stored), so neither QGC nor MAVSDK waits for a timeout; clearing
-//!   them is ACCEPTED (there is nothing to clear).
-//! - MISSION_CLEAR_ALL -> MISSION_ACK ACCEPTED; MISSION_SET_CURRENT (and the DO_SET_MISSION_CURRENT
+//! - Fence (1) and rally (2) missions go through the same upload, download and clear, into the
+//!   vehicle's fence and rally stores ([`PlanStore::geo`]; validation in
+//!   `crate::vehicle::geofence`): an item is checked as it arrives, the whole fence when the last
+//!   one passed (polygon vertex counts, home not excluded: MAV_MISSION_INVALID_PARAM1 /
+//!   MAV_MISSION_INVALID with a STATUSTEXT saying why), and any refusal keeps the old store.
+//!   Over a mission store alone (no fence or rally stores) a non-empty upload is refused with
+//!   MAV_MISSION_UNSUPPORTED (what PX4's mission manager answers for a mission type it does not
+//!   handle) and a download gets MISSION_COUNT 0 of that type, so no client waits for a timeout.
+//! - MISSION_CLEAR_ALL -> MISSION_ACK ACCEPTED, clearing the store of its type (ALL: every one); MISSION_SET_CURRENT (and the DO_SET_MISSION_CURRENT
 //!   command through [`MissionProtocol::set_current`]) -> MISSION_CURRENT.
 // Untrusted bytes (network, files) must never panic here: a bad message is refused, never fatal.
 #![deny(
@@ -57,5 +60,6 @@ pub(crate) mod tests;
 
 pub use messages::*;
 pub use transfer::{
-    MissionProtocol, MissionTimeouts, ITEM_RETRY_S, MAX_ITEM_RETRIES, PROTOCOL_TIMEOUT_S,
+    GeoStores, MissionProtocol, MissionTimeouts, PlanStore, PlanStores, ITEM_RETRY_S,
+    MAX_ITEM_RETRIES, PROTOCOL_TIMEOUT_S,
 };

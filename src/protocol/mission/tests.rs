@@ -441,3 +441,207 @@ fn float_items_convert_to_the_int_form() {
     let bad = MissionItemInt::from_float_item(0, 3, 16, 0, 1, [0.0; 4], f32::NAN, 0.0, 0.0, 0);
     assert!(MissionItem::decode(bad.fields()).is_err());
 }
+
+/// The machine over a vehicle's three stores (the autopilot's, in the daemon).
+#[derive(Default)]
+struct Vehicle {
+    proto: MissionProtocol,
+    mission: MissionStore,
+    fence: crate::vehicle::geofence::FenceStore,
+    rally: crate::vehicle::geofence::RallyStore,
+    frame: crate::vehicle::frame::Frame,
+}
+
+impl Vehicle {
+    fn handle(&mut self, ev: Incoming, now_s: f64) -> Vec<Outgoing> {
+        let mut stores = PlanStores {
+            mission: &mut self.mission,
+            fence: &mut self.fence,
+            rally: &mut self.rally,
+            frame: &self.frame,
+        };
+        self.proto.handle(&mut stores, ev, GCS, now_s)
+    }
+
+    /// Uploads `items` of `mission_type`, answering each request; the last answer.
+    fn upload(
+        &mut self,
+        mission_type: u8,
+        items: &[crate::vehicle::mission::ItemFields],
+    ) -> Vec<Outgoing> {
+        let mut out = self.handle(
+            Incoming::Count(MissionCount {
+                count: items.len() as u16,
+                mission_type,
+            }),
+            0.0,
+        );
+        for (seq, f) in items.iter().enumerate() {
+            let want = Outgoing::RequestInt {
+                to: GCS,
+                msg: MissionRequestInt {
+                    seq: seq as u16,
+                    mission_type,
+                },
+            };
+            assert!(has(&out, &want), "item {seq} not requested: {out:?}");
+            let mut it = MissionItemInt::from_fields(seq as u16, f, false, mission_type);
+            it.mission_type = mission_type;
+            out = self.handle(Incoming::Item(it), 0.01 * (seq + 1) as f64);
+        }
+        out
+    }
+
+    /// Downloads the store of `mission_type`: the items' fields.
+    fn download(&mut self, mission_type: u8) -> Vec<crate::vehicle::mission::ItemFields> {
+        let out = self.handle(
+            Incoming::RequestList(MissionRequestList { mission_type }),
+            1.0,
+        );
+        let [Outgoing::Count { msg, .. }] = &out[..] else {
+            panic!("{out:?}")
+        };
+        assert_eq!(msg.mission_type, mission_type);
+        let mut got = Vec::new();
+        for seq in 0..msg.count {
+            let out = self.handle(
+                Incoming::RequestInt(MissionRequestInt { seq, mission_type }),
+                1.1,
+            );
+            let [Outgoing::Item { msg, .. }] = &out[..] else {
+                panic!("{out:?}")
+            };
+            assert_eq!((msg.seq, msg.mission_type), (seq, mission_type));
+            got.push(msg.fields());
+        }
+        self.handle(
+            Incoming::Ack(MissionAck::new(MissionResult::Accepted, mission_type)),
+            1.2,
+        );
+        assert!(!self.proto.busy());
+        got
+    }
+}
+
+fn fence_ack(r: MissionResult, mission_type: u8) -> Outgoing {
+    Outgoing::Ack {
+        to: GCS,
+        msg: MissionAck::new(r, mission_type),
+    }
+}
+
+#[test]
+fn fence_and_rally_upload_download_and_clear_beside_the_mission() {
+    use crate::vehicle::geofence::tests::{item, ll, square_and_hole};
+    use crate::vehicle::geofence::CMD_RALLY_POINT;
+    let mut v = Vehicle::default();
+    upload_wps(&mut v);
+    let fence = square_and_hole(1000.0);
+    let out = v.upload(MISSION_TYPE_FENCE, &fence);
+    assert_eq!(
+        out[0],
+        fence_ack(MissionResult::Accepted, MISSION_TYPE_FENCE)
+    );
+    assert!(has(&out, &Outgoing::Changed(MissionChange::Fence)));
+    let rally = vec![item(CMD_RALLY_POINT, 0.0, ll(300.0, 0.0))];
+    let out = v.upload(MISSION_TYPE_RALLY, &rally);
+    assert_eq!(
+        out[0],
+        fence_ack(MissionResult::Accepted, MISSION_TYPE_RALLY)
+    );
+    assert_eq!(v.download(MISSION_TYPE_FENCE), fence);
+    assert_eq!(v.download(MISSION_TYPE_RALLY), rally);
+    assert_eq!(v.mission.len(), 2, "the mission is untouched");
+    assert_eq!(v.fence.fence().polygons.len(), 1);
+    // Clearing the fence leaves the rest; ALL clears everything.
+    let out = v.handle(
+        Incoming::ClearAll(MissionClearAll {
+            mission_type: MISSION_TYPE_FENCE,
+        }),
+        2.0,
+    );
+    assert_eq!(
+        out,
+        vec![
+            fence_ack(MissionResult::Accepted, MISSION_TYPE_FENCE),
+            Outgoing::Changed(MissionChange::Fence)
+        ]
+    );
+    assert!(v.fence.items().is_empty());
+    assert_eq!((v.rally.items().len(), v.mission.len()), (1, 2));
+    v.handle(
+        Incoming::ClearAll(MissionClearAll {
+            mission_type: MISSION_TYPE_ALL,
+        }),
+        2.1,
+    );
+    assert!(v.rally.items().is_empty() && v.mission.is_empty());
+}
+
+fn upload_wps(v: &mut Vehicle) {
+    let items = [wp(0, 473_900_000), wp(1, 473_910_000)].map(|w| w.fields());
+    let out = v.upload(MISSION_TYPE_MISSION, &items);
+    assert_eq!(out[0], ack(GCS, MissionResult::Accepted));
+}
+
+#[test]
+fn a_bad_fence_is_refused_with_its_result_and_the_old_one_kept() {
+    use crate::vehicle::geofence::tests::{item, ll, square_and_hole};
+    use crate::vehicle::geofence::{CMD_FENCE_CIRCLE_INCLUSION, CMD_FENCE_POLYGON_INCLUSION};
+    let mut v = Vehicle::default();
+    let good = square_and_hole(1000.0);
+    v.upload(MISSION_TYPE_FENCE, &good);
+    let text_has = |out: &[Outgoing], needle: &str| {
+        out.iter()
+            .any(|o| matches!(o, Outgoing::StatusText(t) if t.text.contains(needle)))
+    };
+    // Home outside the only inclusion circle: refused at the end, with the reason.
+    let away = [item(CMD_FENCE_CIRCLE_INCLUSION, 100.0, ll(3000.0, 0.0))];
+    let out = v.upload(MISSION_TYPE_FENCE, &away);
+    assert_eq!(
+        out[0],
+        fence_ack(MissionResult::Invalid, MISSION_TYPE_FENCE)
+    );
+    assert!(
+        text_has(&out, "home is outside every inclusion zone"),
+        "{out:?}"
+    );
+    // A polygon that stops short of its count.
+    let short = [
+        item(CMD_FENCE_POLYGON_INCLUSION, 4.0, ll(-1000.0, -1000.0)),
+        item(CMD_FENCE_POLYGON_INCLUSION, 4.0, ll(-1000.0, 1000.0)),
+        item(CMD_FENCE_POLYGON_INCLUSION, 4.0, ll(1000.0, 1000.0)),
+    ];
+    let out = v.upload(MISSION_TYPE_FENCE, &short);
+    assert_eq!(
+        out[0],
+        fence_ack(MissionResult::InvalidParam1, MISSION_TYPE_FENCE)
+    );
+    // A zero radius is refused as the item arrives.
+    let zero = [item(CMD_FENCE_CIRCLE_INCLUSION, 0.0, ll(0.0, 0.0))];
+    let out = v.upload(MISSION_TYPE_FENCE, &zero);
+    assert_eq!(
+        out[0],
+        fence_ack(MissionResult::InvalidParam1, MISSION_TYPE_FENCE)
+    );
+    // A waypoint is not a fence item.
+    let out = v.upload(MISSION_TYPE_FENCE, &[wp(0, 473_900_000).fields()]);
+    assert_eq!(
+        out[0],
+        fence_ack(MissionResult::Unsupported, MISSION_TYPE_FENCE)
+    );
+    assert_eq!(
+        v.download(MISSION_TYPE_FENCE),
+        good,
+        "the old fence is kept"
+    );
+    // A rally point with an infinite altitude.
+    let mut bad = item(crate::vehicle::geofence::CMD_RALLY_POINT, 0.0, ll(0.0, 0.0));
+    bad.z = f32::INFINITY;
+    let out = v.upload(MISSION_TYPE_RALLY, &[bad]);
+    assert_eq!(
+        out[0],
+        fence_ack(MissionResult::InvalidParam7, MISSION_TYPE_RALLY)
+    );
+    assert!(v.rally.items().is_empty());
+}

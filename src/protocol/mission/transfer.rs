@@ -1,9 +1,86 @@
 //! The mission transfer machine: upload, download and clear, one transfer at a time, with the
-//! retry and silence timeouts. It fills and reads the vehicle's mission store, which it borrows.
+//! retry and silence timeouts. It fills and reads the vehicle's stores (mission, and the fence
+//! and rally points when the vehicle has them: [`PlanStore`]), which it borrows.
 
 use super::messages::*;
 use crate::protocol::{Endpoint, Severity, StatusText};
-use crate::vehicle::mission::{MissionItem, MissionStore, MAX_ITEMS};
+use crate::vehicle::frame::Frame;
+use crate::vehicle::geofence::{self, FenceError, FenceItem, FenceStore, RallyStore};
+use crate::vehicle::mission::{ItemFields, MissionItem, MissionStore, MAX_ITEMS};
+
+/// The fence and rally stores, and the frame (home) a fence is judged in.
+pub struct GeoStores<'a> {
+    pub fence: &'a mut FenceStore,
+    pub rally: &'a mut RallyStore,
+    pub frame: &'a Frame,
+}
+
+/// What the machine borrows: the mission store, and the fence and rally stores when the
+/// vehicle keeps them. A mission store alone answers fence and rally transfers as a vehicle
+/// without them (an upload refused MAV_MISSION_UNSUPPORTED, a download of 0 items).
+pub trait PlanStore {
+    /// The mission.
+    fn mission(&self) -> &MissionStore;
+    /// The mission, to change it.
+    fn mission_mut(&mut self) -> &mut MissionStore;
+    /// The fence and rally stores; `None`: there are none.
+    fn geo(&mut self) -> Option<GeoStores<'_>>;
+}
+
+impl PlanStore for MissionStore {
+    fn mission(&self) -> &MissionStore {
+        self
+    }
+    fn mission_mut(&mut self) -> &mut MissionStore {
+        self
+    }
+    fn geo(&mut self) -> Option<GeoStores<'_>> {
+        None
+    }
+}
+
+/// The three stores of a vehicle, borrowed together (the autopilot's, in the daemon).
+pub struct PlanStores<'a> {
+    pub mission: &'a mut MissionStore,
+    pub fence: &'a mut FenceStore,
+    pub rally: &'a mut RallyStore,
+    pub frame: &'a Frame,
+}
+
+impl PlanStore for PlanStores<'_> {
+    fn mission(&self) -> &MissionStore {
+        self.mission
+    }
+    fn mission_mut(&mut self) -> &mut MissionStore {
+        self.mission
+    }
+    fn geo(&mut self) -> Option<GeoStores<'_>> {
+        Some(GeoStores {
+            fence: self.fence,
+            rally: self.rally,
+            frame: self.frame,
+        })
+    }
+}
+
+/// "Mission", "Geofence", "Rally points": what a transfer of `mission_type` carries.
+fn what(mission_type: u8) -> &'static str {
+    match mission_type {
+        MISSION_TYPE_FENCE => "Geofence",
+        MISSION_TYPE_RALLY => "Rally points",
+        _ => "Mission",
+    }
+}
+
+impl From<&FenceError> for MissionResult {
+    fn from(e: &FenceError) -> Self {
+        match e {
+            FenceError::Item(i) => MissionResult::from(i),
+            FenceError::Polygon { .. } => MissionResult::InvalidParam1,
+            FenceError::ExcludesHome(_) => MissionResult::Invalid,
+        }
+    }
+}
 
 /// Re-request an item after this long without it [s] (PX4 MAVLINK_MISSION_RETRY_TIMEOUT_DEFAULT).
 pub const ITEM_RETRY_S: f64 = 0.25;
@@ -41,7 +118,11 @@ enum Transfer {
     Idle,
     Receiving {
         partner: Endpoint,
+        mission_type: u8,
         count: u16,
+        /// The items received, as sent (every type).
+        raw: Vec<ItemFields>,
+        /// The mission items decoded (MISSION_TYPE_MISSION only).
         items: Vec<MissionItem>,
         flagged_current: Option<u16>,
         last_sent_s: f64,
@@ -63,8 +144,9 @@ pub struct MissionProtocol {
     transfer: Transfer,
     pub(super) run_state: MissionState,
     pub(super) mission_mode: u8,
-    /// The last completed upload: partner, count, time [s], to repeat a lost final ACK.
-    last_upload: Option<(Endpoint, u16, f64)>,
+    /// The last completed upload: partner, mission type, count, time [s], to repeat a lost
+    /// final ACK.
+    last_upload: Option<(Endpoint, u8, u16, f64)>,
     timeouts: MissionTimeouts,
 }
 
@@ -109,7 +191,7 @@ impl MissionProtocol {
     /// One received mission message from `from` at `now_s` [s], on the vehicle's `store`.
     pub fn handle(
         &mut self,
-        store: &mut MissionStore,
+        store: &mut impl PlanStore,
         ev: Incoming,
         from: Endpoint,
         now_s: f64,
@@ -122,11 +204,11 @@ impl MissionProtocol {
             Incoming::Ack(a) => self.on_ack(a, from),
             Incoming::RequestList(r) => self.on_request_list(store, r, from, now_s),
             Incoming::ClearAll(c) => self.on_clear(store, c, from),
-            Incoming::SetCurrent(s) => match self.set_current(store, s.seq) {
+            Incoming::SetCurrent(s) => match self.set_current(store.mission_mut(), s.seq) {
                 Ok(out) => out,
                 Err(e) => vec![
                     text(Severity::Error, format!("Mission: {e}")),
-                    Outgoing::Current(self.mission_current(store)),
+                    Outgoing::Current(self.mission_current(store.mission())),
                 ],
             },
         }
@@ -139,29 +221,31 @@ impl MissionProtocol {
             Transfer::Idle => Vec::new(),
             Transfer::Receiving {
                 partner,
-                items,
+                mission_type,
+                raw,
                 last_sent_s,
                 last_recv_s,
                 retries,
                 ..
             } => {
-                let partner = *partner;
+                let (partner, mt) = (*partner, *mission_type);
                 if now_s - *last_recv_s >= to.protocol_timeout_s
                     || (now_s - *last_sent_s >= to.item_retry_s && *retries >= to.max_item_retries)
                 {
-                    let seq = items.len();
+                    let seq = raw.len();
                     self.transfer = Transfer::Idle;
+                    let w = what(mt);
                     return vec![
                         Outgoing::Ack {
                             to: partner,
-                            msg: MissionAck::new(
-                                MissionResult::OperationCancelled,
-                                MISSION_TYPE_MISSION,
-                            ),
+                            msg: MissionAck::new(MissionResult::OperationCancelled, mt),
                         },
                         text(
                             Severity::Critical,
-                            format!("Mission upload timed out at item {seq}: old mission kept"),
+                            format!(
+                                "{w} upload timed out at item {seq}: old {} kept",
+                                w.to_lowercase()
+                            ),
                         ),
                     ];
                 }
@@ -171,8 +255,8 @@ impl MissionProtocol {
                     return vec![Outgoing::RequestInt {
                         to: partner,
                         msg: MissionRequestInt {
-                            seq: items.len() as u16,
-                            mission_type: MISSION_TYPE_MISSION,
+                            seq: raw.len() as u16,
+                            mission_type: mt,
                         },
                     }];
                 }
@@ -216,7 +300,7 @@ impl MissionProtocol {
 
     fn on_count(
         &mut self,
-        store: &mut MissionStore,
+        store: &mut impl PlanStore,
         c: MissionCount,
         from: Endpoint,
         now_s: f64,
@@ -226,7 +310,12 @@ impl MissionProtocol {
                 return self.deny_busy(from, c.mission_type);
             }
         }
-        if c.mission_type != MISSION_TYPE_MISSION {
+        let supported = match c.mission_type {
+            MISSION_TYPE_MISSION => true,
+            MISSION_TYPE_FENCE | MISSION_TYPE_RALLY => store.geo().is_some(),
+            _ => false,
+        };
+        if !supported {
             let result = if c.count == 0 {
                 MissionResult::Accepted
             } else {
@@ -239,33 +328,38 @@ impl MissionProtocol {
         }
         // A new count from the transfer partner starts over.
         self.transfer = Transfer::Idle;
-        if c.count as usize > MAX_ITEMS {
+        let mt = c.mission_type;
+        let max = if mt == MISSION_TYPE_MISSION {
+            MAX_ITEMS
+        } else {
+            geofence::MAX_FENCE_ITEMS
+        };
+        if c.count as usize > max {
             return vec![
                 Outgoing::Ack {
                     to: from,
-                    msg: MissionAck::new(MissionResult::NoSpace, c.mission_type),
+                    msg: MissionAck::new(MissionResult::NoSpace, mt),
                 },
                 text(
                     Severity::Error,
-                    format!("Mission of {} items refused: at most {MAX_ITEMS}", c.count),
+                    format!("{} of {} items refused: at most {max}", what(mt), c.count),
                 ),
             ];
         }
         if c.count == 0 {
-            store.clear();
-            self.run_state = MissionState::NotStarted;
-            return vec![
-                Outgoing::Ack {
-                    to: from,
-                    msg: MissionAck::new(MissionResult::Accepted, MISSION_TYPE_MISSION),
-                },
-                Outgoing::Changed(MissionChange::Cleared),
-            ];
+            let mut out = vec![Outgoing::Ack {
+                to: from,
+                msg: MissionAck::new(MissionResult::Accepted, mt),
+            }];
+            out.extend(self.clear_type(store, mt));
+            return out;
         }
         self.transfer = Transfer::Receiving {
             partner: from,
+            mission_type: mt,
             count: c.count,
-            items: Vec::with_capacity(c.count as usize),
+            raw: Vec::with_capacity(c.count as usize),
+            items: Vec::new(),
             flagged_current: None,
             last_sent_s: now_s,
             last_recv_s: now_s,
@@ -275,21 +369,44 @@ impl MissionProtocol {
             to: from,
             msg: MissionRequestInt {
                 seq: 0,
-                mission_type: MISSION_TYPE_MISSION,
+                mission_type: mt,
             },
         }]
     }
 
+    /// Clears the store of `mission_type` (MISSION_TYPE_ALL: every store); what changed.
+    fn clear_type(&mut self, store: &mut impl PlanStore, mission_type: u8) -> Vec<Outgoing> {
+        let mut out = Vec::new();
+        if matches!(mission_type, MISSION_TYPE_MISSION | MISSION_TYPE_ALL) {
+            store.mission_mut().clear();
+            self.run_state = MissionState::NotStarted;
+            out.push(Outgoing::Changed(MissionChange::Cleared));
+        }
+        if let Some(g) = store.geo() {
+            if matches!(mission_type, MISSION_TYPE_FENCE | MISSION_TYPE_ALL) {
+                g.fence.clear();
+                out.push(Outgoing::Changed(MissionChange::Fence));
+            }
+            if matches!(mission_type, MISSION_TYPE_RALLY | MISSION_TYPE_ALL) {
+                g.rally.clear();
+                out.push(Outgoing::Changed(MissionChange::Rally));
+            }
+        }
+        out
+    }
+
     fn on_item(
         &mut self,
-        store: &mut MissionStore,
+        store: &mut impl PlanStore,
         it: MissionItemInt,
         from: Endpoint,
         now_s: f64,
     ) -> Vec<Outgoing> {
         let Transfer::Receiving {
             partner,
+            mission_type,
             count,
+            raw,
             items,
             flagged_current,
             last_sent_s,
@@ -298,11 +415,15 @@ impl MissionProtocol {
         } = &mut self.transfer
         else {
             // Idle (or downloading): the last item again means our final ACK was lost.
-            if let Some((p, n, t)) = self.last_upload {
-                if p == from && it.seq + 1 == n && now_s - t < self.timeouts.protocol_timeout_s {
+            if let Some((p, mt, n, t)) = self.last_upload {
+                if p == from
+                    && mt == it.mission_type
+                    && it.seq + 1 == n
+                    && now_s - t < self.timeouts.protocol_timeout_s
+                {
                     return vec![Outgoing::Ack {
                         to: from,
-                        msg: MissionAck::new(MissionResult::Accepted, MISSION_TYPE_MISSION),
+                        msg: MissionAck::new(MissionResult::Accepted, mt),
                     }];
                 }
             }
@@ -315,8 +436,9 @@ impl MissionProtocol {
             return self.deny_busy(from, it.mission_type);
         }
         *last_recv_s = now_s;
-        let expected = items.len() as u16;
-        if it.mission_type != MISSION_TYPE_MISSION || it.seq < expected {
+        let mt = *mission_type;
+        let expected = raw.len() as u16;
+        if it.mission_type != mt || it.seq < expected {
             return Vec::new(); // duplicate: the retry timer covers a real loss
         }
         if it.seq > expected {
@@ -325,72 +447,99 @@ impl MissionProtocol {
                 to: from,
                 msg: MissionRequestInt {
                     seq: expected,
-                    mission_type: MISSION_TYPE_MISSION,
+                    mission_type: mt,
                 },
             }];
         }
-        match MissionItem::decode(it.fields()) {
-            Err(e) => {
-                self.transfer = Transfer::Idle;
-                vec![
+        let fields = it.fields();
+        let decoded = match mt {
+            MISSION_TYPE_FENCE => FenceItem::decode(&fields).map(|_| ()),
+            MISSION_TYPE_RALLY => geofence::decode_rally(&fields).map(|_| ()),
+            _ => MissionItem::decode(fields).map(|item| items.push(item)),
+        };
+        let w = what(mt);
+        if let Err(e) = decoded {
+            self.transfer = Transfer::Idle;
+            return vec![
+                Outgoing::Ack {
+                    to: from,
+                    msg: MissionAck::new(MissionResult::from(&e), mt),
+                },
+                text(
+                    Severity::Error,
+                    format!("{w} item {}: {e}; old {} kept", it.seq, w.to_lowercase()),
+                ),
+            ];
+        }
+        raw.push(fields);
+        if it.current != 0 && flagged_current.is_none() {
+            *flagged_current = Some(it.seq);
+        }
+        *retries = 0;
+        *last_sent_s = now_s;
+        if raw.len() < *count as usize {
+            return vec![Outgoing::RequestInt {
+                to: from,
+                msg: MissionRequestInt {
+                    seq: raw.len() as u16,
+                    mission_type: mt,
+                },
+            }];
+        }
+        let raw = std::mem::take(raw);
+        let items = std::mem::take(items);
+        let n = *count;
+        let cur = flagged_current.unwrap_or(0);
+        self.transfer = Transfer::Idle;
+        let stored = match (mt, store.geo()) {
+            (MISSION_TYPE_FENCE, Some(g)) => g
+                .fence
+                .replace(raw, g.frame)
+                .map(|()| MissionChange::Fence)
+                .map_err(|e| (MissionResult::from(&e), e.to_string())),
+            (MISSION_TYPE_RALLY, Some(g)) => g
+                .rally
+                .replace(raw)
+                .map(|()| MissionChange::Rally)
+                .map_err(|e| (MissionResult::from(&e), e.to_string())),
+            _ => store
+                .mission_mut()
+                .replace(items, cur)
+                .map(|()| MissionChange::Replaced)
+                .map_err(|e| (MissionResult::from(&e), e.to_string())),
+        };
+        match stored {
+            Err((result, e)) => vec![
+                Outgoing::Ack {
+                    to: from,
+                    msg: MissionAck::new(result, mt),
+                },
+                text(
+                    Severity::Error,
+                    format!("{w} refused: {e}; old {} kept", w.to_lowercase()),
+                ),
+            ],
+            Ok(change) => {
+                self.last_upload = Some((from, mt, n, now_s));
+                let mut out = vec![
                     Outgoing::Ack {
                         to: from,
-                        msg: MissionAck::new(MissionResult::from(&e), MISSION_TYPE_MISSION),
+                        msg: MissionAck::new(MissionResult::Accepted, mt),
                     },
-                    text(
-                        Severity::Error,
-                        format!("Mission item {}: {e}; old mission kept", it.seq),
-                    ),
-                ]
-            }
-            Ok(item) => {
-                items.push(item);
-                if it.current != 0 && flagged_current.is_none() {
-                    *flagged_current = Some(it.seq);
+                    Outgoing::Changed(change),
+                ];
+                if change == MissionChange::Replaced {
+                    self.run_state = MissionState::NotStarted;
+                    out.push(Outgoing::Current(self.mission_current(store.mission())));
                 }
-                *retries = 0;
-                *last_sent_s = now_s;
-                if items.len() < *count as usize {
-                    return vec![Outgoing::RequestInt {
-                        to: from,
-                        msg: MissionRequestInt {
-                            seq: items.len() as u16,
-                            mission_type: MISSION_TYPE_MISSION,
-                        },
-                    }];
-                }
-                let items = std::mem::take(items);
-                let n = *count;
-                let cur = flagged_current.unwrap_or(0);
-                self.transfer = Transfer::Idle;
-                match store.replace(items, cur) {
-                    Err(e) => vec![
-                        Outgoing::Ack {
-                            to: from,
-                            msg: MissionAck::new(MissionResult::from(&e), MISSION_TYPE_MISSION),
-                        },
-                        text(Severity::Error, format!("Mission: {e}; old mission kept")),
-                    ],
-                    Ok(()) => {
-                        self.run_state = MissionState::NotStarted;
-                        self.last_upload = Some((from, n, now_s));
-                        vec![
-                            Outgoing::Ack {
-                                to: from,
-                                msg: MissionAck::new(MissionResult::Accepted, MISSION_TYPE_MISSION),
-                            },
-                            Outgoing::Changed(MissionChange::Replaced),
-                            Outgoing::Current(self.mission_current(store)),
-                        ]
-                    }
-                }
+                out
             }
         }
     }
 
     fn on_request_list(
         &mut self,
-        store: &MissionStore,
+        store: &mut impl PlanStore,
         r: MissionRequestList,
         from: Endpoint,
         now_s: f64,
@@ -400,10 +549,11 @@ impl MissionProtocol {
             // The partner abandons its own upload by asking for the list.
             _ => self.transfer = Transfer::Idle,
         }
-        let count = if r.mission_type == MISSION_TYPE_MISSION {
-            store.len() as u16
-        } else {
-            0
+        let count = match (r.mission_type, store.geo()) {
+            (MISSION_TYPE_MISSION, _) => store.mission().len() as u16,
+            (MISSION_TYPE_FENCE, Some(g)) => g.fence.items().len() as u16,
+            (MISSION_TYPE_RALLY, Some(g)) => g.rally.items().len() as u16,
+            _ => 0,
         };
         if count > 0 {
             self.transfer = Transfer::Sending {
@@ -424,7 +574,7 @@ impl MissionProtocol {
 
     fn on_request(
         &mut self,
-        store: &MissionStore,
+        store: &mut impl PlanStore,
         r: MissionRequestInt,
         int_form: bool,
         from: Endpoint,
@@ -463,12 +613,24 @@ impl MissionProtocol {
                 ),
             ];
         }
-        let Some(item) = store.items().get(r.seq as usize) else {
+        let mt = r.mission_type;
+        let (fields, current) = match (mt, store.geo()) {
+            (MISSION_TYPE_FENCE, Some(g)) => (g.fence.items().get(r.seq as usize).copied(), false),
+            (MISSION_TYPE_RALLY, Some(g)) => (g.rally.items().get(r.seq as usize).copied(), false),
+            _ => {
+                let m = store.mission();
+                (
+                    m.items().get(r.seq as usize).map(|i| i.fields),
+                    r.seq == m.current(),
+                )
+            }
+        };
+        let Some(fields) = fields else {
             return Vec::new();
         };
         vec![Outgoing::Item {
             to: from,
-            msg: MissionItemInt::from_fields(r.seq, &item.fields, r.seq == store.current()),
+            msg: MissionItemInt::from_fields(r.seq, &fields, current, mt),
             int_form,
         }]
     }
@@ -500,7 +662,7 @@ impl MissionProtocol {
 
     fn on_clear(
         &mut self,
-        store: &mut MissionStore,
+        store: &mut impl PlanStore,
         c: MissionClearAll,
         from: Endpoint,
     ) -> Vec<Outgoing> {
@@ -512,11 +674,11 @@ impl MissionProtocol {
             to: from,
             msg: MissionAck::new(MissionResult::Accepted, c.mission_type),
         }];
-        if matches!(c.mission_type, MISSION_TYPE_MISSION | MISSION_TYPE_ALL) {
-            store.clear();
-            self.run_state = MissionState::NotStarted;
-            out.push(Outgoing::Changed(MissionChange::Cleared));
-            out.push(Outgoing::Current(self.mission_current(store)));
+        let cleared = self.clear_type(store, c.mission_type);
+        let mission = cleared.contains(&Outgoing::Changed(MissionChange::Cleared));
+        out.extend(cleared);
+        if mission {
+            out.push(Outgoing::Current(self.mission_current(store.mission())));
         }
         out
     }

@@ -185,6 +185,32 @@ pub const DLL_ACT_VALUES: &[(i32, &str)] = &[
     (1, "Hold mode (AUTO.LOITER)"),
     (2, "Return mode (AUTO.RTL)"),
 ];
+/// `COM_OBL_RC_ACT` values ndscd implements, with PX4's numbers (commander_params.yaml:
+/// 0 Position mode, 1 Altitude mode, 2 Manual, 3 Return mode, 4 Land mode, 5 Hold mode,
+/// 6 Terminate, 7 Disarm).
+pub const OBL_ACT_VALUES: &[(i32, &str)] = &[
+    (0, "Position mode (held: AUTO.LOITER)"),
+    (1, "Altitude mode (held: AUTO.LOITER)"),
+    (3, "Return mode (AUTO.RTL)"),
+    (4, "Land mode (AUTO.RTL: no landing yet)"),
+    (5, "Hold mode (AUTO.LOITER)"),
+];
+/// `GF_ACTION` values ndscd implements, with PX4's numbers (geofence_params.c: 0 None,
+/// 1 Warning, 2 Hold mode, 3 Return mode, 4 Terminate, 5 Land mode).
+pub const GF_ACTION_VALUES: &[(i32, &str)] = &[
+    (0, "None"),
+    (1, "Warning"),
+    (2, "Hold mode (AUTO.LOITER)"),
+    (3, "Return mode (AUTO.RTL)"),
+    (5, "Land mode (AUTO.RTL: no landing yet)"),
+];
+/// `RTL_TYPE` values ndscd implements (rtl_params.c: 0 closest safe point, home or rally;
+/// 1 closest rally point, else home; 2, 3 mission landing).
+pub const RTL_TYPE_VALUES: &[(i32, &str)] = &[
+    (0, "Closest of home and the rally points"),
+    (1, "Closest rally point, else home"),
+];
+const PX4_GEOFENCE: &str = "PX4 src/modules/navigator/geofence_params.c";
 const FLTMODE_VALUES: &[(i32, &str)] = &[(-1, "Unassigned")];
 const RC_IN_MODE_VALUES: &[(i32, &str)] =
     &[(1, "MAVLink only. RC and related checks are disabled")];
@@ -317,6 +343,9 @@ pub static PARAMS: &[ParamDecl] = &[
     real("RTL_RETURN_ALT", Guidance, "m", 20.0, 1000.0, Fixed(120.0),
         "AUTO.RTL: altitude above home at which the aircraft returns, then loiters over home.")
         .src("PX4 src/modules/navigator/rtl_params.c (RTL_RETURN_ALT)"),
+    int("RTL_TYPE", Guidance, "", 0.0, 3.0, Fixed(0.0),
+        "AUTO.RTL destination, PX4's numbering: 0 the closest of home and the rally points, 1 the closest rally point (home when there is none). 2 and 3 (mission landing) are refused: no landing yet. PX4's default, 0.")
+        .values(RTL_TYPE_VALUES).src("PX4 src/modules/navigator/rtl_params.c (RTL_TYPE)"),
     real("NAV_LOITER_RAD", Guidance, "m", 50.0, 5000.0, Fixed(900.0),
         "Loiter radius (AUTO.LOITER, RTL, after takeoff). Must be flyable: at least FW_AIRSPD_TRIM^2 / (g tan FW_R_LIM). Default: 16 deg of bank at 50 m/s, inside the 20 deg the guidance plans turns with so the position loop keeps margin (docs/MISSIONS.md); the guidance never flies a loiter tighter than 1.25 planned turn radii.")
         .src("PX4 src/modules/navigator/navigator_params.c (NAV_LOITER_RAD)"),
@@ -339,6 +368,21 @@ pub static PARAMS: &[ParamDecl] = &[
     int("NAV_DLL_ACT", Failsafe, "", 0.0, 6.0, Fixed(0.0),
         "Ground-link loss action, PX4's numbering; ndscd implements 0, 1, 2 (3 Land, 5 Terminate, 6 Disarm are refused). PX4's default, 0 (disabled).")
         .values(DLL_ACT_VALUES).src(PX4_COMMANDER),
+    real("COM_OF_LOSS_T", Failsafe, "s", 0.0, 60.0, Fixed(1.0),
+        "Offboard loss time: armed in OFFBOARD and flying a ground setpoint, after this long of vehicle time without a new setpoint COM_OBL_RC_ACT is taken (PX4's type, range and default). The built-in trajectory has no setpoint stream and is never lost.")
+        .src(PX4_COMMANDER),
+    int("COM_OBL_RC_ACT", Failsafe, "", 0.0, 7.0, Fixed(0.0),
+        "Offboard loss action, PX4's numbering. 0 Position and 1 Altitude mode hold course and altitude on a fixed-wing without sticks: ndscd holds (AUTO.LOITER); 3 Return: AUTO.RTL; 4 Land: AUTO.RTL (no landing mode yet, so land-if-possible is return); 5 Hold: AUTO.LOITER. 2 Manual, 6 Terminate, 7 Disarm are refused. PX4's default, 0.")
+        .values(OBL_ACT_VALUES).src(PX4_COMMANDER),
+    int("GF_ACTION", Failsafe, "", 0.0, 5.0, Fixed(1.0),
+        "Geofence breach action, PX4's numbering: 0 none, 1 warning (STATUSTEXT only), 2 Hold (AUTO.LOITER), 3 Return (AUTO.RTL), 5 Land (AUTO.RTL until a landing mode exists). 4 Terminate is refused (it would drop the aircraft). Checked each tick while armed and a fence or a distance limit exists. PX4's default, 1.")
+        .values(GF_ACTION_VALUES).src(PX4_GEOFENCE),
+    real("GF_MAX_HOR_DIST", Failsafe, "m", 0.0, 10000.0, Fixed(0.0),
+        "Geofence: largest horizontal distance from home before the breach action; 0 = off (PX4's meaning, range and default).")
+        .src(PX4_GEOFENCE),
+    real("GF_MAX_VER_DIST", Failsafe, "m", 0.0, 10000.0, Fixed(0.0),
+        "Geofence: largest height above home before the breach action; 0 = off (PX4's meaning, range and default).")
+        .src(PX4_GEOFENCE),
     // ----- Vehicle identity (read-only) -----
     int("SYS_AUTOSTART", Vehicle, "", 0.0, 9_999_999.0, Fixed(1030.0),
         "PX4 airframe id; 1030 is PX4's SITL fixed-wing 'plane' airframe (init.d-posix/airframes/1030_plane). Nonzero so QGC's airframe setup reads as done.")

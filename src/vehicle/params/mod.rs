@@ -15,6 +15,7 @@ pub mod decl;
 pub mod doc;
 pub mod flight;
 pub mod persist;
+pub mod safety;
 pub mod store;
 pub mod value;
 
@@ -22,5 +23,6 @@ pub use decl::{find, Group, ParamDecl, PARAMS};
 pub use doc::reference_markdown;
 pub use flight::{DatalinkLossAction, FailsafeParams, GuidanceParams};
 pub use persist::{load_file, load_startup, save_file, LoadIssue, Persister};
+pub use safety::{FenceAction, OffboardLossAction, RtlType, SafetyParams};
 pub use store::{ParamStore, StoreError};
 pub use value::{ParamType, ParamValue};

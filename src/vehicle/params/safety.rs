@@ -1,0 +1,123 @@
+//! Snapshots of the geofence, offboard-loss and return-destination parameters for the
+//! autopilot core (PX4's names and numbers; what each maps to on this vehicle is in the
+//! declarations, [`super::decl`]).
+
+use super::store::ParamStore;
+
+/// What a geofence breach does (GF_ACTION).
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub enum FenceAction {
+    /// 0: nothing (the health bit still reports the breach).
+    None,
+    /// 1: a STATUSTEXT only.
+    Warn,
+    /// 2: Hold mode, AUTO.LOITER where the breach happened.
+    Hold,
+    /// 3 (and 5, Land, until a landing mode exists): AUTO.RTL.
+    Return,
+}
+
+/// What an offboard loss does (COM_OBL_RC_ACT).
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub enum OffboardLossAction {
+    /// 0, 1, 5: AUTO.LOITER.
+    Hold,
+    /// 3 (and 4, Land, until a landing mode exists): AUTO.RTL.
+    Return,
+}
+
+/// Where AUTO.RTL goes (RTL_TYPE).
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub enum RtlType {
+    /// 0: the closest of home and the rally points.
+    ClosestSafePoint,
+    /// 1: the closest rally point; home when there is none.
+    ClosestRally,
+}
+
+/// Geofence, offboard loss and RTL destination settings.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct SafetyParams {
+    /// GF_ACTION.
+    pub fence_action: FenceAction,
+    /// GF_MAX_HOR_DIST: largest horizontal distance from home [m]; 0 = off.
+    pub fence_max_hor_m: f64,
+    /// GF_MAX_VER_DIST: largest height above home [m]; 0 = off.
+    pub fence_max_ver_m: f64,
+    /// COM_OF_LOSS_T: setpoint silence in OFFBOARD before the action [s of vehicle time].
+    pub offboard_loss_timeout_s: f64,
+    /// COM_OBL_RC_ACT.
+    pub offboard_loss_action: OffboardLossAction,
+    /// RTL_TYPE.
+    pub rtl_type: RtlType,
+}
+
+impl ParamStore {
+    /// Geofence, offboard loss and RTL destination settings.
+    pub fn safety(&self) -> SafetyParams {
+        SafetyParams {
+            fence_action: match self.i("GF_ACTION") {
+                0 => FenceAction::None,
+                2 => FenceAction::Hold,
+                3 | 5 => FenceAction::Return,
+                _ => FenceAction::Warn,
+            },
+            fence_max_hor_m: self.f("GF_MAX_HOR_DIST"),
+            fence_max_ver_m: self.f("GF_MAX_VER_DIST"),
+            offboard_loss_timeout_s: self.f("COM_OF_LOSS_T"),
+            offboard_loss_action: match self.i("COM_OBL_RC_ACT") {
+                3 | 4 => OffboardLossAction::Return,
+                _ => OffboardLossAction::Hold,
+            },
+            rtl_type: match self.i("RTL_TYPE") {
+                1 => RtlType::ClosestRally,
+                _ => RtlType::ClosestSafePoint,
+            },
+        }
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::vehicle::params::ParamValue;
+
+    #[test]
+    fn px4_numbers_map_to_what_the_vehicle_flies_and_the_rest_is_refused() {
+        let mut s = ParamStore::new();
+        let d = s.safety();
+        assert_eq!(d.fence_action, FenceAction::Warn);
+        assert_eq!(d.offboard_loss_timeout_s, 1.0);
+        assert_eq!(d.offboard_loss_action, OffboardLossAction::Hold);
+        assert_eq!(d.rtl_type, RtlType::ClosestSafePoint);
+        for (v, want) in [
+            (0, FenceAction::None),
+            (2, FenceAction::Hold),
+            (3, FenceAction::Return),
+            (5, FenceAction::Return),
+        ] {
+            s.set("GF_ACTION", ParamValue::Int32(v)).unwrap();
+            assert_eq!(s.safety().fence_action, want);
+        }
+        assert!(
+            s.set("GF_ACTION", ParamValue::Int32(4)).is_err(),
+            "terminate refused"
+        );
+        for (v, want) in [
+            (1, OffboardLossAction::Hold),
+            (3, OffboardLossAction::Return),
+            (4, OffboardLossAction::Return),
+            (5, OffboardLossAction::Hold),
+        ] {
+            s.set("COM_OBL_RC_ACT", ParamValue::Int32(v)).unwrap();
+            assert_eq!(s.safety().offboard_loss_action, want);
+        }
+        for v in [2, 6, 7] {
+            assert!(
+                s.set("COM_OBL_RC_ACT", ParamValue::Int32(v)).is_err(),
+                "{v}"
+            );
+        }
+        assert!(s.set("RTL_TYPE", ParamValue::Int32(2)).is_err());
+    }
+}
