@@ -55,6 +55,11 @@ pub fn run(args: UpArgs) -> anyhow::Result<()> {
         Some(p) => Some(crate::batch::load_mission(p)?),
         None => None,
     };
+    // A `.plan`'s geofence and rally points come with its mission.
+    let plan_geo = match &args.mission {
+        Some(p) => crate::vehicle::mission::plan_geo::load(p)?,
+        None => Default::default(),
+    };
 
     let mode = match cfg.time.mode {
         TimeMode::Lockstep => "lockstep",
@@ -114,6 +119,7 @@ pub fn run(args: UpArgs) -> anyhow::Result<()> {
         quiet: args.quiet,
         banner: Some(banner),
         mission,
+        plan_geo,
     });
     drop(child); // killed and reaped before we report
     result.map(|_| ())
@@ -152,6 +158,7 @@ pub fn run_daemon(args: RunDaemonArgs) -> anyhow::Result<()> {
         quiet: args.quiet,
         banner: None,
         mission: None,
+        plan_geo: Default::default(),
     })
     .map(|_| ())
 }

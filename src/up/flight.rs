@@ -22,6 +22,7 @@ use crate::link::SimLink;
 use crate::logs::{CsvSink, TlogSink};
 use crate::protocol::router::Router;
 use crate::record::Sinks;
+use crate::vehicle::mission::plan_geo::PlanGeo;
 use crate::vehicle::mission::MissionItem;
 use crate::vehicle::params::{load_startup, Persister};
 use crate::vehicle::{Autopilot, Frame};
@@ -45,6 +46,8 @@ pub(super) struct Flight<'a> {
     /// A mission to fly from t = 0 in AUTO.MISSION, stored as if uploaded (None: the
     /// scenario's trajectory in OFFBOARD).
     pub mission: Option<Vec<MissionItem>>,
+    /// The mission file's geofence and rally points, stored as if uploaded before t = 0.
+    pub plan_geo: PlanGeo,
 }
 
 /// The autopilot, the ground router, the links and the vehicle controller, or None when the
@@ -55,6 +58,7 @@ async fn ground_controller(
     scenario: &Scenario,
     airframe: &Airframe,
     mission: Option<Vec<MissionItem>>,
+    plan_geo: PlanGeo,
     gcs_tlog: Option<&std::path::Path>,
 ) -> anyhow::Result<Option<VehicleController>> {
     if cfg.control_loop.controller != ControllerKind::Cascade {
@@ -88,6 +92,17 @@ async fn ground_controller(
         autopilot
             .start_on_mission(items, &observation(sim.state()), 0.0)
             .context("starting on the mission")?;
+    }
+    // Validated as uploads are (the fence against home); a refused one flies nothing.
+    if !plan_geo.fence.is_empty() {
+        autopilot
+            .load_fence(plan_geo.fence)
+            .context("the mission file's geofence")?;
+    }
+    if !plan_geo.rally.is_empty() {
+        autopilot
+            .load_rally(plan_geo.rally)
+            .context("the mission file's rally points")?;
     }
     let router = Router::new();
     let persister = Persister::new(params_path, &store);
@@ -181,6 +196,7 @@ pub(super) fn fly(f: Flight) -> anyhow::Result<(StopReason, LoopStats)> {
         f.scenario,
         &f.airframe,
         f.mission,
+        f.plan_geo,
         gcs_tlog.as_deref(),
     ))?;
     let addrs = ground.as_ref().and_then(|g| g.addrs());

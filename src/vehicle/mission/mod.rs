@@ -5,6 +5,7 @@
 
 pub mod item;
 pub mod plan_file;
+pub mod plan_geo;
 
 pub use item::{
     validate_mission, AltRef, GlobalPoint, ItemError, ItemFields, ItemKind, LoiterRadius,
