@@ -182,8 +182,8 @@ impl Autopilot {
 
     /// The mission, fence and rally stores and the frame, for the mission protocol: it must
     /// report what it changed ([`Autopilot::mission_replaced`], [`Autopilot::fence_changed`]).
-    pub fn plan_stores(&mut self) -> crate::protocol::mission::PlanStores<'_> {
-        crate::protocol::mission::PlanStores {
+    pub fn plan_stores(&mut self) -> geofence::PlanStores<'_> {
+        geofence::PlanStores {
             mission: &mut self.mission,
             fence: &mut self.fence,
             rally: &mut self.rally,

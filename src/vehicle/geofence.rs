@@ -40,7 +40,7 @@ use crate::vehicle::frame::Frame;
 use crate::vehicle::mission::item::{
     FRAME_GLOBAL, FRAME_GLOBAL_INT, FRAME_GLOBAL_RELATIVE_ALT, FRAME_GLOBAL_RELATIVE_ALT_INT,
 };
-use crate::vehicle::mission::{AltRef, GlobalPoint, ItemError, ItemFields};
+use crate::vehicle::mission::{AltRef, GlobalPoint, ItemError, ItemFields, MissionStore};
 
 /// MAV_CMD_NAV_FENCE_RETURN_POINT.
 pub const CMD_FENCE_RETURN_POINT: u16 = mav::MavCmd::MAV_CMD_NAV_FENCE_RETURN_POINT as u16;
@@ -473,6 +473,61 @@ impl RallyStore {
                 let db = (b.xy() - pos_ned_m.xy()).norm();
                 da.total_cmp(&db)
             })
+    }
+}
+
+/// The fence and rally stores, and the frame (home) a fence is judged in.
+pub struct GeoStores<'a> {
+    pub fence: &'a mut FenceStore,
+    pub rally: &'a mut RallyStore,
+    pub frame: &'a Frame,
+}
+
+/// What the machine borrows: the mission store, and the fence and rally stores when the
+/// vehicle keeps them. A mission store alone answers fence and rally transfers as a vehicle
+/// without them (an upload refused MAV_MISSION_UNSUPPORTED, a download of 0 items).
+pub trait PlanStore {
+    /// The mission.
+    fn mission(&self) -> &MissionStore;
+    /// The mission, to change it.
+    fn mission_mut(&mut self) -> &mut MissionStore;
+    /// The fence and rally stores; `None`: there are none.
+    fn geo(&mut self) -> Option<GeoStores<'_>>;
+}
+
+impl PlanStore for MissionStore {
+    fn mission(&self) -> &MissionStore {
+        self
+    }
+    fn mission_mut(&mut self) -> &mut MissionStore {
+        self
+    }
+    fn geo(&mut self) -> Option<GeoStores<'_>> {
+        None
+    }
+}
+
+/// The three stores of a vehicle, borrowed together (the autopilot's, in the daemon); what the mission protocol borrows.
+pub struct PlanStores<'a> {
+    pub mission: &'a mut MissionStore,
+    pub fence: &'a mut FenceStore,
+    pub rally: &'a mut RallyStore,
+    pub frame: &'a Frame,
+}
+
+impl PlanStore for PlanStores<'_> {
+    fn mission(&self) -> &MissionStore {
+        self.mission
+    }
+    fn mission_mut(&mut self) -> &mut MissionStore {
+        self.mission
+    }
+    fn geo(&mut self) -> Option<GeoStores<'_>> {
+        Some(GeoStores {
+            fence: self.fence,
+            rally: self.rally,
+            frame: self.frame,
+        })
     }
 }
 

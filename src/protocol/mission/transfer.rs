@@ -4,64 +4,9 @@
 
 use super::messages::*;
 use crate::protocol::{Endpoint, Severity, StatusText};
-use crate::vehicle::frame::Frame;
-use crate::vehicle::geofence::{self, FenceError, FenceItem, FenceStore, RallyStore};
-use crate::vehicle::mission::{ItemFields, MissionItem, MissionStore, MAX_ITEMS};
-
-/// The fence and rally stores, and the frame (home) a fence is judged in.
-pub struct GeoStores<'a> {
-    pub fence: &'a mut FenceStore,
-    pub rally: &'a mut RallyStore,
-    pub frame: &'a Frame,
-}
-
-/// What the machine borrows: the mission store, and the fence and rally stores when the
-/// vehicle keeps them. A mission store alone answers fence and rally transfers as a vehicle
-/// without them (an upload refused MAV_MISSION_UNSUPPORTED, a download of 0 items).
-pub trait PlanStore {
-    /// The mission.
-    fn mission(&self) -> &MissionStore;
-    /// The mission, to change it.
-    fn mission_mut(&mut self) -> &mut MissionStore;
-    /// The fence and rally stores; `None`: there are none.
-    fn geo(&mut self) -> Option<GeoStores<'_>>;
-}
-
-impl PlanStore for MissionStore {
-    fn mission(&self) -> &MissionStore {
-        self
-    }
-    fn mission_mut(&mut self) -> &mut MissionStore {
-        self
-    }
-    fn geo(&mut self) -> Option<GeoStores<'_>> {
-        None
-    }
-}
-
-/// The three stores of a vehicle, borrowed together (the autopilot's, in the daemon).
-pub struct PlanStores<'a> {
-    pub mission: &'a mut MissionStore,
-    pub fence: &'a mut FenceStore,
-    pub rally: &'a mut RallyStore,
-    pub frame: &'a Frame,
-}
-
-impl PlanStore for PlanStores<'_> {
-    fn mission(&self) -> &MissionStore {
-        self.mission
-    }
-    fn mission_mut(&mut self) -> &mut MissionStore {
-        self.mission
-    }
-    fn geo(&mut self) -> Option<GeoStores<'_>> {
-        Some(GeoStores {
-            fence: self.fence,
-            rally: self.rally,
-            frame: self.frame,
-        })
-    }
-}
+use crate::vehicle::geofence::{self, FenceError, FenceItem};
+pub use crate::vehicle::geofence::{GeoStores, PlanStore, PlanStores};
+use crate::vehicle::mission::{ItemFields, MissionItem, MAX_ITEMS};
 
 /// "Mission", "Geofence", "Rally points": what a transfer of `mission_type` carries.
 fn what(mission_type: u8) -> &'static str {
