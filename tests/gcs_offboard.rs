@@ -92,6 +92,7 @@ fn setpoints_that_stop_take_com_obl_rc_act_after_com_of_loss_t() {
         }
     };
     let elapsed_s = (lost_ms - last_sent_ms) as f64 / 1e3;
+    eprintln!("offboard loss said {elapsed_s:.3} s of vehicle time after the last setpoint");
     // The last setpoint arrived after `last_sent_ms` and the loss came before `lost_ms` plus
     // one telemetry period: about COM_OF_LOSS_T, never much less.
     assert!(
