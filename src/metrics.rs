@@ -11,9 +11,20 @@
 //! - [`ErrorStats`]: the status line's position error over a daemon run;
 //! - [`Running`] and [`LogHistogram`]: the daemon loop's timing statistics.
 //!
-//! "Within a band for good from t" is the time of the first tick after the last one outside
-//! (error `>=` the band), for all three ([`ForGood`]); the aircraft summary writes it as the
-//! last outside tick's time plus one period, the same instant on its loop clock.
+//! One set of definitions for every law and both plants:
+//!
+//! - **capture / settling / convergence time**, "within a band for good from t": the state time
+//!   stamp (`TickRecord::base.t_s`) of the first tick inside the band (error `<` the band) after
+//!   the last one outside, [`ForGood::since`]; none if the last tick is outside, and none after
+//!   a crash (aircraft and sweep). The steady windows are on the same time stamps.
+//! - **shares** (saturation, Assumption 1, envelope): ticks whose command was flown
+//!   (`TickRecord::applied`) and had the property, over the ticks flown, not over the ticks
+//!   planned: a run that crashed at 30 s reports its shares over those 30 s.
+//! - **the engage step**: the command rate (jerk, spikes, total variation) starts from the
+//!   command the vehicle flew on the tick before the law engaged, [`PRE_ENGAGE_U_N_MPS2`], so
+//!   a law whose first command is a full-scale step is charged for it like any other.
+//! - **units**: the position loop's `eps' = Phi_1' - Phihat_1'` is in m/s^2 (`Phi_1` is a
+//!   velocity), the attitude loop's in rad/s^2.
 
 use nalgebra::Vector3;
 
@@ -30,6 +41,14 @@ pub const STEADY_FROM_S: f64 = 60.0;
 /// The sweep's success band: no crash and the 3-D error within it over the whole steady
 /// window [m].
 pub const SUCCESS_BAND_M: f64 = 20.0;
+/// The position-loop command `u_n` [m/s^2, NED] the vehicle flew on the tick before the law
+/// engaged, from which the first command's step is measured. Both plants start from it: the
+/// nominal plant of eq. (19) is a double integrator given no input before `t = 0`, and the
+/// aircraft starts trimmed in straight flight along the reference's initial velocity
+/// (`ndsc-sim`'s scenario start), whose inertial acceleration is zero. (A law engaged in
+/// flight, e.g. after a failsafe, would start from the command flown before; the batch and
+/// sweep runs all engage at `t = 0`.)
+pub const PRE_ENGAGE_U_N_MPS2: [f64; 3] = [0.0; 3];
 /// Slack on the start of a steady window [s]: a tick at `k / rate` counts from the window's
 /// nominal start despite rounding.
 pub const WINDOW_SLACK_S: f64 = 1e-9;
@@ -204,14 +223,13 @@ impl TickSink for NominalMetrics {
 
 // --- the aircraft -------------------------------------------------------------------------
 
-/// Accumulates the aircraft run's figures (the README's acceptance table) on the loop's clock
-/// (`TickRecord::t_s`). Actuator, filter and envelope shares count the ticks whose command was
-/// applied, over the planned number of periods.
+/// Accumulates the aircraft run's figures (the README's acceptance table) on the state's time
+/// stamps (`TickRecord::base.t_s`). Actuator, filter and envelope shares count the ticks whose
+/// command was applied, over the ticks applied (module doc).
 #[derive(Clone, Debug)]
 pub struct AircraftMetrics {
-    planned_ticks: u64,
+    flown_ticks: u64,
     capture: ForGood,
-    dt_s: f64,
     sum_sq: f64,
     n_steady: u64,
     max_steady: f64,
@@ -236,28 +254,29 @@ pub struct AircraftSummary {
     pub rms_steady_m: f64,
     /// Largest 3-D error in that window [m].
     pub max_steady_m: f64,
-    /// Share of control ticks with aileron, elevator, rudder, throttle at a limit.
+    /// Share of the flown control ticks with aileron, elevator, rudder, throttle at a limit.
     pub saturated_share: [f64; 4],
     /// The aircraft hit the ground.
     pub crashed: bool,
     /// Control ticks on which the cascade held its command (non-finite state).
     pub held_ticks: u64,
-    /// Peak filter error rate of the position / attitude loop (Assumption 1).
+    /// Peak filter error rate `max |eps'|` of the position [m/s^2] / attitude [rad/s^2] loop
+    /// (Assumption 1).
     pub eps_rate_peak: [f64; 2],
-    /// Share of control ticks on which `max |eps'| > eta` (position / attitude loop).
+    /// Share of the flown control ticks on which `max |eps'| > eta` (position / attitude loop).
     pub eta_exceeded_share: [f64; 2],
-    /// Share of control ticks on which the mapping cut the command (bank, load factor, alpha)
-    /// or the climb guard acted.
+    /// Share of the flown control ticks on which the mapping cut the command (bank, load
+    /// factor, alpha) or the climb guard acted.
     pub envelope_limited_share: f64,
 }
 
 impl AircraftMetrics {
-    /// For a run of `planned_ticks` control periods (the denominator of the shares).
-    pub fn new(planned_ticks: u64) -> Self {
+    /// An empty accumulator. (`_planned_ticks`, the run's planned length, is no longer the
+    /// shares' denominator: they are over the ticks flown.)
+    pub fn new(_planned_ticks: u64) -> Self {
         Self {
-            planned_ticks,
+            flown_ticks: 0,
             capture: ForGood::new(CAPTURE_BAND_M),
-            dt_s: 0.0,
             sum_sq: 0.0,
             n_steady: 0,
             max_steady: 0.0,
@@ -273,14 +292,12 @@ impl AircraftMetrics {
 
     /// The figures of everything observed.
     pub fn finish(&self) -> AircraftSummary {
-        let ticks = self.planned_ticks.max(1) as f64;
+        let ticks = self.flown_ticks.max(1) as f64;
         let end = self.end_state_t_s;
-        let capture = match self.capture.last_outside_s() {
-            None => self.capture.first_s(),
-            Some(t_out) if t_out + self.dt_s <= end + 1e-9 && !self.crashed => {
-                Some(t_out + self.dt_s)
-            }
-            Some(_) => None,
+        let capture = if self.crashed {
+            None
+        } else {
+            self.capture.since().map(|(t, _)| t)
         };
         AircraftSummary {
             duration_s: end,
@@ -307,10 +324,9 @@ impl AircraftMetrics {
 
 impl TickSink for AircraftMetrics {
     fn on_tick(&mut self, rec: &TickRecord) -> anyhow::Result<()> {
-        let t = rec.t_s;
+        let t = rec.base.t_s;
         let err = rec.pos_err_m();
-        self.dt_s = rec.dt_s;
-        self.end_state_t_s = rec.base.t_s;
+        self.end_state_t_s = t;
         self.crashed = rec.crashed;
         self.capture.push(t, err);
         if in_window(t, STEADY_FROM_S) {
@@ -319,6 +335,7 @@ impl TickSink for AircraftMetrics {
             self.max_steady = self.max_steady.max(err);
         }
         if rec.applied {
+            self.flown_ticks += 1;
             for (c, &sat) in rec.surfaces_saturated.iter().enumerate() {
                 self.sat_ticks[c] += sat as u64;
             }
@@ -345,18 +362,20 @@ impl TickSink for AircraftMetrics {
 /// - the steady window is `t >= steady_from_s`; RMS and peak position and velocity errors per
 ///   NED axis, and the 3-D RMS and max, are over that window;
 /// - `u_n`: peak `|u_n,c|` and total variation `sum |u_n,c(k) - u_n,c(k-1)|` per axis over the
-///   whole run (engage included);
+///   whole run, the engage step included: `u_n(-1)` = [`PRE_ENGAGE_U_N_MPS2`], one period
+///   before the first tick;
 /// - a spike is a tick on which some axis of `u_n` moves faster than `spike_jerk_mps3`
-///   (`|du_n,c| / dt`); counted over the whole run and over the steady window;
-/// - saturation share: ticks with the position law's output at its `u_max` (any axis), and per
-///   surface (aircraft);
+///   (`|du_n,c| / dt`, the engage step included); counted over the whole run and over the
+///   steady window;
+/// - shares over the ticks flown (`applied`): `u_n` at the position law's `u_max` (any axis),
+///   each surface at a limit (aircraft), Assumption 1 broken;
 /// - success: no crash and the 3-D error within [`SUCCESS_BAND_M`] over the whole steady
 ///   window.
 #[derive(Clone, Debug)]
 pub struct SweepMetrics {
     steady_from_s: f64,
     spike_jerk: f64,
-    ticks: u64,
+    flown: u64,
     last_t: f64,
     settle: ForGood,
     n_steady: u64,
@@ -403,7 +422,7 @@ pub struct RunFigures {
     pub peak_un_mps2: [f64; 3],
     /// Total variation of u_n,c over the run [m/s^2].
     pub tv_un_mps2: [f64; 3],
-    /// Max |du_n,c/dt| over the run [m/s^3].
+    /// Max |du_n,c/dt| over the run, the engage step included [m/s^3].
     pub max_jerk_mps3: f64,
     /// Max |du_n,c/dt| over the steady window [m/s^3].
     pub max_jerk_steady_mps3: f64,
@@ -411,13 +430,13 @@ pub struct RunFigures {
     pub spikes: u64,
     /// Spike ticks over the steady window.
     pub spikes_steady: u64,
-    /// Share of ticks with u_n at its limit.
+    /// Share of the flown ticks with u_n at its limit.
     pub sat_un_share: f64,
-    /// Share of ticks with aileron, elevator, rudder, throttle at a limit.
+    /// Share of the flown ticks with aileron, elevator, rudder, throttle at a limit.
     pub sat_surf_share: [f64; 4],
-    /// Peak position-loop `|eps'|` [m/s^3].
+    /// Peak position-loop `|eps'|` [m/s^2].
     pub eps_rate_peak: f64,
-    /// Share of ticks with Assumption 1 broken (`|eps'| > eta`).
+    /// Share of the flown ticks with Assumption 1 broken (`|eps'| > eta`).
     pub eta_broken_share: f64,
     /// The aircraft crashed.
     pub crashed: bool,
@@ -432,7 +451,7 @@ impl SweepMetrics {
         Self {
             steady_from_s,
             spike_jerk: spike_jerk_mps3,
-            ticks: 0,
+            flown: 0,
             last_t: 0.0,
             settle: ForGood::new(CAPTURE_BAND_M),
             n_steady: 0,
@@ -460,7 +479,7 @@ impl SweepMetrics {
     /// The figures of everything observed.
     pub fn finish(&self) -> RunFigures {
         let n = self.n_steady as f64;
-        let ticks = self.ticks.max(1) as f64;
+        let ticks = self.flown.max(1) as f64;
         let rms = |v: Vector3<f64>| {
             if self.n_steady == 0 {
                 [f64::NAN; 3]
@@ -517,7 +536,6 @@ impl TickSink for SweepMetrics {
         let e = b.pos_ned_m - b.pos_ref_ned_m;
         let ev = b.vel_ned_mps - b.vel_ref_ned_mps;
         let err = e.norm();
-        self.ticks += 1;
         self.last_t = t;
         self.crashed |= tk.crashed;
         self.settle.push(t, err);
@@ -533,7 +551,11 @@ impl TickSink for SweepMetrics {
         }
         let u = b.u_n_ned_mps2;
         self.peak_u = self.peak_u.sup(&u.abs());
-        if let Some((t0, u0)) = self.last_u {
+        let before = self
+            .last_u
+            .unwrap_or((t - tk.dt_s, Vector3::from(PRE_ENGAGE_U_N_MPS2)));
+        {
+            let (t0, u0) = before;
             let du = (u - u0).abs();
             self.tv_u += du;
             let dt = t - t0;
@@ -552,14 +574,17 @@ impl TickSink for SweepMetrics {
             }
         }
         self.last_u = Some((t, u));
-        self.sat_u += tk.u_saturated as u64;
-        for (c, &s) in tk.surfaces_saturated.iter().enumerate() {
-            self.sat_surf[c] += s as u64;
+        if tk.applied {
+            self.flown += 1;
+            self.sat_u += tk.u_saturated as u64;
+            for (c, &s) in tk.surfaces_saturated.iter().enumerate() {
+                self.sat_surf[c] += s as u64;
+            }
+            self.eta_ticks += tk.eta_exceeded[0] as u64;
         }
         if tk.pos_eps_rate_max.is_finite() {
             self.eps_peak = self.eps_peak.max(tk.pos_eps_rate_max);
         }
-        self.eta_ticks += tk.eta_exceeded[0] as u64;
         Ok(())
     }
 }
@@ -806,20 +831,57 @@ mod tests {
     }
 
     #[test]
-    fn aircraft_shares_count_applied_ticks_over_the_planned_ones() {
-        let mut a = AircraftMetrics::new(4);
+    fn aircraft_shares_count_applied_ticks_over_the_flown_ones() {
+        // Planned for 100 ticks, crashed after 4 flown, throttle at its stop on 2 of them and
+        // on the unflown last one: 2 / 4, not 2 / 100 (nor 3 / 5).
+        let mut a = AircraftMetrics::new(100);
         for k in 0..=4u64 {
             let mut r = rec(k, 60.0 + k as f64, 1.0, 0.0);
-            r.surfaces_saturated = [false, false, false, true];
+            r.surfaces_saturated = [false, false, false, k % 2 == 0];
             r.applied = k < 4;
             r.held = k == 4;
+            r.crashed = k == 4;
             a.on_tick(&r).unwrap();
         }
         let s = a.finish();
-        assert_eq!(s.saturated_share[3], 1.0);
+        assert_eq!(s.saturated_share[3], 0.5);
         assert_eq!(s.held_ticks, 0);
         assert_eq!(s.rms_steady_m, 1.0);
         assert_eq!(s.duration_s, 64.0);
+        assert!(s.crashed && s.capture_time_s.is_none());
+        // The sweep's shares, the same way.
+        let mut m = SweepMetrics::new(0.0, 10.0);
+        for k in 0..=4u64 {
+            let mut r = rec(k, k as f64, 1.0, if k % 2 == 0 { 4.0 } else { 0.0 });
+            r.applied = k < 4;
+            m.on_tick(&r).unwrap();
+        }
+        assert_eq!(m.finish().sat_un_share, 0.5);
+    }
+
+    #[test]
+    fn the_engage_step_is_charged_to_every_law_alike() {
+        // Law A's first command is already at the box corner (4 m/s^2): a step from the
+        // pre-engage 0 in one tick. Law B starts at 0 and reaches 4 on its second tick. Both
+        // move 4 m/s^2 in one period: the same peak jerk, one spike each, the same total
+        // variation.
+        let dt = 0.1;
+        let run = |us: &[f64]| {
+            let mut m = SweepMetrics::new(0.0, 10.0);
+            for (k, &u) in us.iter().enumerate() {
+                let mut r = rec(k as u64, k as f64 * dt, 1.0, u);
+                r.dt_s = dt;
+                m.on_tick(&r).unwrap();
+            }
+            m.finish()
+        };
+        let a = run(&[4.0, 4.0, 4.0]);
+        let b = run(&[0.0, 4.0, 4.0]);
+        for f in [a, b] {
+            assert!((f.max_jerk_mps3 - 40.0).abs() < 1e-9, "{}", f.max_jerk_mps3);
+            assert_eq!(f.spikes, 1);
+            assert!((f.tv_un_mps2[0] - 4.0).abs() < 1e-12);
+        }
     }
 
     #[test]
@@ -827,7 +889,8 @@ mod tests {
         let mut m = SweepMetrics::new(2.0, 10.0);
         // t:   0    1    2    3    4
         // err: 10   3    6    2    1    -> settles at 3 (last exit from 5 m at t = 2)
-        // u:   4    0    1    1    0.5  -> TV 4 + 1 + 0 + 0.5 = 5.5, spikes: |du|/dt > 10: none
+        // u:   4    0    1    1    0.5  -> TV (4 from the pre-engage 0) + 4 + 1 + 0 + 0.5 = 9.5,
+        //                                 spikes: |du|/dt > 10: none
         for (k, (t, e, u)) in [
             (0.0, 10.0, 4.0),
             (1.0, 3.0, 0.0),
@@ -850,7 +913,7 @@ mod tests {
         assert_eq!(f.peak_pos_m[0], 6.0);
         assert_eq!(f.rms_vel_mps[1], 1.0);
         assert_eq!(f.peak_un_mps2[0], 4.0);
-        assert!((f.tv_un_mps2[0] - 5.5).abs() < 1e-12);
+        assert!((f.tv_un_mps2[0] - 9.5).abs() < 1e-12);
         assert_eq!(f.spikes, 0);
         assert_eq!(f.max_jerk_steady_mps3, 1.0);
         assert_eq!(f.max_jerk_mps3, 4.0);

@@ -201,13 +201,11 @@ fn run_nominal(args: &BatchArgs, scenario: &Scenario) -> anyhow::Result<()> {
     )?;
     csv.finish()?;
     let s = r.summary;
-    // The filter's derivative bias at this rate (0 for BSC and the sample-consistent estimate).
-    let bias = if args.controller == LawKind::Bsc
-        || params.derivative == DerivativeEstimate::SampleConsistent
-    {
+    // The filter's derivative bias at this rate (0 for BSC, the sample derivative and Euler).
+    let bias = if args.controller == LawKind::Bsc {
         0.0
     } else {
-        crate::control::filter::continuous_slope_bias(1.0 / args.rate, params.tau_s)
+        params.derivative.slope_bias(1.0 / args.rate, params.tau_s)
     };
     let conv = match s.convergence_time_s {
         Some(t) => format!("{t:.2} s"),

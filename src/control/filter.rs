@@ -1,26 +1,59 @@
 //! The first-order filter (FOF) of DSC and NDSC: `tau Phihat' = Phi - Phihat`,
-//! `Phihat(0) = Phi(0)` (paper, between eqs. 5 and 6), discretised exactly for a zero-order-held
-//! input, `Phihat += (1 - exp(-dt/tau)) (Phi - Phihat)`, which is stable for every `dt > 0`
-//! (forward Euler diverges for `dt > 2 tau`).
+//! `Phihat(0) = Phi(0)` (paper, between eqs. 5 and 6), and the three ways of sampling it that
+//! [`DerivativeEstimate`] chooses between (the law's `derivative` parameter):
+//!
+//! | name | update of `Phihat` | `Phihat'` the law uses |
+//! |---|---|---|
+//! | `continuous` (default) | exact for a held input, `Phihat += alpha (Phi - Phihat)`, `alpha = 1 - exp(-dt/tau)` | the continuous formula `(Phi - Phihat)/tau` |
+//! | `sample` | the same exact update | the sample's own increment `(Phihat_k+1 - Phihat_k)/dt = alpha (Phi - Phihat)/dt` |
+//! | `euler` | forward Euler, `Phihat += (dt/tau) (Phi - Phihat)` | `(Phi - Phihat)/tau`, which is again `(Phihat_k+1 - Phihat_k)/dt` |
+//!
+//! Against the analytic filter on a ramp `Phi = a t` (steady state: `Phihat = a (t - tau)`,
+//! `Phihat' = a`), with `x = dt/tau`; derived in the unit tests below:
+//! - `continuous`: the steady error `e = Phi - Phihat` satisfies `alpha e = a dt` (the state
+//!   grows `a dt` a tick), so `e = a tau x/alpha` and the derivative is `e/tau = a x/alpha`:
+//!   **slope bias `x/(1 - e^-x) - 1`** (about `x/2`; 21 % at 250 Hz with tau = 0.01 s, 131 %
+//!   at 50 Hz), and a lag `a tau (x/alpha - 1)` longer than the analytic filter's;
+//! - `sample`: the same lag, **no slope bias** (`alpha e/dt = a`);
+//! - `euler`: `(dt/tau) e = a dt`, so `e = a tau`: **no slope bias and no lag bias**, but the
+//!   update's gain `1 - x` makes it oscillate for `dt > tau` and diverge for `dt > 2 tau`, where
+//!   the exact update is stable for every `dt > 0`.
+//!
+//! The bias of `continuous` is not the paper's formula (exact in continuous time) but the
+//! pairing of an exact sampled update with the continuous-time derivative.
 
 use nalgebra::SVector;
 
-/// How the derivative `Phihat'` is estimated from the filter.
+/// The discretisation of the filter: how `Phihat` is advanced and how `Phihat'` is estimated
+/// (module table).
 #[derive(Clone, Copy, Debug, PartialEq, Eq, Default)]
 pub enum DerivativeEstimate {
-    /// The paper's: `Phihat' = (Phi - Phihat)/tau`. With a sampled input it
-    /// over-estimates a ramp's slope by `(dt/tau)/(1 - exp(-dt/tau)) ~ 1 + dt/(2 tau)`.
+    /// Exact update + the continuous derivative `(Phi - Phihat)/tau` (the default): with a
+    /// sampled input it over-estimates a ramp's slope by `(dt/tau)/(1 - exp(-dt/tau))`.
     #[default]
     Continuous,
-    /// Ours (not the paper's): the filter's own increment over the coming step,
-    /// `(1 - exp(-dt/tau)) (Phi - Phihat) / dt`, exact for ramps at any `dt/tau`; it tends to
-    /// the continuous formula as `dt/tau -> 0`.
+    /// Exact update + the sample derivative `(Phihat_k+1 - Phihat_k)/dt`, exact for ramps at
+    /// any `dt/tau`; it tends to the continuous formula as `dt/tau -> 0`.
     SampleConsistent,
+    /// Forward-Euler update `Phihat += (dt/tau)(Phi - Phihat)` + `(Phi - Phihat)/tau` (its own
+    /// sample derivative): exact for ramps in slope and lag; unstable for `dt > 2 tau`.
+    ForwardEuler,
+}
+
+impl DerivativeEstimate {
+    /// Relative slope bias of this discretisation on a ramp at sample period `dt_s` and time
+    /// constant `tau_s` (module doc): [`continuous_slope_bias`] for `Continuous`, 0 otherwise.
+    pub fn slope_bias(self, dt_s: f64, tau_s: f64) -> f64 {
+        match self {
+            DerivativeEstimate::Continuous => continuous_slope_bias(dt_s, tau_s),
+            DerivativeEstimate::SampleConsistent | DerivativeEstimate::ForwardEuler => 0.0,
+        }
+    }
 }
 
 /// Unknown derivative-estimate name.
 #[derive(Debug, thiserror::Error, PartialEq, Eq)]
-#[error("unknown derivative estimate `{0}`: expected continuous or sample")]
+#[error("unknown derivative estimate `{0}`: expected continuous, sample or euler")]
 pub struct UnknownEstimate(pub String);
 
 impl std::str::FromStr for DerivativeEstimate {
@@ -29,6 +62,7 @@ impl std::str::FromStr for DerivativeEstimate {
         match s.to_ascii_lowercase().as_str() {
             "continuous" | "paper" => Ok(DerivativeEstimate::Continuous),
             "sample" | "sample-consistent" => Ok(DerivativeEstimate::SampleConsistent),
+            "euler" | "forward-euler" => Ok(DerivativeEstimate::ForwardEuler),
             _ => Err(UnknownEstimate(s.to_string())),
         }
     }
@@ -39,6 +73,7 @@ impl std::fmt::Display for DerivativeEstimate {
         f.write_str(match self {
             DerivativeEstimate::Continuous => "continuous",
             DerivativeEstimate::SampleConsistent => "sample",
+            DerivativeEstimate::ForwardEuler => "euler",
         })
     }
 }
@@ -100,7 +135,8 @@ impl<const D: usize> FirstOrderFilter<D> {
     }
 
     /// Feeds `phi` (held for `dt_s` seconds): returns `Phihat` before the update and the
-    /// derivative estimate, then advances `Phihat` exactly over `dt_s`.
+    /// derivative estimate, then advances `Phihat` over `dt_s` (exactly, or by forward Euler
+    /// for [`DerivativeEstimate::ForwardEuler`]).
     pub fn step(
         &mut self,
         phi: &SVector<f64, D>,
@@ -117,9 +153,12 @@ impl<const D: usize> FirstOrderFilter<D> {
             // 1 - exp(-dt/tau), accurate for small dt/tau.
             self.alpha_cache = (dt_s, -(-dt_s / self.tau_s).exp_m1());
         }
-        let alpha = self.alpha_cache.1;
+        let alpha = match estimate {
+            DerivativeEstimate::ForwardEuler => dt_s / self.tau_s,
+            _ => self.alpha_cache.1,
+        };
         let phihat_dot = match estimate {
-            DerivativeEstimate::Continuous => err / self.tau_s,
+            DerivativeEstimate::Continuous | DerivativeEstimate::ForwardEuler => err / self.tau_s,
             DerivativeEstimate::SampleConsistent => err * (alpha / dt_s),
         };
         self.state += err * alpha;
@@ -161,13 +200,79 @@ mod tests {
     }
 
     fn ramp_slope_estimate(tau: f64, dt: f64, est: DerivativeEstimate) -> f64 {
+        ramp_steady(tau, dt, est).0
+    }
+
+    /// Steady state on the ramp `Phi = a t` (a = 2), after 2000 ticks: the derivative estimate
+    /// over the slope, and the lag `Phi - Phihat` over the analytic filter's `a tau`.
+    fn ramp_steady(tau: f64, dt: f64, est: DerivativeEstimate) -> (f64, f64) {
         let a = 2.0;
         let mut f = FirstOrderFilter::<1>::new(tau);
-        let mut last = 0.0;
+        let mut last = (0.0, 0.0);
         for k in 0..2000 {
-            last = f.step(&Vector1::new(a * k as f64 * dt), dt, est).phihat_dot[0];
+            let phi = a * k as f64 * dt;
+            let out = f.step(&Vector1::new(phi), dt, est);
+            last = (out.phihat_dot[0] / a, (phi - out.phihat[0]) / (a * tau));
         }
-        last / a
+        last
+    }
+
+    #[test]
+    fn each_discretisation_has_its_derived_ramp_bias() {
+        // Module doc: continuous slope x/alpha, lag x/alpha (both in units of the analytic
+        // filter's); sample slope 1, lag x/alpha; euler slope 1, lag 1 (x = dt/tau < 2).
+        for (tau, dt) in [(0.1, 0.004), (0.01, 0.004), (0.01, 0.01), (0.05, 0.02)] {
+            let x: f64 = dt / tau;
+            let x_alpha = x / -(-x).exp_m1();
+            let want = [
+                (DerivativeEstimate::Continuous, x_alpha, x_alpha),
+                (DerivativeEstimate::SampleConsistent, 1.0, x_alpha),
+                (DerivativeEstimate::ForwardEuler, 1.0, 1.0),
+            ];
+            for (est, slope, lag) in want {
+                let (s, l) = ramp_steady(tau, dt, est);
+                assert!(
+                    (s - slope).abs() < 1e-9,
+                    "{est} tau={tau} dt={dt}: slope {s} vs {slope}"
+                );
+                assert!(
+                    (l - lag).abs() < 1e-9,
+                    "{est} tau={tau} dt={dt}: lag {l} vs {lag}"
+                );
+                assert!((est.slope_bias(dt, tau) - (slope - 1.0)).abs() < 1e-12);
+            }
+        }
+    }
+
+    #[test]
+    fn euler_is_the_first_order_recursion_and_diverges_beyond_two_tau() {
+        // Step input from 0 to 1: the error shrinks by (1 - dt/tau) a tick.
+        for (tau, dt) in [(0.01, 0.004), (0.01, 0.015), (0.01, 0.025)] {
+            let mut f = FirstOrderFilter::<1>::new(tau);
+            f.step(&Vector1::new(0.0), dt, DerivativeEstimate::ForwardEuler);
+            for n in 1..=10 {
+                f.step(&Vector1::new(1.0), dt, DerivativeEstimate::ForwardEuler);
+                let want = 1.0 - (1.0 - dt / tau).powi(n);
+                assert!(
+                    (f.state()[0] - want).abs() < 1e-12,
+                    "tau={tau} dt={dt} n={n}"
+                );
+            }
+            let err = (1.0 - f.state()[0]).abs();
+            assert_eq!(err > 1.0, dt > 2.0 * tau, "tau={tau} dt={dt}: {err}");
+        }
+    }
+
+    #[test]
+    fn discretisation_names_round_trip() {
+        for est in [
+            DerivativeEstimate::Continuous,
+            DerivativeEstimate::SampleConsistent,
+            DerivativeEstimate::ForwardEuler,
+        ] {
+            assert_eq!(est.to_string().parse::<DerivativeEstimate>(), Ok(est));
+        }
+        assert!("trapezoid".parse::<DerivativeEstimate>().is_err());
     }
 
     #[test]
