@@ -290,6 +290,28 @@ mod tests {
     }
 
     #[test]
+    fn assumption_1_broken_at_engage_is_raised_as_one_statustext() {
+        // NDSC (the default) breaks Assumption 1 on the first ticks after engage from the
+        // helix's 60 m offset (|eps'| ~ 600 m/s^2 against eta 0.5: the I = 0 spike of i_1',
+        // docs/CONTROL_LAWS.md). Over 2 s of ticks on that state the warning is raised, and
+        // only once (the interval is 10 s).
+        let (mut c, (_tx, mut rx), state) = controller();
+        let mut s = state;
+        for k in 1..=500 {
+            s.time_s = state.time_s + k as f64 * 0.004;
+            c.step(k as f64 * 0.004, &StateSample::from(&s), 0.004);
+        }
+        let t = texts(&mut rx);
+        let warnings: Vec<_> = t
+            .iter()
+            .filter(|t| t.starts_with("Assumption 1: pos"))
+            .collect();
+        assert_eq!(warnings.len(), 1, "{t:?}");
+        assert!(warnings[0].contains("> eta 0.5"), "{warnings:?}");
+        assert!(warnings[0].len() <= 50, "{warnings:?}");
+    }
+
+    #[test]
     fn a_non_finite_state_and_a_crash_are_said_once() {
         let (mut c, (_tx, mut rx), state) = controller();
         c.step(0.004, &StateSample::from(&state), 0.004);

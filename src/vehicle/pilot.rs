@@ -58,6 +58,17 @@ pub struct PilotStep {
     pub params_changed: bool,
 }
 
+/// Least time between two Assumption-1 warnings of one loop [s]: the condition holds on runs of
+/// consecutive ticks (at engage, at integral zero crossings, or on every tick when tau is too
+/// small for the rate), and one STATUSTEXT per run is what a pilot can read.
+pub const ASSUMPTION1_WARNING_INTERVAL_S: f64 = 10.0;
+
+/// The warning text for Assumption 1 broken in `loop_name` ("pos" or "att"): `max |eps'|`
+/// (`unit`) against `eta`, at most 50 characters (one STATUSTEXT).
+pub fn assumption1_text(loop_name: &str, eps_rate: f64, unit: &str, eta: f64) -> String {
+    format!("Assumption 1: {loop_name} |eps'| {eps_rate:.3} {unit} > eta {eta}")
+}
+
 /// The autopilot and the cascade flying its reference.
 pub struct Pilot {
     autopilot: Autopilot,
@@ -67,6 +78,8 @@ pub struct Pilot {
     failsafe_cmd: ActuatorSetpoint,
     /// `eta` of the position and attitude laws, of the parameter set in force.
     eta: (f64, f64),
+    /// When the last Assumption-1 warning of the position / attitude loop was raised [s].
+    last_assumption1_warning_s: [Option<f64>; 2],
 }
 
 impl Pilot {
@@ -96,6 +109,7 @@ impl Pilot {
             cascade,
             airframe,
             eta: (config.position.eta, config.attitude.eta),
+            last_assumption1_warning_s: [None; 2],
         }
     }
 
@@ -145,6 +159,27 @@ impl Pilot {
         }
         events.extend(step.events);
         let (cmd, internals) = self.cascade.step(vs, &step.reference, dt_s);
+        // Assumption 1 (`max |eps'| <= eta`) broken while the laws fly: a warning for the
+        // ground, at most one per loop per ASSUMPTION1_WARNING_INTERVAL_S.
+        if step.output == Override::None {
+            let loops = [
+                ("pos", internals.pos_eps_rate_max, "m/s2", self.eta.0),
+                ("att", internals.att_eps_rate_max, "rad/s2", self.eta.1),
+            ];
+            for (i, (name, eps, unit, eta)) in loops.into_iter().enumerate() {
+                let Some(last) = self.last_assumption1_warning_s.get_mut(i) else {
+                    continue;
+                };
+                let due = last.is_none_or(|t| now_s - t >= ASSUMPTION1_WARNING_INTERVAL_S);
+                if internals.eta_exceeded.get(i) == Some(&true) && due {
+                    *last = Some(now_s);
+                    events.push(Event::Text(
+                        Severity::Warning,
+                        assumption1_text(name, eps, unit, eta),
+                    ));
+                }
+            }
+        }
         let cmd = match step.output {
             Override::None => cmd,
             Override::FailsafeTrim => self.failsafe_cmd,
