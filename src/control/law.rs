@@ -213,6 +213,22 @@ impl<const N: usize, const D: usize> StrictFeedbackLaw<N, D> {
     /// One control tick of `dt_s` seconds: returns the limited `u`. Non-finite input (or
     /// `dt_s <= 0`) holds the last good output and records a fault in [`Internals`].
     pub fn step(&mut self, input: &ChainInput<N, D>, dt_s: f64) -> SVector<f64, D> {
+        let inf = SVector::<f64, D>::repeat(f64::INFINITY);
+        self.step_within(input, dt_s, &-inf, &inf)
+    }
+
+    /// [`step`](Self::step) with a further output band `lo[c] <= u[c] <= hi[c]` for this tick
+    /// (a caller's state-dependent limit, e.g. the climb guard), applied after `u_max`: the
+    /// output is `clamp(clamp(u, -u_max, u_max), lo, hi)`, so the band wins where the two do
+    /// not overlap. A component clipped by either counts as saturated, so anti-windup freezes
+    /// its integrals. An empty band (`lo > hi`) or a NaN bound leaves `u_max` alone.
+    pub fn step_within(
+        &mut self,
+        input: &ChainInput<N, D>,
+        dt_s: f64,
+        lo: &SVector<f64, D>,
+        hi: &SVector<f64, D>,
+    ) -> SVector<f64, D> {
         let finite = |v: &SVector<f64, D>| v.iter().all(|x| x.is_finite());
         let mut ok = dt_s.is_finite()
             && dt_s > 0.0
@@ -310,16 +326,17 @@ impl<const N: usize, const D: usize> StrictFeedbackLaw<N, D> {
             return self.hold(LawFault::NonFiniteOutput);
         }
 
-        // Output limits, elementwise.
+        // Output limits, elementwise: u_max, then the caller's band when it is one.
         let mut saturated = [false; D];
         let mut u_lim = u;
         for c in 0..D {
             let m = self.u_max[c];
-            if u[c] > m {
-                u_lim[c] = m;
-                saturated[c] = true;
-            } else if u[c] < -m {
-                u_lim[c] = -m;
+            let mut v = u[c].clamp(-m, m);
+            if lo[c] <= hi[c] {
+                v = v.clamp(lo[c], hi[c]);
+            }
+            if v != u[c] {
+                u_lim[c] = v;
                 saturated[c] = true;
             }
         }
