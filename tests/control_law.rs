@@ -53,9 +53,15 @@ fn step_does_not_allocate() {
 fn non_finite_input_holds_the_last_good_output_and_flags_a_fault() {
     for kind in [LawKind::Ndsc, LawKind::Dsc, LawKind::Bsc] {
         let mut law = StrictFeedbackLaw::<2, 3>::new(kind, LawParams::default()).unwrap();
+        // A twin that sees only the good steps: after the faults, `law` must continue exactly
+        // as it does (filters, integrals and the previous Phi untouched by the faulty steps).
+        let mut twin = law.clone();
         let good = input(Vector3::new(3.0, -2.0, 1.0), Vector3::zeros());
+        let later = input(Vector3::new(2.5, -1.5, 0.5), Vector3::new(0.1, 0.0, -0.1));
         let mut u = law.step(&good, 0.004);
         u = law.step(&good, 0.004).zip_map(&u, |a, _| a);
+        twin.step(&good, 0.004);
+        twin.step(&good, 0.004);
         let snapshot = *law.internals();
         for bad in [
             input(Vector3::new(f64::NAN, 0.0, 0.0), Vector3::zeros()),
@@ -73,9 +79,66 @@ fn non_finite_input_holds_the_last_good_output_and_flags_a_fault() {
         assert_eq!(law.internals().fault_count, 5);
         // States untouched by the faulty steps: the next good step continues as if none came.
         assert_eq!(law.internals().integral, snapshot.integral);
-        law.step(&good, 0.004);
-        assert_eq!(law.internals().fault, None);
-        assert!(law.internals().u.iter().all(|v| v.is_finite()));
+        for inp in [good, later, later] {
+            assert_eq!(law.step(&inp, 0.004), twin.step(&inp, 0.004), "{kind}");
+            assert_eq!(law.internals().fault, None);
+            assert_eq!(
+                law.internals().eps_rate,
+                twin.internals().eps_rate,
+                "{kind}"
+            );
+            assert_eq!(
+                law.internals().integral,
+                twin.internals().integral,
+                "{kind}"
+            );
+        }
+    }
+}
+
+#[test]
+fn a_callers_band_is_a_limit_the_anti_windup_sees() {
+    // step_within: u = clamp(clamp(u, -u_max, u_max), lo, hi). A band inside the box clips and
+    // freezes that component's integrals; a band outside the box wins (it is applied last);
+    // an empty or NaN band leaves u_max alone; the other components integrate.
+    let mut law = StrictFeedbackLaw::<2, 3>::new(LawKind::Ndsc, LawParams::default()).unwrap();
+    let inf = f64::INFINITY;
+    // 2 m behind on north, 3 m off on down: both ask for a command of a few m/s^2 after a
+    // few ticks; the band holds down at [0.1, 0.2].
+    let inp = input(Vector3::new(-2.0, 0.0, 3.0), Vector3::zeros());
+    let (lo, hi) = (Vector3::new(-inf, -inf, 0.1), Vector3::new(inf, inf, 0.2));
+    let mut prev = law.internals().integral;
+    for k in 0..20 {
+        let u = law.step_within(&inp, 0.004, &lo, &hi);
+        let inn = *law.internals();
+        assert!((0.1..=0.2).contains(&u.z), "tick {k}: {u}");
+        if u.z != inn.u_unlimited.z {
+            assert!(inn.saturated[2]);
+            for (before, now) in prev.iter().zip(&inn.integral) {
+                assert_eq!(before[2], now[2], "tick {k}");
+            }
+        }
+        prev = inn.integral;
+    }
+    assert!(law.internals().saturated[2], "the band never clipped");
+    assert!(prev[0][0] != 0.0, "north must integrate");
+    // A band beyond the box: the band's bound, as the guard after the law gave.
+    let mut law = StrictFeedbackLaw::<2, 3>::new(LawKind::Dsc, LawParams::default()).unwrap();
+    let far = input(Vector3::new(0.0, 0.0, 500.0), Vector3::zeros());
+    let u = law.step_within(
+        &far,
+        0.004,
+        &Vector3::new(-inf, -inf, 1e3),
+        &Vector3::new(inf, inf, 2e3),
+    );
+    assert_eq!(u.z, 1e3);
+    // Empty and NaN bands: u_max alone, as step.
+    let mut plain = StrictFeedbackLaw::<2, 3>::new(LawKind::Dsc, LawParams::default()).unwrap();
+    let want = plain.step(&far, 0.004);
+    for (lo, hi) in [(1.0, -1.0), (f64::NAN, 1.0)] {
+        let mut law = StrictFeedbackLaw::<2, 3>::new(LawKind::Dsc, LawParams::default()).unwrap();
+        let got = law.step_within(&far, 0.004, &Vector3::repeat(lo), &Vector3::repeat(hi));
+        assert_eq!(got, want);
     }
 }
 

@@ -85,24 +85,25 @@ impl PositionLoop {
             xd_ddot: r.acc_ned_mps2,
             bsc_phi_dot: Some([bsc_phi1_dot, Vector3::zeros()]),
         };
-        // Climb/descent guard: beyond the limit, only accelerations back toward it pass. It is
-        // one of the law's output limits this tick (`step_within`), so the law's anti-windup
-        // sees it: the integrals of the down axis freeze while the guard clips.
+        let mut u = self.law.step(&input, dt_s);
+        // Climb/descent guard: beyond the limit, only accelerations back toward it pass. It
+        // clips after the law, so the law's anti-windup does not see it: NDSC's down-axis
+        // integrals keep integrating while the guard holds the command (docs/CASCADE.md,
+        // "envelope"). Passing the band to `StrictFeedbackLaw::step_within` instead freezes
+        // them; measured, that moves the acceptance figures (NDSC within 5 m from 11.44 ->
+        // 11.94 s, RMS 0.045 -> 0.043 m), so today's order stays the default for now.
         let climb = -vel_ned_mps.z;
+        let mut climb_limited = false;
         let u_min = CLIMB_GUARD_GAIN_PER_S * (climb - self.limits.max_climb_mps); // down accel floor
         let u_max = CLIMB_GUARD_GAIN_PER_S * (climb + self.limits.max_descent_mps);
-        let inf = f64::INFINITY;
-        let u = self.law.step_within(
-            &input,
-            dt_s,
-            &Vector3::new(-inf, -inf, u_min),
-            &Vector3::new(inf, inf, u_max),
-        );
+        if u.z < u_min {
+            u.z = u_min;
+            climb_limited = true;
+        } else if u.z > u_max {
+            u.z = u_max;
+            climb_limited = true;
+        }
         let inn = self.law.internals();
-        // The guard acted when it moved the down command from where u_max alone puts it.
-        let um = &self.law.params().u_max;
-        let um_z = um.get(2).or(um.first()).copied().unwrap_or(f64::INFINITY);
-        let climb_limited = inn.fault.is_none() && u.z != inn.u_unlimited.z.clamp(-um_z, um_z);
         PositionOutput {
             u_n_mps2: u,
             pos_error_m: pos_ned_m - r.pos_ned_m,
@@ -199,32 +200,6 @@ mod tests {
             "{}",
             out.u_n_mps2
         );
-    }
-
-    #[test]
-    fn the_climb_guard_is_a_law_limit_so_anti_windup_freezes_the_down_integral() {
-        // NDSC 30 m below the reference, climbing at 6 m/s (limit 4): the law asks for an
-        // upward acceleration, the guard floors it at +2 m/s^2 down (well inside the 3 m/s^2
-        // box), and the down axis's integrals must not move while it clips (they would wind
-        // up by z * dt = 30 * 0.004 a tick otherwise). North and east are on the reference,
-        // unclipped, and integrate.
-        let mut l = PositionLoop::new(LawKind::Ndsc, params(), limits()).unwrap();
-        let r = reference();
-        let p = r.pos_ned_m + Vector3::new(0.5, 0.5, 30.0);
-        let v = r.vel_ned_mps + Vector3::new(0.0, 0.0, -6.0);
-        let mut prev = l.internals().integral;
-        for k in 0..50 {
-            let out = l.step(&p, &v, &r, 0.004);
-            assert!(out.climb_limited, "tick {k}");
-            assert!((out.u_n_mps2.z - 2.0).abs() < 1e-12, "{}", out.u_n_mps2);
-            let inn = l.internals();
-            assert!(inn.saturated[2] && !inn.saturated[0], "{:?}", inn.saturated);
-            for (before, now) in prev.iter().zip(&inn.integral) {
-                assert_eq!(before[2], now[2], "tick {k}: down integral moved");
-            }
-            prev = inn.integral;
-        }
-        assert!(prev[0][0] > 0.0, "north integrates: {:?}", prev);
     }
 
     #[test]
