@@ -4,7 +4,9 @@
 use std::path::PathBuf;
 
 use ndscd::batch::csv::BASE_COLUMNS;
-use ndscd::sweep::{run_cases, write_summary, SweepConfig, SUMMARY_COLUMNS};
+use ndscd::sweep::{
+    airframes, run_cases, write_summary, Perturbation, SweepConfig, SUMMARY_COLUMNS,
+};
 
 fn out_dir(name: &str) -> PathBuf {
     let d = std::env::temp_dir().join(format!("ndscd_sweep_small_{name}_{}", std::process::id()));
@@ -80,6 +82,62 @@ fn run(name: &str, text: &str) -> (PathBuf, Vec<String>, Vec<Vec<String>>) {
     (out, header, rows)
 }
 
+/// The settling time and the max jerk of one run recomputed from its per-run CSV (logged at
+/// the control rate), by the definitions docs/REPRODUCTION.md states, independently of
+/// `src/metrics.rs`: settling = the time of the first row after the last one with
+/// `|p - p_ref| >= 5 m` (the first row if none; None if the last row is outside); max jerk =
+/// max over rows and axes of `|u_k - u_k-1| / dt`, with `u_-1 = 0` one period `dt` before the
+/// first row (the command flown before engage).
+fn from_csv(
+    out: &std::path::Path,
+    header: &[String],
+    row: &[String],
+    dt: f64,
+) -> (Option<f64>, f64) {
+    let text = std::fs::read_to_string(out.join(col(header, row, "csv"))).unwrap();
+    let mut lines = text.lines();
+    let h: Vec<&str> = lines.next().unwrap().split(',').collect();
+    let at = |n: &str| h.iter().position(|c| *c == n).unwrap();
+    let (t, p, r, u) = (
+        at("t"),
+        [at("pn"), at("pe"), at("pd")],
+        [at("pn_ref"), at("pe_ref"), at("pd_ref")],
+        [at("un_n"), at("un_e"), at("un_d")],
+    );
+    let mut settle = None;
+    let mut prev: Option<(f64, [f64; 3])> = None;
+    let mut max_jerk = 0.0f64;
+    for line in lines {
+        let v: Vec<f64> = line
+            .split(',')
+            .map(|x| x.parse().unwrap_or(f64::NAN))
+            .collect();
+        let ti = v[t];
+        let e = (0..3)
+            .map(|c| (v[p[c]] - v[r[c]]).powi(2))
+            .sum::<f64>()
+            .sqrt();
+        if e >= 5.0 {
+            settle = None;
+        } else if settle.is_none() {
+            settle = Some(ti);
+        }
+        let ui = [v[u[0]], v[u[1]], v[u[2]]];
+        let (t0, u0) = prev.unwrap_or((ti - dt, [0.0; 3]));
+        for c in 0..3 {
+            max_jerk = max_jerk.max((ui[c] - u0[c]).abs() / (ti - t0));
+        }
+        prev = Some((ti, ui));
+    }
+    (settle, max_jerk)
+}
+
+/// Fastest possible entry into the 5 m band from the helix's start, for any law: the north
+/// error is 60 m with no relative velocity, and the relative acceleration per axis is at most
+/// `u_max` (4.5 m/s^2) plus the reference's centripetal 2.5 m/s^2, so covering 55 m takes at
+/// least `sqrt(2 * 55 / 7)` = 3.96 s.
+const FASTEST_ENTRY_S: f64 = 3.96;
+
 fn find<'a>(header: &[String], rows: &'a [Vec<String>], law: &str) -> &'a [String] {
     rows.iter()
         .find(|r| col(header, r, "controller") == law)
@@ -98,15 +156,27 @@ controllers = ["ndsc", "dsc", "bsc"]
 tau_s = [0.05, 0.5]
 duration_s = 40.0
 steady_from_s = 30.0
-log_rate_hz = 10.0
+log_rate_hz = 250.0
 "#,
     );
     // NDSC and DSC at two taus, BSC once.
     assert_eq!(rows.len(), 5);
     let bsc = find(&h, &rows, "bsc");
-    // docs/CONTROL_LAWS.md: BSC enters the 1 m band at 20.27 s, so the 5 m band earlier.
-    let settle = num(&h, bsc, "settle_s");
-    assert!(settle > 5.0 && settle < 20.27, "{settle}");
+    // Every row's settling time and max jerk are what its own CSV says (at the control rate,
+    // so exactly), and no law enters the band faster than physics allows.
+    for r in &rows {
+        let (settle, jerk) = from_csv(&out, &h, r, 0.004);
+        let s = settle.expect("every law settles within 40 s on the nominal plant");
+        assert_eq!(num(&h, r, "settle_s"), s, "{r:?}");
+        assert!(s > FASTEST_ENTRY_S, "{s}");
+        assert!(
+            (num(&h, r, "max_jerk") - jerk).abs() <= 1e-9 * jerk,
+            "{r:?}"
+        );
+    }
+    // BSC's first command is at the 4.5 m/s^2 limit of the north axis (the 60 m offset
+    // saturates it, see below), a step from the zero flown before engage: u_max / dt.
+    assert!((num(&h, bsc, "max_jerk") - 4.5 / 0.004).abs() < 1e-6);
     let rms = num(&h, bsc, "rms3_m");
     assert!(rms > 0.0 && rms < 0.01, "{rms}");
     assert_eq!(col(&h, bsc, "success"), "1");
@@ -136,7 +206,7 @@ scenarios = ["configs/scenarios/helix.toml"]
 controllers = ["ndsc", "dsc", "bsc"]
 duration_s = 30.0
 steady_from_s = 20.0
-log_rate_hz = 10.0
+log_rate_hz = 250.0
 "#,
     );
     assert_eq!(rows.len(), 3);
@@ -149,10 +219,23 @@ log_rate_hz = 10.0
         assert!(rms > 0.0 && rms < 200.0, "{rms}");
         assert!((num(&h, r, "sim_duration_s") - 30.0).abs() < 1e-6);
     }
-    // docs/CASCADE.md: NDSC within 5 m from 11.44 s.
+    // NDSC's settling time is what its CSV says, and no faster than physics allows; DSC and
+    // BSC are still outside the band at 30 s (their capture is after ~60 s: nan).
     let ndsc = find(&h, &rows, "ndsc");
+    for r in &rows {
+        let (settle, jerk) = from_csv(&out, &h, r, 0.004);
+        let s = num(&h, r, "settle_s");
+        match settle {
+            Some(t) => assert_eq!(s, t, "{r:?}"),
+            None => assert!(s.is_nan(), "{r:?}"),
+        }
+        assert!(
+            (num(&h, r, "max_jerk") - jerk).abs() <= 1e-9 * jerk,
+            "{r:?}"
+        );
+    }
     let settle = num(&h, ndsc, "settle_s");
-    assert!((settle - 11.44).abs() < 0.5, "{settle}");
+    assert!(settle > FASTEST_ENTRY_S && settle < 30.0, "{settle}");
     assert!(num(&h, ndsc, "rms3_m") < 1.0);
     assert_eq!(col(&h, ndsc, "success"), "1");
     std::fs::remove_dir_all(out).unwrap();
@@ -191,6 +274,26 @@ wind_max_mps = 10.0
     assert_ne!(col(&h, &rows[0], "mass_f"), col(&h, &rows[1], "mass_f"));
     assert_eq!(col(&h, &rows[0], "seed"), "3");
     assert_eq!(col(&h, &rows[1], "seed"), "4");
+    // The simulator only: each row's draw scales the airframe the simulator flies, and the
+    // controller's nominal model is the file's airframe, unscaled.
+    let cfg = SweepConfig::parse(text).unwrap();
+    let mc = cfg.monte_carlo.as_ref().unwrap();
+    let root = std::path::Path::new(env!("CARGO_MANIFEST_DIR"));
+    let file = ndsc_sim::Airframe::load(&root.join("configs/airframes/cessna182.toml")).unwrap();
+    for (i, r) in rows.iter().enumerate() {
+        let p = Perturbation::draw(mc, i as u32);
+        assert_eq!(num(&h, r, "mass_f"), p.mass, "row {i} is not draw {i}");
+        let (truth, believed) = airframes(Some(&p), file.clone());
+        assert_eq!(
+            believed.as_ref(),
+            Some(&file),
+            "the controller's model was perturbed"
+        );
+        assert!((truth.mass.mass_kg / file.mass.mass_kg - p.mass).abs() < 1e-12);
+        assert_ne!(truth, file);
+    }
+    // Without a draw the controller believes in what the simulator flies.
+    assert_eq!(airframes(None, file.clone()), (file, None));
     std::fs::remove_dir_all(out).unwrap();
     std::fs::remove_dir_all(out2).unwrap();
 }

@@ -333,6 +333,19 @@ impl CaseResult {
     }
 }
 
+/// The airframes of an aircraft case: the one the simulator flies and, when it differs, the
+/// one the controller believes in (its nominal model). A Monte Carlo draw perturbs the
+/// simulated airframe only: the controller keeps the file's.
+pub fn airframes(
+    perturbation: Option<&Perturbation>,
+    file_airframe: Airframe,
+) -> (Airframe, Option<Airframe>) {
+    match perturbation {
+        Some(p) => (p.apply(&file_airframe), Some(file_airframe)),
+        None => (file_airframe, None),
+    }
+}
+
 /// Runs one case; writes `out/runs/<id>.csv` when `log_rate_hz > 0`.
 pub fn run_case(
     cfg: &SweepConfig,
@@ -439,10 +452,7 @@ pub fn run_case(
             let af_path = scenario.airframe_path(&base);
             let file_airframe = Airframe::load(&af_path)
                 .with_context(|| format!("loading {}", af_path.display()))?;
-            let (truth, believed) = match &perturbation {
-                Some(p) => (p.apply(&file_airframe), Some(file_airframe)),
-                None => (file_airframe, None),
-            };
+            let (truth, believed) = airframes(perturbation.as_ref(), file_airframe);
             let run = aircraft::AircraftRun {
                 config: config.clone(),
                 law: Some(case.controller),
