@@ -77,7 +77,15 @@ fn inverses_round_trip() {
 
 #[test]
 fn cascade_is_safe_at_low_dynamic_pressure() {
-    let (_, n) = c182();
+    // What the allocation's model says, not what the final clamp guarantees (the command is
+    // `sanitized()`, so its range alone cannot fail): the deflections the allocation solves,
+    // `(B^T B + lambda^2 I) delta = B^T tau` with `B` proportional to qbar, are finite; at qbar
+    // = 0 (V = 0) `B = 0` and the deflections are exactly zero, not NaN turned into zero by
+    // the clamp; at every speed each deflection is inside its travel and the command is that
+    // deflection over its travel with PX4's signs (roll +aileron, pitch -elevator, yaw
+    // -rudder), so a NaN or an out-of-travel surface hidden by sanitized() fails here.
+    let (af, n) = c182();
+    let act = &af.actuators;
     let mut c = Cascade::new(&CascadeConfig::default(), n).unwrap();
     let r = Reference {
         pos_ned_m: Vector3::new(50.0, 0.0, -120.0),
@@ -85,16 +93,28 @@ fn cascade_is_safe_at_low_dynamic_pressure() {
         ..Reference::default()
     };
     for v in [0.0, 0.05, 1.0, 5.0, 15.0] {
-        for _ in 0..50 {
+        for k in 0..50 {
             let (cmd, inn) = c.step(&state(v, 0.1), &r, 0.004);
-            assert!(cmd.in_range(), "V = {v}: {cmd:?}");
             assert!(!inn.held, "V = {v}");
             let sf = inn.surfaces;
-            assert!(
-                sf.aileron_rad.is_finite()
-                    && sf.elevator_rad.is_finite()
-                    && sf.rudder_rad.is_finite()
-            );
+            let travel = [
+                (sf.aileron_rad, act.aileron_max_rad, cmd.roll, 1.0),
+                (sf.elevator_rad, act.elevator_max_rad, cmd.pitch, -1.0),
+                (sf.rudder_rad, act.rudder_max_rad, cmd.yaw, -1.0),
+            ];
+            for (i, (d, max, ch, sign)) in travel.into_iter().enumerate() {
+                assert!(
+                    d.is_finite() && d.abs() <= max + 1e-12,
+                    "V = {v} tick {k} surface {i}: {d}"
+                );
+                assert!(
+                    (ch - sign * d / max).abs() < 1e-12,
+                    "V = {v} tick {k} channel {i}: {ch} vs {d}"
+                );
+                if v == 0.0 {
+                    assert_eq!(d, 0.0, "qbar = 0: B = 0 must give zero deflection");
+                }
+            }
         }
     }
 }
