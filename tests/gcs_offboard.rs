@@ -22,6 +22,28 @@ fn a_position_setpoint_is_flown_to_and_circled() {
         MavMessage::GLOBAL_POSITION_INT(_)
     ) {}
 
+    // NAV_LOITER_RAD as the vehicle reports it (PARAM_REQUEST_READ -> PARAM_VALUE): the circle
+    // the reference must fly, whatever the parameter's default is.
+    let mut id = [0u8; 16];
+    id[..14].copy_from_slice(b"NAV_LOITER_RAD");
+    gs.send(MavMessage::PARAM_REQUEST_READ(
+        mav::PARAM_REQUEST_READ_DATA {
+            param_index: -1,
+            target_system: 1,
+            target_component: 1,
+            param_id: id.into(),
+        },
+    ));
+    let f = gs.until(|f| {
+        matches!(&f.msg, MavMessage::PARAM_VALUE(v)
+            if String::from_utf8_lossy(&v.param_id[..]).trim_end_matches('\0') == "NAV_LOITER_RAD")
+    });
+    let MavMessage::PARAM_VALUE(v) = f.msg else {
+        unreachable!()
+    };
+    let radius = f64::from(v.param_value);
+    assert!(radius > 100.0, "NAV_LOITER_RAD = {radius}");
+
     let sp = nalgebra::Vector3::new(0.0, 3000.0, -150.0);
     gs.send(MavMessage::SET_POSITION_TARGET_LOCAL_NED(
         mav::SET_POSITION_TARGET_LOCAL_NED_DATA {
@@ -36,13 +58,11 @@ fn a_position_setpoint_is_flown_to_and_circled() {
         },
     ));
 
-    // NAV_LOITER_RAD's default (read back from the vehicle).
     let origin = GeoOrigin::default();
     let deadline = Instant::now() + Duration::from_secs(60);
     let mut t_set: Option<u32> = None;
     let mut closest = f64::INFINITY;
     let mut on_circle_since: Option<u32> = None;
-    let radius = 900.0;
     loop {
         let f = gs
             .next(deadline)
