@@ -104,4 +104,23 @@ fn mission_is_uploaded_flown_in_order_and_completes() {
     assert!(in_mission, "heartbeat never showed AUTO.MISSION");
     assert_eq!(reached, vec![0, 1, 2]);
     assert!(states.contains(&3), "never ACTIVE: {states:?}");
+
+    // Then AUTO.RTL (PX4 custom main mode 4, sub mode 5): accepted, and the heartbeat says so.
+    gs.send(MavMessage::COMMAND_LONG(mav::COMMAND_LONG_DATA {
+        param1: 129.0,
+        param2: 4.0,
+        param3: 5.0,
+        command: mav::MavCmd::MAV_CMD_DO_SET_MODE,
+        target_system: 1,
+        target_component: 1,
+        ..Default::default()
+    }));
+    assert_eq!(
+        gs.ack(mav::MavCmd::MAV_CMD_DO_SET_MODE),
+        mav::MavResult::MAV_RESULT_ACCEPTED
+    );
+    gs.until(|f| {
+        matches!(&f.msg, MavMessage::HEARTBEAT(h)
+            if f.header.system_id == 1 && h.custom_mode == (4 << 16 | 5 << 24))
+    });
 }
