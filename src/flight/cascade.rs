@@ -328,7 +328,12 @@ mod tests {
     }
 
     #[test]
-    fn commands_are_in_range_for_every_law_and_mapping() {
+    fn every_law_and_mapping_commands_toward_the_reference() {
+        // The reference is 10 m ahead (north), 5 m right (east) and 5 m above: after 0.4 s on
+        // that error every law's u_n must point toward it on every axis (a sign error in a
+        // loop, a mapping that feeds back into the position loop, or a held output fails).
+        // (The command's range is not checked: sanitized() guarantees it.)
+        let e = reference().pos_ned_m - level_state().pos_ned_m;
         for law in [LawKind::Ndsc, LawKind::Dsc, LawKind::Bsc] {
             for mapping in [MappingKind::Coordinated, MappingKind::Paper] {
                 let config = CascadeConfig {
@@ -336,11 +341,24 @@ mod tests {
                     ..CascadeConfig::default()
                 };
                 let mut c = Cascade::with_overrides(&config, TestModel, Some(law), None).unwrap();
-                for _ in 0..100 {
-                    let (cmd, inn) = c.step(&level_state(), &reference(), 0.004);
-                    assert!(cmd.in_range(), "{law} {mapping:?}: {cmd:?}");
+                let mut u = Vector3::zeros();
+                for k in 0..100 {
+                    // Both fly north at 50 m/s (a state consistent with its velocity: the
+                    // position filter integrates it).
+                    let dx = Vector3::new(50.0 * 0.004 * k as f64, 0.0, 0.0);
+                    let mut s = level_state();
+                    s.pos_ned_m += dx;
+                    let mut r = reference();
+                    r.pos_ned_m += dx;
+                    let (_, inn) = c.step(&s, &r, 0.004);
                     assert!(!inn.held);
-                    assert!(inn.u_n_mps2.iter().all(|x| x.is_finite()));
+                    u = inn.u_n_mps2;
+                }
+                for k in 0..3 {
+                    assert!(
+                        u[k] * e[k] > 0.0,
+                        "{law} {mapping:?}: u_n {u} against error {e}"
+                    );
                 }
             }
         }
