@@ -310,6 +310,13 @@ pub fn load_config(path: Option<&Path>) -> anyhow::Result<CascadeConfig> {
 pub fn run_cli(args: &super::BatchArgs, scenario: &Scenario) -> anyhow::Result<()> {
     let o = &args.law;
     let mut config = load_config(o.controller_config.as_deref())?;
+    if let Some(g) = &o.gains {
+        let text =
+            std::fs::read_to_string(g).with_context(|| format!("reading {}", g.display()))?;
+        config = config
+            .with_gains_toml(&text, Some(args.controller))
+            .with_context(|| format!("in gains file {}", g.display()))?;
+    }
     // The position-loop overrides of the command line apply to the cascade's position loop.
     let p = &mut config.position;
     if let Some(v) = &o.k {

@@ -108,6 +108,13 @@ pub struct LawOverrides {
     /// compiled-in defaults, the same as configs/ndscd.toml).
     #[arg(long)]
     pub controller_config: Option<PathBuf>,
+    /// `--plant aircraft`: gains file, a TOML of `[controller]` overrides (`law`,
+    /// `attitude_law`, `[controller.position]`, `[controller.attitude]`, `[controller.thrust]`,
+    /// any field), applied over the cascade's config file and under the flags above; e.g.
+    /// configs/gains/*.toml or tools/tune.py's best.toml. A file naming another `law` than
+    /// `--controller` is refused.
+    #[arg(long, value_name = "FILE")]
+    pub gains: Option<PathBuf>,
 }
 
 impl BatchArgs {
@@ -174,6 +181,10 @@ pub fn run(args: BatchArgs) -> anyhow::Result<()> {
     anyhow::ensure!(
         args.mission.is_none() || args.plant == Plant::Aircraft,
         "--mission flies the aircraft plant only"
+    );
+    anyhow::ensure!(
+        args.law.gains.is_none() || args.plant == Plant::Aircraft,
+        "--gains applies to the aircraft cascade only (--plant aircraft)"
     );
     match args.plant {
         Plant::Nominal => run_nominal(&args, &scenario),

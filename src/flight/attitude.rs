@@ -71,6 +71,11 @@ impl AttitudeLoop {
         self.wd_rate.carry_state_from(&old.wd_rate);
     }
 
+    /// The law this loop flies.
+    pub fn law_kind(&self) -> LawKind {
+        self.law.kind()
+    }
+
     /// Engage.
     pub fn reset(&mut self) {
         self.law.reset();

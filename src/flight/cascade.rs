@@ -76,6 +76,10 @@ pub struct Cascade<M: AircraftModel> {
     pos_filter: PositionFilter,
     last_cmd: ActuatorSetpoint,
     last_internals: Option<CascadeInternals>,
+    /// The attitude law fixed by the configuration (`attitude_law`), kept across a
+    /// [`reconfigure`](Self::reconfigure) whose configuration names none (the parameters
+    /// carry no attitude law).
+    attitude_law: Option<LawKind>,
 }
 
 impl<M: AircraftModel> Cascade<M> {
@@ -97,6 +101,7 @@ impl<M: AircraftModel> Cascade<M> {
             Some(k) => k,
             None => config.law_kind()?,
         };
+        let attitude_law = config.attitude_law_kind()?;
         let pos = config.position.to_law_params("position", tau_s)?;
         let att = config.attitude.to_law_params("attitude", None)?;
         let limits = model.flight_limits();
@@ -106,17 +111,17 @@ impl<M: AircraftModel> Cascade<M> {
                 section: "position",
                 source,
             })?,
-            attitude: AttitudeLoop::new(kind, att, model.inertia_kgm2()).map_err(|source| {
-                ConfigError::Law {
+            attitude: AttitudeLoop::new(attitude_law.unwrap_or(kind), att, model.inertia_kgm2())
+                .map_err(|source| ConfigError::Law {
                     section: "attitude",
                     source,
-                }
-            })?,
+                })?,
             mapping: Mapping::new(config.mapping, config.mapping_rate_tau_s),
             thrust: ThrustLoop::new(config.thrust.k_accel, config.thrust.accel_tau_s),
             pos_filter: PositionFilter::new(POSITION_FILTER_GAIN_PER_S),
             last_cmd: ActuatorSetpoint::default(),
             last_internals: None,
+            attitude_law,
             model,
         })
     }
@@ -127,7 +132,14 @@ impl<M: AircraftModel> Cascade<M> {
     /// filter states where the law is unchanged. A refused configuration leaves the cascade as
     /// it was. Changing the law itself restarts that loop, as engaging it would.
     pub fn reconfigure(&mut self, config: &CascadeConfig, model: M) -> Result<(), ConfigError> {
-        let mut fresh = Self::new(config, model)?;
+        let mut fresh = match (&config.attitude_law, self.attitude_law) {
+            (None, Some(kept)) => {
+                let mut c = config.clone();
+                c.attitude_law = Some(kept.to_string());
+                Self::new(&c, model)?
+            }
+            _ => Self::new(config, model)?,
+        };
         fresh.position.carry_state_from(&self.position);
         fresh.attitude.carry_state_from(&self.attitude);
         fresh.mapping.carry_state_from(&self.mapping);
@@ -137,6 +149,11 @@ impl<M: AircraftModel> Cascade<M> {
         fresh.last_internals = self.last_internals;
         *self = fresh;
         Ok(())
+    }
+
+    /// The laws flown by the position and the attitude loop.
+    pub fn law_kinds(&self) -> (LawKind, LawKind) {
+        (self.position.law_kind(), self.attitude.law_kind())
     }
 
     /// The nominal model.
@@ -440,5 +457,79 @@ mod tests {
         };
         let err = Cascade::new(&config, TestModel).err().unwrap().to_string();
         assert!(err.contains("controller.law"), "{err}");
+    }
+
+    #[test]
+    fn the_attitude_law_follows_the_position_law_unless_fixed() {
+        let config = CascadeConfig::default();
+        let c = Cascade::with_overrides(&config, TestModel, Some(LawKind::Dsc), None).unwrap();
+        assert_eq!(c.law_kinds(), (LawKind::Dsc, LawKind::Dsc));
+        let fixed = CascadeConfig {
+            attitude_law: Some("bsc".into()),
+            ..CascadeConfig::default()
+        };
+        for law in [LawKind::Ndsc, LawKind::Dsc, LawKind::Bsc] {
+            let c = Cascade::with_overrides(&fixed, TestModel, Some(law), None).unwrap();
+            assert_eq!(c.law_kinds(), (law, LawKind::Bsc));
+        }
+        // A parameter set (whose configuration names no attitude law) keeps the fixed one.
+        let mut c = Cascade::new(&fixed, TestModel).unwrap();
+        let from_params = CascadeConfig {
+            law: "dsc".into(),
+            ..CascadeConfig::default()
+        };
+        c.reconfigure(&from_params, TestModel).unwrap();
+        assert_eq!(c.law_kinds(), (LawKind::Dsc, LawKind::Bsc));
+        let bad = CascadeConfig {
+            attitude_law: Some("pid".into()),
+            ..CascadeConfig::default()
+        };
+        let err = Cascade::new(&bad, TestModel).err().unwrap().to_string();
+        assert!(err.contains("controller.attitude_law"), "{err}");
+    }
+
+    #[test]
+    fn a_gains_file_overrides_only_what_it_names() {
+        let base = CascadeConfig::default();
+        let text = "[controller]\nlaw = \"dsc\"\nattitude_law = \"ndsc\"\n\
+                    [controller.position]\nk = [0.1, 6.0]\ntau_s = 0.3\n\
+                    [controller.attitude]\ngamma = 0.7\n";
+        let c = base.with_gains_toml(text, Some(LawKind::Dsc)).unwrap();
+        assert_eq!(c.law, "dsc");
+        assert_eq!(c.attitude_law.as_deref(), Some("ndsc"));
+        assert_eq!(c.position.k, vec![0.1, 6.0]);
+        assert_eq!(c.position.tau_s, 0.3);
+        assert_eq!(c.attitude.gamma, 0.7);
+        // Everything not named is the base's.
+        assert_eq!(c.position.gamma, base.position.gamma);
+        assert_eq!(c.attitude.k, base.attitude.k);
+        assert_eq!(c.thrust, base.thrust);
+        assert_eq!(c.limits, base.limits);
+        let c = Cascade::with_overrides(&c, TestModel, Some(LawKind::Dsc), None).unwrap();
+        assert_eq!(c.law_kinds(), (LawKind::Dsc, LawKind::Ndsc));
+    }
+
+    #[test]
+    fn a_bad_gains_file_is_refused_with_the_field_named() {
+        let base = CascadeConfig::default();
+        let err = |text: &str, law: Option<LawKind>| {
+            base.with_gains_toml(text, law).err().unwrap().to_string()
+        };
+        // A law other than the one flown.
+        let e = err("[controller]\nlaw = \"dsc\"\n", Some(LawKind::Ndsc));
+        assert!(e.contains("for dsc") && e.contains("ndsc"), "{e}");
+        // An unknown field (a typo) and an unknown section.
+        let e = err("[controller.position]\ngama = 0.1\n", None);
+        assert!(e.contains("gama"), "{e}");
+        let e = err("[controller.limit]\nmax_bank_deg = 30.0\n", None);
+        assert!(e.contains("limit"), "{e}");
+        // A value the law refuses.
+        let e = err("[controller.position]\ntau_s = -1.0\n", None);
+        assert!(e.contains("controller.position"), "{e}");
+        let e = err("[controller]\nattitude_law = \"pid\"\n", None);
+        assert!(e.contains("attitude_law"), "{e}");
+        // Not TOML, and no [controller] table.
+        assert!(err("[controller", None).contains("gains file"));
+        assert!(err("x = 1\n", None).contains("gains file"));
     }
 }

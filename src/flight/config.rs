@@ -136,8 +136,14 @@ pub struct ThrustGains {
 #[derive(Clone, Debug, Deserialize, PartialEq)]
 #[serde(deny_unknown_fields)]
 pub struct CascadeConfig {
-    /// Law of both loops: `ndsc`, `dsc` or `bsc`.
+    /// Law of the position loop and, unless [`attitude_law`](Self::attitude_law) is set, of the
+    /// attitude loop: `ndsc`, `dsc` or `bsc`.
     pub law: String,
+    /// Law of the attitude loop when it should not follow `law` (`ndsc`, `dsc` or `bsc`); left
+    /// out: the same law as the position loop. It has no parameter: a parameter set from the
+    /// ground keeps the attitude law the configuration chose.
+    #[serde(default)]
+    pub attitude_law: Option<String>,
     /// `coordinated` (default) or `paper`.
     #[serde(default)]
     pub mapping: MappingKind,
@@ -172,6 +178,71 @@ pub struct LimitsConfig {
     pub alpha_stall_margin_deg: f64,
     /// Most negative angle of attack commanded [deg].
     pub min_alpha_deg: f64,
+}
+
+/// A gains file: overrides of the `[controller]` section (docs/REPRODUCTION.md, "Tuned
+/// gains"), e.g. the `best.toml` that tools/tune.py writes.
+#[derive(Deserialize)]
+#[serde(deny_unknown_fields)]
+struct GainsFile {
+    controller: GainsController,
+}
+
+#[derive(Deserialize)]
+#[serde(deny_unknown_fields)]
+struct GainsController {
+    law: Option<String>,
+    attitude_law: Option<String>,
+    position: Option<LoopOverride>,
+    attitude: Option<LoopOverride>,
+    thrust: Option<ThrustOverride>,
+}
+
+#[derive(Deserialize)]
+#[serde(deny_unknown_fields)]
+struct ThrustOverride {
+    k_accel: Option<f64>,
+    accel_tau_s: Option<f64>,
+}
+
+/// [`LoopGains`] with every field optional.
+#[derive(Deserialize)]
+#[serde(deny_unknown_fields)]
+struct LoopOverride {
+    k: Option<Vec<f64>>,
+    tau_s: Option<f64>,
+    gamma: Option<f64>,
+    p: Option<u32>,
+    q: Option<u32>,
+    k_sw: Option<f64>,
+    eta: Option<f64>,
+    switching: Option<String>,
+    phi: Option<f64>,
+    integral_limit: Option<f64>,
+    u_max: Option<Vec<f64>>,
+    derivative: Option<String>,
+}
+
+impl LoopOverride {
+    fn apply(self, g: &mut LoopGains) {
+        macro_rules! set {
+            ($($f:ident),*) => {$(if let Some(v) = self.$f { g.$f = v; })*};
+        }
+        set!(
+            k,
+            tau_s,
+            gamma,
+            p,
+            q,
+            k_sw,
+            eta,
+            switching,
+            phi,
+            integral_limit,
+            u_max,
+            derivative
+        );
+    }
 }
 
 /// The defaults, the same text as the `[controller]` section of configs/ndscd.toml.
@@ -224,9 +295,81 @@ impl CascadeConfig {
             })
     }
 
+    /// The attitude loop's law when it is fixed independently of the position loop's.
+    pub fn attitude_law_kind(&self) -> Result<Option<LawKind>, ConfigError> {
+        self.attitude_law
+            .as_deref()
+            .map(|l| {
+                l.parse()
+                    .map_err(|e: crate::control::params::UnknownLaw| ConfigError::Name {
+                        field: "attitude_law",
+                        message: e.to_string(),
+                    })
+            })
+            .transpose()
+    }
+
+    /// This configuration with a gains file's overrides applied (`text`: a TOML document whose
+    /// `[controller]` table holds any of `law`, `attitude_law`, `[controller.position]`,
+    /// `[controller.attitude]` and `[controller.thrust]`, each field optional), validated. A
+    /// file that names a `law` other than `for_law` (the law about to be flown) is refused: its
+    /// gains were chosen for that law. A refused file changes nothing.
+    pub fn with_gains_toml(
+        &self,
+        text: &str,
+        for_law: Option<LawKind>,
+    ) -> Result<Self, ConfigError> {
+        let g: GainsFile = toml::from_str(text).map_err(|e| ConfigError::Name {
+            field: "(gains file)",
+            message: e.to_string(),
+        })?;
+        let g = g.controller;
+        let mut c = self.clone();
+        if let Some(law) = g.law {
+            let kind: LawKind = law
+                .parse()
+                .map_err(|e: crate::control::params::UnknownLaw| ConfigError::Name {
+                    field: "law",
+                    message: format!("(gains file) {e}"),
+                })?;
+            if let Some(want) = for_law {
+                if want != kind {
+                    return Err(ConfigError::Name {
+                        field: "law",
+                        message: format!(
+                            "the gains file is for {kind}, but the law flown is {want} \
+                             (fly {kind} with it, or leave `law` out of the file)"
+                        ),
+                    });
+                }
+            }
+            c.law = law;
+        }
+        if let Some(a) = g.attitude_law {
+            c.attitude_law = Some(a);
+        }
+        if let Some(o) = g.position {
+            o.apply(&mut c.position);
+        }
+        if let Some(o) = g.attitude {
+            o.apply(&mut c.attitude);
+        }
+        if let Some(o) = g.thrust {
+            if let Some(v) = o.k_accel {
+                c.thrust.k_accel = v;
+            }
+            if let Some(v) = o.accel_tau_s {
+                c.thrust.accel_tau_s = v;
+            }
+        }
+        c.validate()?;
+        Ok(c)
+    }
+
     /// Checks everything (law parameters through the control module).
     pub fn validate(&self) -> Result<(), ConfigError> {
         self.law_kind()?;
+        self.attitude_law_kind()?;
         self.position.to_law_params("position", None)?;
         self.attitude.to_law_params("attitude", None)?;
         for (field, value) in [

@@ -62,6 +62,11 @@ impl PositionLoop {
         self.law.reset();
     }
 
+    /// The law this loop flies.
+    pub fn law_kind(&self) -> LawKind {
+        self.law.kind()
+    }
+
     /// The law's internals.
     pub fn internals(&self) -> &Internals<2, 3> {
         self.law.internals()

@@ -65,6 +65,31 @@ pub struct SweepConfig {
     /// Random perturbations, one draw per sample shared by every controller (common random
     /// numbers).
     pub monte_carlo: Option<MonteCarlo>,
+    /// Gains files (aircraft only; the `[controller]` overrides of `ndscd batch --gains`):
+    /// one file for every case (`gains = "FILE"`) or one per law
+    /// (`gains = { ndsc = "A", dsc = "B", bsc = "C" }`, an entry for each of `controllers`).
+    /// Resolved like `scenarios`; left out: the compiled-in defaults.
+    #[serde(default)]
+    pub gains: Option<GainsSpec>,
+}
+
+/// The sweep file's `gains`: one file, or one per law.
+#[derive(Clone, Debug, Deserialize)]
+#[serde(untagged)]
+pub enum GainsSpec {
+    /// The same file for every case.
+    One(PathBuf),
+    /// A file per law (`ndsc`, `dsc`, `bsc`).
+    PerLaw(std::collections::BTreeMap<String, PathBuf>),
+}
+
+impl GainsSpec {
+    fn paths_mut(&mut self) -> Vec<&mut PathBuf> {
+        match self {
+            Self::One(p) => vec![p],
+            Self::PerLaw(m) => m.values_mut().collect(),
+        }
+    }
 }
 
 /// `[monte_carlo]`: `samples` draws of the simulated airframe and the steady wind.
@@ -209,6 +234,19 @@ impl SweepConfig {
                 "mapping, turbulence and monte_carlo apply to the aircraft only"
             );
             anyhow::ensure!(c.mission.is_none(), "mission applies to the aircraft only");
+            anyhow::ensure!(c.gains.is_none(), "gains apply to the aircraft only");
+        }
+        if let Some(GainsSpec::PerLaw(m)) = &c.gains {
+            for law in m.keys() {
+                law.parse::<LawKind>()
+                    .map_err(|e| anyhow::anyhow!("gains: {e}"))?;
+            }
+            for law in &c.controllers {
+                anyhow::ensure!(
+                    m.contains_key(law),
+                    "gains has no file for controller {law:?} (give one per law in controllers)"
+                );
+            }
         }
         if let Some(mc) = &c.monte_carlo {
             anyhow::ensure!(mc.samples > 0, "monte_carlo.samples must be > 0");
@@ -244,7 +282,54 @@ impl SweepConfig {
         if let Some(m) = &c.mission {
             c.mission = Some(ndsc_sim::paths::resolve_input(path, m));
         }
+        if let Some(g) = &mut c.gains {
+            for p in g.paths_mut() {
+                *p = ndsc_sim::paths::resolve_input(path, p);
+            }
+        }
+        c.check_gains()
+            .with_context(|| format!("in {}", path.display()))?;
         Ok((c, text))
+    }
+
+    /// Reads every gains file and checks it against the laws of its cases, so that a bad file
+    /// stops the sweep before any case runs.
+    pub fn check_gains(&self) -> anyhow::Result<()> {
+        if self.gains.is_some() {
+            anyhow::ensure!(
+                self.plant()? == Plant::Aircraft,
+                "gains apply to the aircraft only"
+            );
+        }
+        for law in self.cases()?.iter().map(|c| c.controller) {
+            self.cascade_config(law)?;
+        }
+        Ok(())
+    }
+
+    /// The gains file flown by `law`'s cases, if any.
+    pub fn gains_for(&self, law: LawKind) -> Option<&Path> {
+        match &self.gains {
+            None => None,
+            Some(GainsSpec::One(p)) => Some(p),
+            Some(GainsSpec::PerLaw(m)) => m.get(&law.to_string()).map(PathBuf::as_path),
+        }
+    }
+
+    /// The cascade configuration `law`'s cases start from: the compiled-in defaults with the
+    /// law's gains file, if any, applied (and checked for that law).
+    pub fn cascade_config(&self, law: LawKind) -> anyhow::Result<crate::flight::CascadeConfig> {
+        use anyhow::Context;
+        let base = crate::flight::CascadeConfig::default();
+        match self.gains_for(law) {
+            None => Ok(base),
+            Some(p) => {
+                let text = std::fs::read_to_string(p)
+                    .with_context(|| format!("reading gains file {}", p.display()))?;
+                base.with_gains_toml(&text, Some(law))
+                    .with_context(|| format!("in gains file {}", p.display()))
+            }
+        }
     }
 
     /// The plant.
@@ -445,5 +530,72 @@ mass = 0.2
         assert_eq!(cases.len(), 6);
         let seeds: Vec<_> = cases.iter().map(|c| c.seed.unwrap()).collect();
         assert_eq!(seeds, vec![10, 11, 12, 10, 11, 12]);
+    }
+
+    fn gains_dir(name: &str) -> PathBuf {
+        let d = std::env::temp_dir().join(format!("ndscd_gains_{name}_{}", std::process::id()));
+        let _ = std::fs::remove_dir_all(&d);
+        std::fs::create_dir_all(&d).unwrap();
+        d
+    }
+
+    fn aircraft_sweep(dir: &Path, gains: &str) -> PathBuf {
+        let scenario = Path::new(env!("CARGO_MANIFEST_DIR")).join("configs/scenarios/helix.toml");
+        let text = format!(
+            "name = \"t\"\nplant = \"aircraft\"\nscenarios = [{:?}]\ncontrollers = [\"ndsc\", \"dsc\"]\n{gains}\n",
+            scenario.display().to_string()
+        );
+        let p = dir.join("sweep.toml");
+        std::fs::write(&p, text).unwrap();
+        p
+    }
+
+    #[test]
+    fn gains_per_law_resolve_beside_the_sweep_file_and_reach_the_cases_config() {
+        let d = gains_dir("per_law");
+        std::fs::write(
+            d.join("d.toml"),
+            "[controller]\nlaw = \"dsc\"\n[controller.position]\nk = [0.3, 2.0]\n",
+        )
+        .unwrap();
+        std::fs::write(d.join("n.toml"), "[controller.position]\ngamma = 0.1\n").unwrap();
+        let p = aircraft_sweep(&d, "gains = { ndsc = \"n.toml\", dsc = \"d.toml\" }");
+        let (c, _) = SweepConfig::load(&p).unwrap();
+        assert_eq!(c.gains_for(LawKind::Dsc), Some(d.join("d.toml").as_path()));
+        let dsc = c.cascade_config(LawKind::Dsc).unwrap();
+        assert_eq!(dsc.position.k, vec![0.3, 2.0]);
+        let ndsc = c.cascade_config(LawKind::Ndsc).unwrap();
+        assert_eq!(ndsc.position.gamma, 0.1);
+        assert_eq!(
+            ndsc.position.k,
+            crate::flight::CascadeConfig::default().position.k
+        );
+        // No file for BSC: the defaults.
+        assert_eq!(c.gains_for(LawKind::Bsc), None);
+    }
+
+    #[test]
+    fn bad_gains_are_refused_before_any_case_runs() {
+        let d = gains_dir("bad");
+        std::fs::write(d.join("d.toml"), "[controller]\nlaw = \"dsc\"\n").unwrap();
+        // One file for every case, but it is DSC's and NDSC flies too.
+        let e = SweepConfig::load(&aircraft_sweep(&d, "gains = \"d.toml\"")).unwrap_err();
+        assert!(format!("{e:#}").contains("for dsc"), "{e:#}");
+        // A law of controllers without a file.
+        let e = SweepConfig::load(&aircraft_sweep(&d, "gains = { dsc = \"d.toml\" }")).unwrap_err();
+        assert!(format!("{e:#}").contains("\"ndsc\""), "{e:#}");
+        // A missing file.
+        let e = SweepConfig::load(&aircraft_sweep(
+            &d,
+            "gains = { ndsc = \"missing.toml\", dsc = \"d.toml\" }",
+        ))
+        .unwrap_err();
+        assert!(format!("{e:#}").contains("missing.toml"), "{e:#}");
+        // Gains on the nominal plant.
+        let e = SweepConfig::parse(
+            "name = \"t\"\nplant = \"nominal\"\nscenarios = [\"a\"]\ncontrollers = [\"bsc\"]\ngains = \"g.toml\"\n",
+        )
+        .unwrap_err();
+        assert!(e.to_string().contains("gains apply to the aircraft"), "{e}");
     }
 }

@@ -30,7 +30,6 @@ use ndsc_sim::{Airframe, Scenario};
 use crate::batch::csv::CsvWriter;
 use crate::batch::{aircraft, nominal, Plant};
 use crate::control::{LawKind, LawParams};
-use crate::flight::CascadeConfig;
 
 pub use crate::metrics::{RunFigures, SweepMetrics};
 pub use config::{Case, SweepConfig};
@@ -54,6 +53,18 @@ pub struct SweepArgs {
     /// Per-run CSV logging rate [Hz], overriding the file's (0: no per-run CSV).
     #[arg(long)]
     pub log_rate: Option<f64>,
+    /// Run only the cases of these laws (comma separated, e.g. dsc); the case ids stay those of
+    /// the whole grid.
+    #[arg(long, value_delimiter = ',')]
+    pub controllers: Option<Vec<crate::control::LawKind>>,
+    /// Gains file for every case (relative to the current directory), replacing the file's
+    /// `gains` (as `ndscd batch --gains`; tools/tune.py passes each trial's gains this way).
+    #[arg(long, value_name = "FILE")]
+    pub gains: Option<PathBuf>,
+    /// Print the cases (after --only and --controllers), one a line (`c0007 dsc scenario ...`),
+    /// and run none: the per-case contract's list (tools/ray_sweep.py, tools/slurm_sweep.sh).
+    #[arg(long)]
+    pub list: bool,
 }
 
 /// The columns of summary.csv.
@@ -422,7 +433,7 @@ pub fn run_case(
             )
         }
         Plant::Aircraft => {
-            let mut config = CascadeConfig::default();
+            let mut config = cfg.cascade_config(case.controller)?;
             if let Some(m) = case.mapping {
                 config.mapping = m;
             }
@@ -574,7 +585,7 @@ pub fn write_summary_to<W: Write>(
 
 /// Runs `ndscd sweep`.
 pub fn run(args: SweepArgs) -> anyhow::Result<()> {
-    let (cfg, text) = SweepConfig::load(&args.config)?;
+    let (mut cfg, text) = SweepConfig::load(&args.config)?;
     if let Some(p) = &cfg.mission {
         // Read and checked once before any case runs (each case reads it again).
         crate::batch::load_mission(p)?;
@@ -583,6 +594,35 @@ pub fn run(args: SweepArgs) -> anyhow::Result<()> {
     if let Some(only) = &args.only {
         cases.retain(|c| only.contains(&c.id()));
         anyhow::ensure!(!cases.is_empty(), "--only matched no case");
+    }
+    if let Some(laws) = &args.controllers {
+        cases.retain(|c| laws.contains(&c.controller));
+        anyhow::ensure!(!cases.is_empty(), "--controllers matched no case");
+    }
+    if args.list {
+        for c in &cases {
+            println!(
+                "{} {} {} turbulence={} sample={}",
+                c.id(),
+                c.controller,
+                c.scenario.display(),
+                c.turbulence.map_or("-", config::turbulence_name),
+                c.mc_sample.map_or_else(|| "-".into(), |i| i.to_string())
+            );
+        }
+        return Ok(());
+    }
+    if let Some(g) = &args.gains {
+        anyhow::ensure!(
+            cfg.plant()? == crate::batch::Plant::Aircraft,
+            "--gains applies to the aircraft only"
+        );
+        cfg.gains = Some(config::GainsSpec::One(g.clone()));
+        // Checked against the laws that will fly it, before any case runs.
+        for case in &cases {
+            cfg.cascade_config(case.controller)
+                .with_context(|| format!("--gains {}", g.display()))?;
+        }
     }
     let out = args
         .out

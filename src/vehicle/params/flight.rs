@@ -135,6 +135,8 @@ impl ParamStore {
     pub fn cascade_config(&self) -> CascadeConfig {
         CascadeConfig {
             law: label(LAW_VALUES, self.i("CTL_LAW")).to_string(),
+            // No parameter: the cascade keeps the attitude law of its configuration.
+            attitude_law: None,
             mapping: match self.i("CTL_MAPPING") {
                 1 => MappingKind::Paper,
                 _ => MappingKind::Coordinated,
