@@ -38,7 +38,6 @@ from __future__ import annotations
 import argparse
 import csv
 import math
-import os
 import subprocess
 import sys
 import time
@@ -266,7 +265,14 @@ def main(argv: list[str] | None = None) -> int:
         w = csv.writer(f, lineterminator="\n")
         w.writerow(["trial", *names, "objective", "wall_s"])
         for r in rows:
-            w.writerow([r["trial"], *(repr(r[n]) for n in names), repr(r["objective"]), f"{r['wall_s']:.3f}"])
+            w.writerow(
+                [
+                    r["trial"],
+                    *(repr(r[n]) for n in names),
+                    repr(r["objective"]),
+                    f"{r['wall_s']:.3f}",
+                ]
+            )
     best = min(rows, key=lambda r: (r["objective"], r["trial"]))
     header = (
         f"# tools/tune.py --law {a.law} --experiment {a.experiment} --budget {a.budget}: best of"
