@@ -2,8 +2,9 @@
 """`ndscd sweep` on Ray: one Ray task per case (README.md, "Sweeps and tuning on Ray").
 
 Each task runs the per-case contract `ndscd sweep --config X --only CASE --out TMP/CASE --jobs 1`
-(the same binary, config and flags, one case), then the driver writes DIR/summary.csv with the
-rows in case order under the in-process sweep's header, moves each case's per-run CSV to
+(the same binary, config and flags, one case), then the driver writes DIR/summary.csv (and each
+further window's summary_from_S.csv) with the rows in case order under the in-process sweep's
+header, moves each case's per-run CSV to
 DIR/runs/ and copies the sweep file to DIR/sweep.toml. The rows equal `ndscd sweep`'s except
 `wall_s` (each run's own wall time). Relative paths (--config, --ndscd, --gains) are taken
 against the current directory, which the tasks also run in: on a cluster the workers must see
@@ -37,14 +38,14 @@ def list_cases(ndscd: str, config: str, extra: list[str]) -> list[str]:
     return [line.split()[0] for line in p.stdout.splitlines() if line.strip()]
 
 
-def run_case(ndscd: str, config: str, case: str, tmp: str, cwd: str, extra: list[str]) -> str:
-    """One case through the per-case contract; returns its summary.csv text."""
+def run_case(ndscd: str, config: str, case: str, tmp: str, cwd: str, extra: list[str]) -> None:
+    """One case through the per-case contract, into TMP/CASE (summary.csv and, per further
+    window, summary_from_S.csv)."""
     out = Path(tmp) / case
     cmd = [ndscd, "sweep", "--config", config, "--only", case, "--out", str(out), "--jobs", "1"]
     p = subprocess.run([*cmd, *extra], cwd=cwd, capture_output=True, text=True, check=False)
     if p.returncode != 0:
         raise RuntimeError(f"case {case}: {' '.join(cmd)} failed: {p.stderr.strip()}")
-    return (out / "summary.csv").read_text()
 
 
 def main(argv: list[str] | None = None) -> int:
@@ -82,31 +83,36 @@ def main(argv: list[str] | None = None) -> int:
     tmp = tempfile.mkdtemp(prefix="ray_sweep_", dir=out)
     try:
         refs = [task.remote(a.ndscd, a.config, c, tmp, cwd, extra) for c in cases]
-        texts = ray.get(refs)
+        ray.get(refs)
     finally:
         ray.shutdown()
 
     # Each case's row is kept as the bytes ndscd wrote (no second CSV writer to differ in
-    # quoting); the csv module only checks that it is one record of that case.
-    header = None
-    rows: list[str] = []
-    for case, text in zip(cases, texts, strict=True):
-        head, _, rest = text.partition("\n")
-        if header is None:
-            header = head
-        elif head != header:
-            raise RuntimeError(f"case {case}: another header")
-        body = list(csv.reader(rest.splitlines()))
-        if len(body) != 1 or body[0][0] != case:
-            raise RuntimeError(f"case {case}: expected its one row, got {len(body)}")
-        rows.append(rest.rstrip("\n"))
+    # quoting); the csv module only checks that it is one record of that case. The same for
+    # each further window's summary_from_S.csv (the sweep key also_steady_from_s).
+    names = sorted(p.name for p in (Path(tmp) / cases[0]).glob("summary*.csv"))
+    for name in names:
+        header = None
+        rows: list[str] = []
+        for case in cases:
+            text = (Path(tmp) / case / name).read_text()
+            head, _, rest = text.partition("\n")
+            if header is None:
+                header = head
+            elif head != header:
+                raise RuntimeError(f"case {case}: another header in {name}")
+            body = list(csv.reader(rest.splitlines()))
+            if len(body) != 1 or body[0][0] != case:
+                raise RuntimeError(f"case {case}: expected its one row in {name}, got {len(body)}")
+            rows.append(rest.rstrip("\n"))
+        (out / name).write_text("".join(line + "\n" for line in [header, *rows]))
+    for case in cases:
         run_csv = Path(tmp) / case / "runs" / f"{case}.csv"
         if run_csv.exists():
             shutil.move(str(run_csv), out / "runs" / run_csv.name)
-    (out / "summary.csv").write_text("".join(line + "\n" for line in [header, *rows]))
     shutil.copy(a.config, out / "sweep.toml")
     shutil.rmtree(tmp)
-    print(f"ray_sweep: {len(rows)} cases; {out / 'summary.csv'}")
+    print(f"ray_sweep: {len(cases)} cases; {out / 'summary.csv'}")
     return 0
 
 

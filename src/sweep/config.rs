@@ -59,6 +59,11 @@ pub struct SweepConfig {
     /// Start of the steady-state window of the summary [s].
     #[serde(default = "default_steady_from")]
     pub steady_from_s: f64,
+    /// Further steady windows [s] measured on the same runs: for each `S`, `summary_from_S.csv`
+    /// beside `summary.csv` holds the rows of the same sweep with `steady_from_s = S` (the same
+    /// bytes as a second sweep with that window, but each run flown once).
+    #[serde(default)]
+    pub also_steady_from_s: Vec<f64>,
     /// A tick is a command spike when some axis of `u_n` changes faster than this [m/s^3].
     #[serde(default = "default_spike_jerk")]
     pub spike_jerk_mps3: f64,
@@ -228,6 +233,12 @@ impl SweepConfig {
             "spike_jerk_mps3 must be > 0"
         );
         anyhow::ensure!(c.steady_from_s >= 0.0, "steady_from_s must be >= 0");
+        for &w in &c.also_steady_from_s {
+            anyhow::ensure!(
+                w.is_finite() && w >= 0.0 && w != c.steady_from_s,
+                "also_steady_from_s must be >= 0 and differ from steady_from_s, got {w}"
+            );
+        }
         if c.plant()? == Plant::Nominal {
             anyhow::ensure!(
                 c.mapping.is_empty() && c.turbulence.is_empty() && c.monte_carlo.is_none(),

@@ -154,6 +154,8 @@ pub struct CaseResult {
     pub duration_s: f64,
     /// The figures.
     pub figures: RunFigures,
+    /// The figures over each further window of `also_steady_from_s`, in its order.
+    pub also_figures: Vec<RunFigures>,
     /// Wall time of the run [s].
     pub wall_s: f64,
     /// The per-run CSV, relative to the output directory.
@@ -265,8 +267,18 @@ impl serde::Serialize for Fixed3 {
 impl CaseResult {
     /// The summary.csv row.
     pub fn row(&self, cfg: &SweepConfig) -> SummaryRow {
+        self.row_for(&self.figures, cfg.steady_from_s, cfg)
+    }
+
+    /// The row of `summary_from_S.csv` for the `i`-th window of `also_steady_from_s`.
+    pub fn also_row(&self, i: usize, cfg: &SweepConfig) -> Option<SummaryRow> {
+        let f = self.also_figures.get(i)?;
+        let from = *cfg.also_steady_from_s.get(i)?;
+        Some(self.row_for(f, from, cfg))
+    }
+
+    fn row_for(&self, f: &RunFigures, steady_from_s: f64, cfg: &SweepConfig) -> SummaryRow {
         let c = &self.case;
-        let f = &self.figures;
         let p = self.perturbation.as_ref();
         let (amin, amax) = p.map_or((1.0, 1.0), |p| p.aero_range());
         let [rms_pn, rms_pe, rms_pd] = f.rms_pos_m.map(Num);
@@ -335,7 +347,7 @@ impl CaseResult {
             eta_broken_share: Num(f.eta_broken_share),
             crashed: f.crashed as u8,
             success: f.success as u8,
-            steady_from_s: Num(cfg.steady_from_s),
+            steady_from_s: Num(steady_from_s),
             spike_jerk_mps3: Num(cfg.spike_jerk_mps3),
             wall_s: Fixed3(self.wall_s),
             sim_duration_s: Num(f.duration_s),
@@ -370,7 +382,12 @@ pub fn run_case(
         }
     }
     let duration_s = cfg.duration_s.unwrap_or(scenario.duration_s);
-    let mut metrics = SweepMetrics::new(cfg.steady_from_s, cfg.spike_jerk_mps3);
+    let mut metrics = Windows(
+        std::iter::once(cfg.steady_from_s)
+            .chain(cfg.also_steady_from_s.iter().copied())
+            .map(|from| SweepMetrics::new(from, cfg.spike_jerk_mps3))
+            .collect(),
+    );
     let csv_rel = (log_rate_hz > 0.0).then(|| format!("runs/{}.csv", case.id()));
     let log_every = if log_rate_hz > 0.0 {
         ((case.rate_hz / log_rate_hz).round() as u64).max(1)
@@ -501,10 +518,28 @@ pub fn run_case(
         seed: scenario.seed,
         perturbation,
         duration_s,
-        figures: metrics.finish(),
+        figures: metrics.0.remove(0).finish(),
+        also_figures: metrics.0.iter().map(SweepMetrics::finish).collect(),
         wall_s: wall.elapsed().as_secs_f64(),
         csv: csv_rel,
     })
+}
+
+/// One [`SweepMetrics`] per steady window, all fed the same ticks (the first is summary.csv's).
+struct Windows(Vec<SweepMetrics>);
+
+impl crate::record::TickSink for Windows {
+    fn on_tick(&mut self, rec: &crate::record::TickRecord) -> anyhow::Result<()> {
+        for m in &mut self.0 {
+            m.on_tick(rec)?;
+        }
+        Ok(())
+    }
+}
+
+/// `summary_from_150.csv` for the window from 150 s (`Display` of the number).
+pub fn also_summary_name(from_s: f64) -> String {
+    format!("summary_from_{from_s}.csv")
 }
 
 /// Runs `cases` on `jobs` scoped worker threads pulling from a shared index; results in case
@@ -583,6 +618,29 @@ pub fn write_summary_to<W: Write>(
     Ok(())
 }
 
+/// Writes `summary_from_S.csv` for the `i`-th window of `also_steady_from_s`: the same layout.
+pub fn write_also_summary(
+    path: &Path,
+    i: usize,
+    cfg: &SweepConfig,
+    results: &[CaseResult],
+) -> anyhow::Result<()> {
+    let f = File::create(path).with_context(|| format!("creating {}", path.display()))?;
+    let mut w = ::csv::WriterBuilder::new()
+        .has_headers(false)
+        .terminator(::csv::Terminator::Any(b'\n'))
+        .from_writer(BufWriter::new(f));
+    w.write_record(SUMMARY_COLUMNS)?;
+    for r in results {
+        if let Some(row) = r.also_row(i, cfg) {
+            w.serialize(row)?;
+        }
+    }
+    w.flush()
+        .with_context(|| format!("writing {}", path.display()))?;
+    Ok(())
+}
+
 /// Runs `ndscd sweep`.
 pub fn run(args: SweepArgs) -> anyhow::Result<()> {
     let (mut cfg, text) = SweepConfig::load(&args.config)?;
@@ -645,6 +703,9 @@ pub fn run(args: SweepArgs) -> anyhow::Result<()> {
     let results = run_cases(&cfg, &cases, &out, log_rate_hz, jobs, true)?;
     let summary = out.join("summary.csv");
     write_summary(&summary, &cfg, &results)?;
+    for (i, &from) in cfg.also_steady_from_s.iter().enumerate() {
+        write_also_summary(&out.join(also_summary_name(from)), i, &cfg, &results)?;
+    }
     let cpu: f64 = results.iter().map(|r| r.wall_s).sum();
     let ok = results.iter().filter(|r| r.figures.success).count();
     println!(
@@ -683,6 +744,7 @@ mod tests {
             perturbation: None,
             duration_s: 1.0,
             figures: SweepMetrics::new(0.0, 1.0).finish(),
+            also_figures: Vec::new(),
             wall_s: 0.12345,
             csv: None,
         };
@@ -741,5 +803,63 @@ mod tests {
             String::from_utf8(out).unwrap(),
             format!("{}\n", SUMMARY_COLUMNS.join(","))
         );
+    }
+
+    fn rows_without_wall(
+        cfg: &SweepConfig,
+        results: &[CaseResult],
+        also: Option<usize>,
+    ) -> Vec<String> {
+        let mut out = Vec::new();
+        let mut w = ::csv::WriterBuilder::new()
+            .has_headers(false)
+            .from_writer(&mut out);
+        for r in results {
+            let mut row = match also {
+                None => r.row(cfg),
+                Some(i) => r.also_row(i, cfg).unwrap(),
+            };
+            row.wall_s = Fixed3(0.0);
+            w.serialize(row).unwrap();
+        }
+        drop(w);
+        String::from_utf8(out)
+            .unwrap()
+            .lines()
+            .map(String::from)
+            .collect()
+    }
+
+    #[test]
+    fn a_further_window_gives_the_rows_of_a_sweep_with_that_window() {
+        let text = |from: &str, also: &str| {
+            format!(
+                "name = \"t\"\nplant = \"nominal\"\nscenarios = [\"{}/configs/scenarios/helix.toml\"]\n\
+                 controllers = [\"ndsc\", \"dsc\"]\nduration_s = 12.0\nlog_rate_hz = 0.0\n\
+                 steady_from_s = {from}\n{also}",
+                env!("CARGO_MANIFEST_DIR")
+            )
+        };
+        let both = SweepConfig::parse(&text("2.0", "also_steady_from_s = [8.0]\n")).unwrap();
+        let late = SweepConfig::parse(&text("8.0", "")).unwrap();
+        let early = SweepConfig::parse(&text("2.0", "")).unwrap();
+        let out = std::env::temp_dir().join(format!("ndscd_sweep_windows_{}", std::process::id()));
+        let run = |c: &SweepConfig| run_cases(c, &c.cases().unwrap(), &out, 0.0, 2, false).unwrap();
+        let (rb, rl, re) = (run(&both), run(&late), run(&early));
+        assert_eq!(
+            rows_without_wall(&both, &rb, Some(0)),
+            rows_without_wall(&late, &rl, None)
+        );
+        assert_eq!(
+            rows_without_wall(&both, &rb, None),
+            rows_without_wall(&early, &re, None)
+        );
+        // The windows do differ (else the test would show nothing).
+        assert_ne!(
+            rows_without_wall(&both, &rb, Some(0)),
+            rows_without_wall(&both, &rb, None)
+        );
+        let e = SweepConfig::parse(&text("2.0", "also_steady_from_s = [2.0]\n")).unwrap_err();
+        assert!(e.to_string().contains("also_steady_from_s"), "{e}");
     }
 }

@@ -42,17 +42,23 @@ def test_ray_sweep_writes_the_in_process_sweeps_rows(tmp_path):
         capture_output=True,
         timeout=90,
     )
-    h1, r1 = read(local / "summary.csv")
-    h2, r2 = read(ray_out / "summary.csv")
-    assert h1 == h2
-    assert len(r1) == 3 and [r[0] for r in r2] == [r[0] for r in r1]
-    wall = h1.index("wall_s")
-    # Every column but each run's own wall time is the same text.
-    for a, b in zip(r1, r2, strict=True):
-        assert a[:wall] + a[wall + 1 :] == b[:wall] + b[wall + 1 :]
-    # The rows are real runs, not headers or blanks: three laws, finite errors.
-    assert sorted(r[h1.index("controller")] for r in r1) == ["bsc", "dsc", "ndsc"]
-    assert all(float(r[h1.index("rms3_m")]) >= 0.0 for r in r2)
+    for name in ("summary.csv", "summary_from_15.csv"):
+        h1, r1 = read(local / name)
+        h2, r2 = read(ray_out / name)
+        assert h1 == h2
+        assert len(r1) == 3 and [r[0] for r in r2] == [r[0] for r in r1]
+        wall = h1.index("wall_s")
+        # Every column but each run's own wall time is the same text.
+        for a, b in zip(r1, r2, strict=True):
+            assert a[:wall] + a[wall + 1 :] == b[:wall] + b[wall + 1 :]
+        # The rows are real runs, not headers or blanks: three laws, finite errors.
+        assert sorted(r[h1.index("controller")] for r in r1) == ["bsc", "dsc", "ndsc"]
+        assert all(float(r[h1.index("rms3_m")]) >= 0.0 for r in r2)
+    # The two windows are those of the file.
+    h, r60 = read(ray_out / "summary.csv")
+    _, r15 = read(ray_out / "summary_from_15.csv")
+    col = h.index("steady_from_s")
+    assert {r[col] for r in r60} == {"10"} and {r[col] for r in r15} == {"15"}
 
 
 def test_tune_quick_starts_from_the_defaults_and_writes_a_loadable_best(tmp_path):

@@ -1,9 +1,9 @@
 #!/usr/bin/env python3
 """Held-out Monte Carlo of the tuned gains (docs/REPRODUCTION.md, "Tuned gains").
 
-    .venv/bin/python tools/plots/plot_heldout.py --sweep default=target/sweeps/heldout_early_default \\
-        --sweep A=target/sweeps/heldout_early_tuned_a --sweep B=target/sweeps/heldout_early_tuned_b \\
-        --out docs/figures --name early
+    .venv/bin/python tools/plots/plot_heldout.py --sweep default=target/sweeps/heldout_default \\
+        --sweep A=target/sweeps/heldout_tuned_a --sweep B=target/sweeps/heldout_tuned_b \\
+        [--file summary_from_150.csv] --out docs/figures --name from60
 
 Prints markdown tables: per gains set and law (pooled over starts and turbulence) the runs,
 success rate (summary.csv's `success`: no crash and within 20 m over the steady window),
@@ -45,8 +45,8 @@ def pct(x, q):
     return float(np.percentile(x, q)) if x else float("nan")
 
 
-def load(path):
-    with open(os.path.join(path, "summary.csv"), newline="") as f:
+def load(path, name="summary.csv"):
+    with open(os.path.join(path, name), newline="") as f:
         return list(csv.DictReader(f))
 
 
@@ -139,14 +139,15 @@ def main(argv=None):
     )
     ap.add_argument("--sweep", action="append", required=True, help="LABEL=DIR (repeatable)")
     ap.add_argument("--out", help="directory for the figure (omit: tables only)")
-    ap.add_argument("--name", default="early")
+    ap.add_argument("--name", default="from60")
+    ap.add_argument("--file", default="summary.csv", help="summary.csv or summary_from_S.csv")
     a = ap.parse_args(argv)
     sets = {}
     for s in a.sweep:
         label, _, path = s.partition("=")
         if not path:
             ap.error(f"--sweep wants LABEL=DIR, got {s!r}")
-        sets[label] = load(path)
+        sets[label] = load(path, a.file)
     print(pooled_table(sets))
     print()
     print(claim1_table(sets))
