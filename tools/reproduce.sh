@@ -7,7 +7,8 @@
 #   3. draws Figs. 1-7 into docs/figures/ and prints the Monte Carlo table;
 #   4. with --heldout: the held-out Monte Carlo of the tuned gains (configs/gains/, which
 #      tools/tune_all.sh regenerates): heldout_{default,tuned_a,tuned_b} (both steady windows), Fig. 9
-#      and its tables (docs/REPRODUCTION.md, "Tuned gains"; about 15 more minutes on 2 cores).
+#      and its tables (docs/REPRODUCTION.md, "Tuned gains"; 3 sweeps of 960 runs, 851-875 s each measured
+#      on the shared 2-core machine under load).
 # Usage: tools/reproduce.sh [--jobs N] [--no-montecarlo] [--heldout]
 set -euo pipefail
 cd "$(dirname "$0")/.."
