@@ -108,6 +108,13 @@ pub struct LawOverrides {
     /// compiled-in defaults, the same as configs/ndscd.toml).
     #[arg(long)]
     pub controller_config: Option<PathBuf>,
+    /// `--plant aircraft`: gains file, a TOML of `[controller]` overrides (`law`,
+    /// `attitude_law`, `[controller.position]`, `[controller.attitude]`, `[controller.thrust]`,
+    /// any field), applied over the cascade's config file and under the flags above; e.g.
+    /// configs/gains/*.toml or tools/tune.py's best.toml. A file naming another `law` than
+    /// `--controller` is refused.
+    #[arg(long, value_name = "FILE")]
+    pub gains: Option<PathBuf>,
 }
 
 impl BatchArgs {
@@ -175,6 +182,10 @@ pub fn run(args: BatchArgs) -> anyhow::Result<()> {
         args.mission.is_none() || args.plant == Plant::Aircraft,
         "--mission flies the aircraft plant only"
     );
+    anyhow::ensure!(
+        args.law.gains.is_none() || args.plant == Plant::Aircraft,
+        "--gains applies to the aircraft cascade only (--plant aircraft)"
+    );
     match args.plant {
         Plant::Nominal => run_nominal(&args, &scenario),
         Plant::Aircraft => aircraft::run_cli(&args, &scenario),
@@ -201,13 +212,11 @@ fn run_nominal(args: &BatchArgs, scenario: &Scenario) -> anyhow::Result<()> {
     )?;
     csv.finish()?;
     let s = r.summary;
-    // The filter's derivative bias at this rate (0 for BSC and the sample-consistent estimate).
-    let bias = if args.controller == LawKind::Bsc
-        || params.derivative == DerivativeEstimate::SampleConsistent
-    {
+    // The filter's derivative bias at this rate (0 for BSC, the sample derivative and Euler).
+    let bias = if args.controller == LawKind::Bsc {
         0.0
     } else {
-        crate::control::filter::continuous_slope_bias(1.0 / args.rate, params.tau_s)
+        params.derivative.slope_bias(1.0 / args.rate, params.tau_s)
     };
     let conv = match s.convergence_time_s {
         Some(t) => format!("{t:.2} s"),

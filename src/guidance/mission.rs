@@ -74,7 +74,7 @@ pub struct NavParams {
     pub limits: LeaderLimits,
     /// The landing's settings (FW_LND_*).
     pub landing: LandingParams,
-    /// RTL_TYPE = 1: RTL continues the mission at its DO_LAND_START when it has one.
+    /// RTL_TYPE 2 or 3: RTL continues the mission at its DO_LAND_START when it has one.
     pub rtl_mission_landing: bool,
     /// The runway (from the scenario): a LAND item on it lands along its centre line.
     pub runway: Option<RunwayGeometry>,

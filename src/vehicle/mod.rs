@@ -12,8 +12,9 @@
 //! | `arming.rs` | the pre-arm checks (health, frame, mode, mission) and the automatic disarms |
 //! | `land_detector.rs` | PX4's fixed-wing land detector and the landed state (ON_GROUND / TAKEOFF / IN_AIR / LANDING) |
 //! | `navigator.rs` | which reference source flies now, and the switches between them |
-//! | `failsafe.rs` | the failsafes (bad or stale state, crash, ground-link loss) and the [`Observation`] they watch |
+//! | `failsafe.rs` | the failsafes (bad or stale state, crash, ground-link loss, offboard loss) and the [`Observation`] they watch |
 //! | `frame.rs` | [`Frame`]: the geodetic origin and home, global <-> local NED |
+//! | `geofence.rs` | the geofence and rally-point stores, their validation, the pure breach check |
 //! | `params/` | the parameter registry: declarations, values, snapshots for the flight code, the parameter file, the generated reference |
 //! | `mission/` | the mission store, its items, and mission files (`.plan`, `QGC WPL 110`) |
 //! | `pilot.rs` | [`Pilot`]: the autopilot and the flight cascade per tick, [`PilotStep`] |
@@ -23,6 +24,7 @@ pub mod autopilot;
 pub mod commander;
 pub mod failsafe;
 pub mod frame;
+pub mod geofence;
 pub mod land_detector;
 pub mod mission;
 pub mod modes;

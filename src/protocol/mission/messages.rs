@@ -181,7 +181,7 @@ impl MissionItemInt {
         }
     }
 
-    pub(super) fn from_fields(seq: u16, f: &ItemFields, current: bool) -> Self {
+    pub(super) fn from_fields(seq: u16, f: &ItemFields, current: bool, mission_type: u8) -> Self {
         Self {
             seq,
             frame: f.frame,
@@ -195,7 +195,7 @@ impl MissionItemInt {
             x: f.x,
             y: f.y,
             z: f.z,
-            mission_type: MISSION_TYPE_MISSION,
+            mission_type,
         }
     }
 }
@@ -277,6 +277,10 @@ pub enum MissionChange {
     Cleared,
     /// The current item was set by the ground.
     CurrentSet(u16),
+    /// The geofence was replaced or cleared.
+    Fence,
+    /// The rally points were replaced or cleared.
+    Rally,
 }
 
 /// What to send, or what changed.

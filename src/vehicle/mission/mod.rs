@@ -5,6 +5,7 @@
 
 pub mod item;
 pub mod plan_file;
+pub mod plan_geo;
 
 pub use item::{
     land_start_seq, validate_mission, AltRef, GlobalPoint, ItemError, ItemFields, ItemKind,

@@ -72,7 +72,7 @@ pub struct GuidanceParams {
     pub landing_airspeed_mps: f64,
     /// MIS_LND_ABRT_ALT: go-around height above the ground [m].
     pub abort_alt_m: f64,
-    /// RTL_TYPE = 1: RTL continues the mission at its DO_LAND_START.
+    /// RTL_TYPE 2 or 3: RTL continues the mission at its DO_LAND_START.
     pub rtl_mission_landing: bool,
 }
 
@@ -147,6 +147,8 @@ impl ParamStore {
     pub fn cascade_config(&self) -> CascadeConfig {
         CascadeConfig {
             law: label(LAW_VALUES, self.i("CTL_LAW")).to_string(),
+            // No parameter: the cascade keeps the attitude law of its configuration.
+            attitude_law: None,
             mapping: match self.i("CTL_MAPPING") {
                 1 => MappingKind::Paper,
                 _ => MappingKind::Coordinated,
@@ -184,7 +186,7 @@ impl ParamStore {
             flare_sink_mps: self.f("FW_LND_FL_SINK"),
             landing_airspeed_mps: self.f("FW_LND_AIRSPD"),
             abort_alt_m: self.f("MIS_LND_ABRT_ALT"),
-            rtl_mission_landing: self.f("RTL_TYPE") == 1.0,
+            rtl_mission_landing: self.f("RTL_TYPE") >= 2.0,
         }
     }
 
