@@ -1,7 +1,9 @@
 """MAVSDK-Python 4.x flies the runway takeoff of `ndscd up --scenario
 configs/scenarios/airfield.toml`: on the ground and disarmed at boot; `Action.set_takeoff_altitude`
 (MIS_TAKEOFF_ALT), `Action.arm`, `Action.takeoff`; the runway takeoff runs its phases and the
-vehicle ends in the air (landed state IN_AIR), holding the takeoff altitude in HOLD.
+vehicle ends in the air (landed state IN_AIR), holding the takeoff altitude in HOLD. Then
+(the second test) `Action.land`: AUTO.LAND's own pattern onto the runway, landed state LANDING,
+then ON_GROUND, stopped on the runway, disarmed by itself (COM_DISARM_LAND).
 
 The altitude tolerance: after the climb-out the takeoff loiters with its reference exactly at
 the takeoff altitude (the leader's altitude command), and the cascade tracks a steady reference
@@ -17,18 +19,22 @@ from mavsdk.asyncio import ComponentType, Configuration, Mavsdk
 from mavsdk.asyncio.plugins.telemetry import FlightMode, LandedState
 
 from conftest import AIRFIELD, free_udp_port
+from ndsc_tools import geo
 from ndsc_tools import mavsdk_client as mc
 
 SPEED = 5.0
 TAKEOFF_ALT_M = 60.0  # above home (the runway)
 HOLD_TOL_M = 5.0  # module doc
+# configs/scenarios/airfield.toml [runway]: threshold at home, heading 090, 1200 m x 30 m.
+RUNWAY_LENGTH_M = 1200.0
+RUNWAY_HALF_WIDTH_M = 15.0
 
 
 def wall_for(sim_s: float) -> float:
     return sim_s / SPEED * 6.0 + 20.0
 
 
-async def runway_takeoff(ndscd_factory, log):
+async def runway_takeoff(ndscd_factory, log, then_land=False):
     port = free_udp_port()
     config = Configuration.create_with_component_type(ComponentType.GROUND_STATION)
     async with Mavsdk(config) as sdk:
@@ -81,12 +87,49 @@ async def runway_takeoff(ndscd_factory, log):
 
         try:
             await asyncio.wait_for(sample(), 20.0 / SPEED)
-        except asyncio.TimeoutError:
+        except TimeoutError:
             pass
         assert len(alts) > 10, alts
         worst = max(abs(a - TAKEOFF_ALT_M) for a in alts)
         log["hold"] = (min(alts), max(alts))
         assert worst < HOLD_TOL_M, (TAKEOFF_ALT_M, min(alts), max(alts))
+        if then_land:
+            await land_on_the_runway(d, log)
+
+
+async def land_on_the_runway(d, log):
+    home = await mc.first(d.telemetry.subscribe_home(), lambda h: True, 10.0)
+    states = []
+
+    async def watch():
+        async for x in d.telemetry.subscribe_landed_state():
+            if not states or states[-1] != x:
+                states.append(x)
+
+    watcher = asyncio.ensure_future(watch())
+    try:
+        await d.action.land()
+        await mc.first(d.telemetry.subscribe_flight_mode(), lambda m: m == FlightMode.LAND, 10.0)
+        # The loiter-down to 60 m beside the extended centre line, the 1.1 km final, the
+        # roll-out: about 300 s of vehicle time; then COM_DISARM_LAND (2 s).
+        await mc.first(
+            d.telemetry.subscribe_landed_state(),
+            lambda x: x == LandedState.ON_GROUND,
+            wall_for(400.0),
+        )
+        armed = await mc.first(d.telemetry.subscribe_armed(), lambda a: not a, wall_for(10.0))
+        assert armed is False, "still armed after landing"
+    finally:
+        watcher.cancel()
+    assert LandedState.LANDING in states, states
+    assert states.index(LandedState.LANDING) < states.index(LandedState.ON_GROUND), states
+    p = await mc.first(d.telemetry.subscribe_position(), lambda p: True, 10.0)
+    n, e = geo.north_east_m(home.latitude_deg, home.longitude_deg, p.latitude_deg, p.longitude_deg)
+    log["stop"] = (n, e)
+    # Heading 090: along-track is east, the centre line north = 0.
+    assert 0.0 <= e <= RUNWAY_LENGTH_M and abs(n) <= RUNWAY_HALF_WIDTH_M, (n, e)
+    v = await mc.first(d.telemetry.subscribe_velocity_ned(), lambda v: True, 10.0)
+    assert abs(v.north_m_s) + abs(v.east_m_s) < 0.5, v
 
 
 @pytest.mark.timeout(240)
@@ -99,3 +142,16 @@ def test_mavsdk_runway_takeoff_to_the_takeoff_altitude(ndscd_factory):
             print(log["daemon"].tail(60))
         raise
     print(f"holding between {log['hold'][0]:.2f} and {log['hold'][1]:.2f} m")
+
+
+@pytest.mark.timeout(480)
+def test_mavsdk_land_after_the_runway_takeoff_lands_on_the_runway_and_disarms(ndscd_factory):
+    log = {}
+    try:
+        asyncio.run(asyncio.wait_for(runway_takeoff(ndscd_factory, log, then_land=True), 450.0))
+    except BaseException:
+        if "daemon" in log:
+            print(log["daemon"].tail(60))
+        raise
+    n, e = log["stop"]
+    print(f"stopped {e:.0f} m past the threshold, {n:.2f} m off the centre line")
