@@ -131,8 +131,18 @@ fn batch_flies_the_items_in_order_in_auto_mission() {
     let mission = root().join("configs/missions/square.waypoints");
     let (h, rows) = read_csv(&batch(&dir, mission.to_str().unwrap(), "200"));
     let (mode, seq, reached) = (col(&h, "mode"), col(&h, "mission_seq"), col(&h, "reached"));
-    assert_eq!(h.len(), 40, "{h:?}");
-    assert_eq!(&h[h.len() - 3..], ["mode", "mission_seq", "reached"]);
+    assert_eq!(h.len(), 43, "{h:?}");
+    assert_eq!(
+        &h[h.len() - 6..],
+        [
+            "mode",
+            "mission_seq",
+            "reached",
+            "on_ground",
+            "landed_state",
+            "brake"
+        ]
+    );
     assert!(rows.iter().all(|r| r[mode] == "AUTO.MISSION"));
     let changes = |c: usize| {
         let mut v: Vec<i64> = Vec::new();

@@ -119,7 +119,12 @@ fn mission_flags_fly_the_file_and_refuse_a_bad_one() {
         .args(["--out", "m.csv", "--mission"])
         .arg(&plan));
     let csv = std::fs::read_to_string(dir.join("m.csv")).unwrap();
-    assert!(csv.lines().nth(1).unwrap().ends_with(",AUTO.MISSION,0,-1"));
+    // mode, mission_seq, reached, then on_ground, landed_state, brake (an air start).
+    assert!(csv
+        .lines()
+        .nth(1)
+        .unwrap()
+        .ends_with(",AUTO.MISSION,0,-1,0,IN_AIR,0"));
     let out = ok(ndscd_in(&dir)
         .args([
             "up",
