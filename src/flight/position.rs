@@ -86,7 +86,12 @@ impl PositionLoop {
             bsc_phi_dot: Some([bsc_phi1_dot, Vector3::zeros()]),
         };
         let mut u = self.law.step(&input, dt_s);
-        // Climb/descent guard: beyond the limit, only accelerations back toward it pass.
+        // Climb/descent guard: beyond the limit, only accelerations back toward it pass. It
+        // clips after the law, so the law's anti-windup does not see it: NDSC's down-axis
+        // integrals keep integrating while the guard holds the command (docs/CASCADE.md,
+        // "envelope"). Passing the band to `StrictFeedbackLaw::step_within` instead freezes
+        // them; measured, that moves the acceptance figures (NDSC within 5 m from 11.44 ->
+        // 11.94 s, RMS 0.045 -> 0.043 m), so today's order stays the default for now.
         let climb = -vel_ned_mps.z;
         let mut climb_limited = false;
         let u_min = CLIMB_GUARD_GAIN_PER_S * (climb - self.limits.max_climb_mps); // down accel floor
