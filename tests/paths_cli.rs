@@ -150,7 +150,7 @@ fn mission_flags_fly_the_file_and_refuse_a_bad_one() {
     let bad = dir.join("bad.plan");
     let text = std::fs::read_to_string(&plan)
         .unwrap()
-        .replace("\"command\": 17,", "\"command\": 21,");
+        .replace("\"command\": 17,", "\"command\": 85,"); // NAV_VTOL_LAND
     std::fs::write(&bad, text).unwrap();
     let err = fails(
         ndscd_in(&dir)
@@ -165,7 +165,7 @@ fn mission_flags_fly_the_file_and_refuse_a_bad_one() {
             .arg(&bad),
     );
     assert!(
-        err.contains("bad.plan") && err.contains("mission.items[5]") && err.contains("21"),
+        err.contains("bad.plan") && err.contains("mission.items[5]") && err.contains("85"),
         "{err}"
     );
     assert!(!dir.join("x.csv").exists());

@@ -58,12 +58,12 @@ def test_mission_upload_download_and_refusal(flying):
     up = v.upload_mission(items)
     assert up.ack == mavlink.MAV_MISSION_ACCEPTED, up
 
-    # An unsupported item (NAV_LAND: no landing for this aircraft) is refused at upload with a
+    # An unsupported item (NAV_VTOL_LAND: this aircraft is no VTOL) is refused at upload with a
     # clear error, and the mission held before stays.
     lat, lon, _, _ = current_fix(v)
     bad = [
         Item.waypoint(*geo.offset(lat, lon, 900, 0), 120.0),
-        Item(mavlink.MAV_CMD_NAV_LAND, x=int(lat * 1e7), y=int(lon * 1e7), z=0.0),
+        Item(mavlink.MAV_CMD_NAV_VTOL_LAND, x=int(lat * 1e7), y=int(lon * 1e7), z=0.0),
     ]
     up = v.upload_mission(bad)
     assert up.ack == mavlink.MAV_MISSION_UNSUPPORTED, up
