@@ -47,6 +47,9 @@ pub enum ArmRefusal {
     /// AUTO.MISSION without a mission to fly.
     #[error("Arming denied: no valid mission (AUTO.MISSION)")]
     NoMission,
+    /// Outside the geofence with a GF_ACTION other than none (PX4's geofence pre-arm check).
+    #[error("Arming denied: vehicle outside geofence")]
+    OutsideGeofence,
     /// A mode that cannot start from the ground (PX4: "mode prevents arming").
     #[error("Arming denied: {0} prevents arming on the ground")]
     ModePreventsArming(&'static str),
@@ -63,6 +66,8 @@ pub struct PreArm {
     pub mission_items: usize,
     /// The land detector says landed.
     pub landed: bool,
+    /// Outside the geofence, and GF_ACTION is not "none".
+    pub outside_fence: bool,
 }
 
 /// PX4-like pre-arm checks at `now_s` [s], in PX4's order (health first): Ok when the vehicle
@@ -75,6 +80,9 @@ pub fn prearm(health: &Health, p: &PreArm, now_s: f64) -> Result<(), ArmRefusal>
     }
     if p.mode == FlightMode::Mission && p.mission_items == 0 {
         return Err(ArmRefusal::NoMission);
+    }
+    if p.outside_fence {
+        return Err(ArmRefusal::OutsideGeofence);
     }
     if p.landed && p.mode == FlightMode::Rtl {
         return Err(ArmRefusal::ModePreventsArming(FlightMode::Rtl.name()));
@@ -238,8 +246,17 @@ mod tests {
             mode: FlightMode::Loiter,
             mission_items: 0,
             landed: true,
+            outside_fence: false,
         };
         assert_eq!(prearm(&h, &ok, 1.0), Ok(()));
+        let fenced_out = PreArm {
+            outside_fence: true,
+            ..ok
+        };
+        assert_eq!(
+            prearm(&h, &fenced_out, 1.0),
+            Err(ArmRefusal::OutsideGeofence)
+        );
         assert_eq!(prearm(&h, &ok, 5.0), Err(ArmRefusal::StaleState));
         let bad_home = PreArm {
             frame_valid: false,
