@@ -65,7 +65,7 @@ async def flow(ndscd_factory, log):
         # needs HOME_POSITION.
         try:
             await mc.wait_healthy(d, timeout_s=15.0)
-        except asyncio.TimeoutError:
+        except TimeoutError:
             h = await d.telemetry.health()
             pytest.fail(f"health not ok within 15 s: {vars(h)}")
 
@@ -142,7 +142,7 @@ async def flow(ndscd_factory, log):
 
         try:
             await asyncio.wait_for(progress(), wall_for(240.0))
-        except asyncio.TimeoutError:
+        except TimeoutError:
             pytest.fail(f"mission progress never reached {total}/{total}: {seen[-5:]}")
         currents = [c for (c, _) in seen]
         assert currents == sorted(currents), seen
@@ -179,7 +179,7 @@ async def flow(ndscd_factory, log):
 
         try:
             await mc.first(d.telemetry.subscribe_position(), near, wall_for(200.0))
-        except asyncio.TimeoutError:
+        except TimeoutError:
             p = await mc.first(d.telemetry.subscribe_position(), lambda x: True, 5.0)
             pytest.fail(
                 "offboard setpoint not reached: "

@@ -81,7 +81,7 @@ async def runway_takeoff(ndscd_factory, log):
 
         try:
             await asyncio.wait_for(sample(), 20.0 / SPEED)
-        except asyncio.TimeoutError:
+        except TimeoutError:
             pass
         assert len(alts) > 10, alts
         worst = max(abs(a - TAKEOFF_ALT_M) for a in alts)

@@ -10,9 +10,8 @@ import csv
 import os
 import subprocess
 import sys
-from pathlib import Path
-
 import tomllib
+from pathlib import Path
 
 REPO = Path(__file__).resolve().parents[2]
 BIN = os.environ.get("NDSCD_BIN", str(REPO / "target" / "release" / "ndscd"))
