@@ -592,7 +592,7 @@ impl Autopilot {
             }
             other => {
                 let mut home_changed = false;
-                self.apply_in_air(other, now_s, &mut home_changed)?;
+                self.apply_in_air(other, now_s, &mut home_changed, events)?;
             }
         }
         Ok(())
@@ -608,6 +608,18 @@ impl Autopilot {
             mode: self.commander.mode,
             mission_items: self.mission.items().len(),
             landed: self.detector.landed(),
+            outside_fence: {
+                let s = self.params.safety();
+                s.fence_action != FenceAction::None
+                    && geofence::breach(
+                        self.fence.fence(),
+                        &self.pv.pos_ned_m,
+                        &self.frame.home_ned_m,
+                        s.fence_max_hor_m,
+                        s.fence_max_ver_m,
+                    )
+                    .is_some()
+            },
         }
     }
 
@@ -639,7 +651,7 @@ impl Autopilot {
         if landed && on_ground_cmd {
             self.apply_on_ground(cmd, now_s, &mut ground_events)?;
         } else {
-            ground_events.extend(self.apply_in_air(cmd, now_s, &mut home_changed)?);
+            self.apply_in_air(cmd, now_s, &mut home_changed, &mut ground_events)?;
         }
         let mut events = Vec::new();
         if self.commander.mode != before {
@@ -661,7 +673,8 @@ impl Autopilot {
         cmd: VehicleCommand,
         now_s: f64,
         home_changed: &mut bool,
-    ) -> Result<Option<Event>, Refusal> {
+        extra: &mut Vec<Event>,
+    ) -> Result<(), Refusal> {
         if let VehicleCommand::Arm = cmd {
             let was = self.commander.armed;
             prearm(&self.commander.health, &self.prearm_state(), now_s)?;
@@ -669,7 +682,7 @@ impl Autopilot {
             if !was {
                 self.auto_disarm.armed(now_s);
             }
-            return Ok(None);
+            return Ok(());
         }
         let (pv, p, frame) = (self.pv, self.nav, self.frame);
         let landed = self.detector.landed();
@@ -746,10 +759,13 @@ impl Autopilot {
                 self.commander.mode = FlightMode::Loiter;
             }
         }
-        Ok(to_rally.map(|r| {
+        if let Some(r) = to_rally {
             let d = (r.xy() - pv.pos_ned_m.xy()).norm();
-            info(format!("Return to the nearest rally point, {d:.0} m away"))
-        }))
+            extra.push(info(format!(
+                "Return to the nearest rally point, {d:.0} m away"
+            )));
+        }
+        Ok(())
     }
 
     /// The ground stations have been silent for `wall_s` [s of wall time] (measured by the
