@@ -268,6 +268,65 @@ fn lockstep_over_udp_agrees_with_batch_within_5_cm_rms_and_captures_the_helix() 
 }
 
 #[test]
+fn lockstep_with_sensor_latency_never_waits_for_a_retransmit() {
+    // The helix with 20 ms of sensor latency: 5 periods at 250 Hz. Each command must be
+    // answered by a new state; a repeated one (the simulator serving its t = 0 sample while
+    // its latency pipeline filled) reads as the answer to a retransmit, and the loop then
+    // waits a retransmit timeout for a state that only its next command would bring.
+    let dir = common::scratch("latency");
+    let text = std::fs::read_to_string(root().join("configs/scenarios/helix.toml")).unwrap();
+    let text = text
+        .replace(
+            "state_rate_hz = 250.0",
+            "state_rate_hz = 250.0\nlatency_s = 0.02",
+        )
+        .replace(
+            "\"../airframes/",
+            &format!("\"{}/configs/airframes/", root().display()),
+        );
+    assert!(text.contains("latency_s = 0.02"));
+    let scenario = dir.join("helix_latency.toml");
+    std::fs::write(&scenario, text).unwrap();
+    let sim = common::sim::spawn_sim(&sim_args(
+        "lockstep",
+        &[
+            "--speed",
+            "0",
+            "--control-rate-hz",
+            "250",
+            "--scenario",
+            scenario.to_str().unwrap(),
+        ],
+    ));
+    let (s, airframe) = helix();
+    let trim = Simulator::new(airframe, &s).unwrap().trim_command();
+    let recorder = |_| Recorder {
+        trim: trim.into(),
+        garbage: None,
+        tick: 0,
+    };
+    let seen = Arc::new(Mutex::new(Vec::new()));
+    let (reason, stats) = fly(
+        sim.addr,
+        recorder,
+        &params(Some(2.0)),
+        &mut Seen(seen.clone()),
+        Some(Duration::from_secs(60)),
+    );
+    drop(sim);
+    let _ = std::fs::remove_dir_all(&dir);
+    assert_eq!(reason, StopReason::Duration);
+    assert_eq!(stats.ticks, 501);
+    assert_eq!(stats.retransmits, 0, "{}", stats.link.summary());
+    assert_eq!(stats.duplicates, 0);
+    // One tick per period on the states' own (delayed) time stamps.
+    let seen = seen.lock().unwrap();
+    for (k, (t, _, _)) in seen.iter().enumerate() {
+        assert!((t - k as f64 * 0.004).abs() < 1e-12, "tick {k} at t = {t}");
+    }
+}
+
+#[test]
 fn simulator_child_is_gone_after_the_guard_drops() {
     let sim = spawn_sim();
     let pid = sim.id();

@@ -241,16 +241,21 @@ fn scenario_with_sensors(name: &str, sensors: &str) -> PathBuf {
 
 /// Runs `n` lockstep steps with the trim command and returns the samples (t, position).
 fn fly_lockstep(scenario: &Path, n: usize) -> Vec<Sample> {
+    let (scen, af) = helix();
+    let trim = Simulator::new(af, &scen).unwrap().trim_command();
+    fly_lockstep_with(scenario, n, &trim)
+}
+
+/// Runs `n` lockstep steps, each command `cmd` echoing the last sample's time.
+fn fly_lockstep_with(scenario: &Path, n: usize, cmd: &ActuatorCommand) -> Vec<Sample> {
     let sc = scenario.to_str().unwrap().to_string();
     let (_child, addr) = spawn_sim(&["--mode", "lockstep", "--speed", "0", "--scenario", &sc]);
     let mut sock = MavSocket::bind("127.0.0.1:0", 255, 190).unwrap();
     sock.send_to(&[heartbeat()], addr).unwrap();
     let mut s = next_sample(&mut sock);
     let mut out = vec![s];
-    let (scen, af) = helix();
-    let trim = Simulator::new(af, &scen).unwrap().trim_command();
     for _ in 0..n {
-        sock.send_to(&[actuators(s.t_us, &trim)], addr).unwrap();
+        sock.send_to(&[actuators(s.t_us, cmd)], addr).unwrap();
         s = next_sample(&mut sock);
         out.push(s);
     }
@@ -259,11 +264,31 @@ fn fly_lockstep(scenario: &Path, n: usize) -> Vec<Sample> {
 
 #[test]
 fn lockstep_latency_delays_the_state_by_whole_periods() {
-    // 8 ms at 250 Hz = 2 periods: the first three answers still carry t = 0.
+    // 8 ms at 250 Hz = 2 periods. Every command is answered by a new sample (a repeated one
+    // would read as the answer to a retransmit and stall the daemon's lockstep), and a command
+    // shows in the samples two periods later than without latency.
     let p = scenario_with_sensors("latency", "state_rate_hz = 250.0\nlatency_s = 0.008");
-    let v = fly_lockstep(&p, 6);
+    let exact = root().join("configs/scenarios/helix.toml");
+    let (scen, af) = helix();
+    let trim = Simulator::new(af, &scen).unwrap().trim_command();
+    let kick = ActuatorCommand { roll: 1.0, ..trim };
+    let v = fly_lockstep_with(&p, 6, &kick);
     let t: Vec<u64> = v.iter().map(|s| s.t_us).collect();
-    assert_eq!(t, [0, 0, 0, 4000, 8000, 12000, 16000]);
+    assert_eq!(t, [0, 4000, 8000, 12000, 16000, 20000, 24000]);
+    // Without latency the first command (echoing t = 0) moves the sample at 4 ms; with two
+    // periods of it the samples up to 8 ms were taken before it acted (the trim flight's) and
+    // the one at 12 ms is the first to show it (the flight without latency, 8 ms later).
+    let trimmed = fly_lockstep(&exact, 6);
+    let kicked = fly_lockstep_with(&exact, 6, &kick);
+    assert_ne!(
+        kicked[1].q, trimmed[1].q,
+        "the kick must show in one period"
+    );
+    for k in 0..3 {
+        assert_eq!(v[k].q, trimmed[k].q, "sample {k}: before the command acted");
+        assert_eq!(v[k].pos, trimmed[k].pos, "sample {k}");
+    }
+    assert_ne!(v[3].q, trimmed[3].q, "sample 3: the command acted");
 }
 
 #[test]

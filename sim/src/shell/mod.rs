@@ -14,7 +14,10 @@
 //!   `time_usec` of the last state sent advances exactly one control period and the next state
 //!   goes out; one with an older time (a retransmit after a lost datagram) only gets the last
 //!   state again, so a retry can never step twice. Paced at `--speed` x real time (0 = as fast
-//!   as possible). Latency in lockstep: `round(latency_s / period)` samples of delay.
+//!   as possible). Latency in lockstep: `round(latency_s / period)` samples of delay. The
+//!   physics runs that many periods ahead on the trim command before the first state goes out
+//!   (as in real time, where the first state leaves `latency_s` after the start), so every
+//!   step is answered by a new sample and a repeated one only ever answers a retransmit.
 //! - Malformed datagrams are counted and dropped ([`ndsc_link::codec`]); the counts go out as a
 //!   STATUSTEXT (`ndsc-sim: dropped ...`) at most once per wall second when they change, and to
 //!   stderr at exit. A crash is reported once (STATUSTEXT CRITICAL + stderr) and the last state
@@ -383,6 +386,22 @@ impl Shell {
         let mut first = Vec::with_capacity(telemetry::STATE_MESSAGES);
         self.sample_into(0, &mut first);
         pending.push_back((0, first));
+        // Fill the latency pipeline before serving anything: `delay` periods on the trim
+        // command, each sampled, with the t = 0 sample still at the front. Served from an
+        // empty pipeline instead, the first `delay` commands were each answered by the t = 0
+        // sample again; the daemon takes a repeat for the answer to a retransmit, waits for a
+        // new state that only its next command would bring, and its retransmit timeout broke
+        // that deadlock once per period of delay (docs/PERFORMANCE.md).
+        for _ in 0..delay {
+            let cmd = self.cmd;
+            self.sim.step(&cmd, self.period_s);
+            self.steps += 1;
+            self.check_crash();
+            let t_us = self.time_us(self.steps as f64 * self.period_s);
+            let mut msgs = Vec::with_capacity(telemetry::STATE_MESSAGES);
+            self.sample_into(t_us, &mut msgs);
+            pending.push_back((t_us, msgs));
+        }
         let mut spare: Vec<MavMessage> = Vec::with_capacity(telemetry::STATE_MESSAGES);
         let mut frames = Vec::new();
         let wall0 = Instant::now();
