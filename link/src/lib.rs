@@ -16,6 +16,8 @@
 
 pub mod codec;
 pub mod crc;
+#[cfg(target_os = "linux")]
+pub mod mmsg;
 pub mod rt;
 pub mod socket;
 pub mod stats;

@@ -78,6 +78,8 @@ pub struct RecvInfo {
 #[derive(Debug)]
 struct Rx {
     buf: Vec<u8>,
+    /// Where the last datagram starts in `buf` (a batch slot; 0 for the blocking socket).
+    start: usize,
     /// Length of the last datagram in `buf` [bytes].
     len: usize,
     stats: LinkStats,
@@ -86,8 +88,13 @@ struct Rx {
 
 impl Rx {
     fn new() -> Self {
+        Self::with_buffer(MAX_DATAGRAM)
+    }
+
+    fn with_buffer(bytes: usize) -> Self {
         Self {
-            buf: vec![0; MAX_DATAGRAM],
+            buf: vec![0; bytes],
+            start: 0,
             len: 0,
             stats: LinkStats::default(),
             peers: Peers::default(),
@@ -95,7 +102,9 @@ impl Rx {
     }
 
     fn datagram(&self) -> &[u8] {
-        self.buf.get(..self.len).unwrap_or_default()
+        self.buf
+            .get(self.start..self.start + self.len)
+            .unwrap_or_default()
     }
 
     /// Decodes the datagram a read left in `buf` (`frames` cleared first), or counts the read
@@ -108,9 +117,12 @@ impl Rx {
         frames.clear();
         self.len = 0;
         let (n, from) = read.inspect_err(|_| self.stats.recv_errors += 1)?;
-        self.len = n.min(self.buf.len());
+        self.len = n.min(self.buf.len().saturating_sub(self.start));
         let unknown_before = self.stats.unknown;
-        let datagram = self.buf.get(..self.len).unwrap_or_default();
+        let datagram = self
+            .buf
+            .get(self.start..self.start + self.len)
+            .unwrap_or_default();
         let error = decode_datagram_at(datagram, frames, &mut self.stats);
         let new_peer = !frames.is_empty() && self.peers.note(from);
         Ok(RecvInfo {
@@ -245,6 +257,7 @@ impl MavSocket {
     ) -> io::Result<Option<RecvInfo>> {
         frames.clear();
         self.set_mode(timeout)?;
+        self.rx.start = 0;
         match self.sock.recv_from(&mut self.rx.buf) {
             Err(e) if timed_out(&e) => Ok(None),
             read => self.rx.take(read, frames).map(Some),
@@ -295,6 +308,9 @@ pub struct AsyncMavSocket {
     pub encoder: Encoder,
     rx: Rx,
     out: Vec<u8>,
+    /// Datagrams received by one `recvmmsg` and not yet handed out (their bytes in `rx.buf`).
+    #[cfg(target_os = "linux")]
+    batch: crate::mmsg::Batch,
 }
 
 impl AsyncMavSocket {
@@ -306,11 +322,17 @@ impl AsyncMavSocket {
 
     /// Wraps a socket already bound.
     pub fn from_socket(sock: tokio::net::UdpSocket, system_id: u8, component_id: u8) -> Self {
+        #[cfg(target_os = "linux")]
+        let rx = Rx::with_buffer(crate::mmsg::Batch::buffer_len());
+        #[cfg(not(target_os = "linux"))]
+        let rx = Rx::new();
         Self {
             sock,
             encoder: Encoder::new(system_id, component_id),
-            rx: Rx::new(),
+            rx,
             out: Vec::with_capacity(1024),
+            #[cfg(target_os = "linux")]
+            batch: crate::mmsg::Batch::new(),
         }
     }
 
@@ -346,8 +368,40 @@ impl AsyncMavSocket {
     /// and returned.
     pub async fn recv_into(&mut self, frames: &mut Vec<FrameAt>) -> io::Result<RecvInfo> {
         frames.clear();
-        let read = self.sock.recv_from(&mut self.rx.buf).await;
-        self.rx.take(read, frames)
+        #[cfg(target_os = "linux")]
+        loop {
+            // Up to `mmsg::BATCH` datagrams per system call. Still cancel safe: a batch, once
+            // received, is kept in `self` and handed out by later calls; the only await is on
+            // readiness.
+            if let Some((start, n, from)) = self.batch.pop() {
+                self.rx.start = start;
+                return self.rx.take(Ok((n, from)), frames);
+            }
+            use std::os::fd::AsRawFd;
+            let fd = self.sock.as_raw_fd();
+            let ready = self.sock.readable().await;
+            let (batch, buf) = (&mut self.batch, &mut self.rx.buf);
+            let got = ready.and_then(|()| {
+                self.sock
+                    .try_io(tokio::io::Interest::READABLE, || batch.fill(fd, buf))
+            });
+            match got {
+                // `WouldBlock` also when a short batch drained the queue: that clears the
+                // readiness, saving the call that would only have said so (tokio keeps a
+                // readiness that arrived since).
+                Ok(_) => {}
+                Err(e) if e.kind() == io::ErrorKind::WouldBlock => {}
+                Err(e) => {
+                    self.rx.start = 0;
+                    return self.rx.take(Err(e), frames);
+                }
+            }
+        }
+        #[cfg(not(target_os = "linux"))]
+        {
+            let read = self.sock.recv_from(&mut self.rx.buf).await;
+            self.rx.take(read, frames)
+        }
     }
 
     /// Encodes `msgs` as one datagram and sends it to `to`; returns the bytes sent (the frames,
@@ -412,6 +466,61 @@ mod tests {
         assert_eq!(frames[0].span, 0..a.datagram().len());
         assert_eq!(frames.capacity(), cap);
         assert_eq!(a.stats().frames, 4);
+    }
+
+    #[test]
+    fn async_socket_hands_out_a_burst_one_datagram_at_a_time_in_order() {
+        // 40 datagrams queued before the first receive: more than one batch of `recvmmsg`,
+        // valid ones (1 to 3 frames) from one sender, garbage and empty ones from another.
+        let rt = tokio::runtime::Builder::new_current_thread()
+            .enable_all()
+            .build()
+            .unwrap();
+        rt.block_on(async {
+            let local = "127.0.0.1:0".parse().unwrap();
+            let mut a = AsyncMavSocket::bind(local, 1, 1).await.unwrap();
+            let to = a.local_addr().unwrap();
+            let mut b = MavSocket::bind("127.0.0.1:0", 255, 190).unwrap();
+            let c = UdpSocket::bind("127.0.0.1:0").unwrap();
+            let frames_in = |k: usize| k % 3 + 1;
+            for k in 0..40 {
+                match k % 8 {
+                    3 => drop(c.send_to(b"garbage", to).unwrap()),
+                    7 => drop(c.send_to(b"", to).unwrap()),
+                    _ => b.send_to(&vec![heartbeat(); frames_in(k)], to).unwrap(),
+                }
+            }
+            let mut frames = Vec::new();
+            let mut seq = 0u8;
+            for k in 0..40 {
+                let wait = Duration::from_secs(5);
+                let r = tokio::time::timeout(wait, a.recv_into(&mut frames))
+                    .await
+                    .expect("datagram")
+                    .unwrap();
+                match k % 8 {
+                    3 | 7 => {
+                        assert_eq!(r.from, c.local_addr().unwrap(), "datagram {k}");
+                        assert!(frames.is_empty());
+                        assert_eq!(a.datagram().len(), if k % 8 == 3 { 7 } else { 0 });
+                    }
+                    _ => {
+                        assert_eq!(r.from, b.local_addr().unwrap(), "datagram {k}");
+                        assert_eq!(frames.len(), frames_in(k), "datagram {k}");
+                        for f in &frames {
+                            assert_eq!(f.header.sequence, seq, "datagram {k}");
+                            seq = seq.wrapping_add(1);
+                        }
+                        let last = frames.last().unwrap().span.end;
+                        assert_eq!(last, a.datagram().len());
+                    }
+                }
+            }
+            let st = a.stats();
+            assert_eq!(st.datagrams, 40);
+            assert_eq!(st.datagrams_dropped, 10, "{}", st.summary());
+            assert_eq!(a.peers().all(), &[b.local_addr().unwrap()]);
+        });
     }
 
     #[test]
