@@ -22,6 +22,7 @@ use crate::link::SimLink;
 use crate::logs::{CsvSink, TlogSink};
 use crate::protocol::router::Router;
 use crate::record::Sinks;
+use crate::vehicle::mission::plan_geo::PlanGeo;
 use crate::vehicle::mission::MissionItem;
 use crate::vehicle::params::{load_startup, Persister};
 use crate::vehicle::{Autopilot, Frame};
@@ -45,6 +46,8 @@ pub(super) struct Flight<'a> {
     /// A mission to fly from t = 0 in AUTO.MISSION, stored as if uploaded (None: the
     /// scenario's trajectory in OFFBOARD).
     pub mission: Option<Vec<MissionItem>>,
+    /// The mission file's geofence and rally points, stored as if uploaded before t = 0.
+    pub plan_geo: PlanGeo,
 }
 
 /// The autopilot, the ground router, the links and the vehicle controller, or None when the
@@ -55,6 +58,8 @@ async fn ground_controller(
     scenario: &Scenario,
     airframe: &Airframe,
     mission: Option<Vec<MissionItem>>,
+    plan_geo: PlanGeo,
+    gcs_tlog: Option<&std::path::Path>,
 ) -> anyhow::Result<Option<VehicleController>> {
     if cfg.control_loop.controller != ControllerKind::Cascade {
         anyhow::ensure!(
@@ -88,6 +93,17 @@ async fn ground_controller(
             .start_on_mission(items, &observation(sim.state()), 0.0)
             .context("starting on the mission")?;
     }
+    // Validated as uploads are (the fence against home); a refused one flies nothing.
+    if !plan_geo.fence.is_empty() {
+        autopilot
+            .load_fence(plan_geo.fence)
+            .context("the mission file's geofence")?;
+    }
+    if !plan_geo.rally.is_empty() {
+        autopilot
+            .load_rally(plan_geo.rally)
+            .context("the mission file's rally points")?;
+    }
     let router = Router::new();
     let persister = Persister::new(params_path, &store);
     if !cfg.gcs_link.enabled {
@@ -104,7 +120,14 @@ async fn ground_controller(
         Some(p) => Some(crate::link::signing::load_key(p)?),
         None => None,
     };
-    let handle = gcs::start(
+    let tlog = match gcs_tlog {
+        Some(p) => Some(
+            crate::logs::GroundTlog::create(p)
+                .with_context(|| format!("creating {}", p.display()))?,
+        ),
+        None => None,
+    };
+    let handle = gcs::start_logged(
         GcsAddrs {
             gcs_bind: g.gcs_bind,
             gcs_remote: Some(g.gcs_address),
@@ -114,6 +137,7 @@ async fn ground_controller(
         },
         router.heartbeat(&autopilot, 0.0),
         *autopilot.frame(),
+        tlog,
     )
     .await
     .context("binding the ground links")?;
@@ -143,7 +167,38 @@ pub(super) fn fly(f: Flight) -> anyhow::Result<(StopReason, LoopStats)> {
         .enable_all()
         .build()
         .context("tokio runtime")?;
-    let ground = rt.block_on(ground_controller(cfg, f.scenario, &f.airframe, f.mission))?;
+    let base = format!(
+        "{}-{}",
+        f.scenario.name,
+        crate::logs::unix_now_us() / 1_000_000
+    );
+    let mut paths = Vec::new();
+    if cfg.logs.tlog || cfg.logs.csv || cfg.logs.gcs_tlog {
+        std::fs::create_dir_all(&f.log_dir)
+            .with_context(|| format!("creating {}", f.log_dir.display()))?;
+    }
+    // A run started in the same second as the last one (a restart) must not truncate its logs.
+    let taken = |stem: &str| {
+        ["tlog", "csv", "gcs.tlog"]
+            .iter()
+            .any(|ext| f.log_dir.join(format!("{stem}.{ext}")).exists())
+    };
+    let mut stem = base.clone();
+    let mut k = 0;
+    while taken(&stem) {
+        k += 1;
+        stem = format!("{base}-{k}");
+    }
+    let gcs_tlog = (cfg.logs.gcs_tlog && cfg.gcs_link.enabled)
+        .then(|| f.log_dir.join(format!("{stem}.gcs.tlog")));
+    let ground = rt.block_on(ground_controller(
+        cfg,
+        f.scenario,
+        &f.airframe,
+        f.mission,
+        f.plan_geo,
+        gcs_tlog.as_deref(),
+    ))?;
     let addrs = ground.as_ref().and_then(|g| g.addrs());
     match (&f.banner, addrs) {
         (Some(b), Some((g, a))) => println!("{b} | ndscd gcs {g} api {a}"),
@@ -165,27 +220,6 @@ pub(super) fn fly(f: Flight) -> anyhow::Result<(StopReason, LoopStats)> {
         }
     };
     let mut sinks = Sinks::default();
-    let base = format!(
-        "{}-{}",
-        f.scenario.name,
-        crate::logs::unix_now_us() / 1_000_000
-    );
-    let mut paths = Vec::new();
-    if cfg.logs.tlog || cfg.logs.csv {
-        std::fs::create_dir_all(&f.log_dir)
-            .with_context(|| format!("creating {}", f.log_dir.display()))?;
-    }
-    // A run started in the same second as the last one (a restart) must not truncate its logs.
-    let taken = |stem: &str| {
-        f.log_dir.join(format!("{stem}.tlog")).exists()
-            || f.log_dir.join(format!("{stem}.csv")).exists()
-    };
-    let mut stem = base.clone();
-    let mut k = 0;
-    while taken(&stem) {
-        k += 1;
-        stem = format!("{base}-{k}");
-    }
     if cfg.logs.tlog {
         let p = f.log_dir.join(format!("{stem}.tlog"));
         sinks.0.push(Box::new(
@@ -245,6 +279,9 @@ pub(super) fn fly(f: Flight) -> anyhow::Result<(StopReason, LoopStats)> {
         .await
     });
     drop(ctl); // flushes the parameter file, closes the ground links
+    if let Some(p) = gcs_tlog.filter(|_| addrs.is_some()) {
+        paths.push(p);
+    }
     for p in &paths {
         println!("log: {}", p.display());
     }
