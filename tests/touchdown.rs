@@ -22,7 +22,7 @@ fn a_sink_onto_the_mains_gives_consistent_touchdown_figures() {
         vel_body_mps: Vector3::new(v0 * theta.cos(), 0.0, v0 * theta.sin()),
         ..rest
     });
-    let mut td = touchdown_metrics(&sc).unwrap();
+    let mut td = touchdown_metrics(&sc, None).unwrap();
     // Airborne long enough before the drop for the detector (2 s): fake the history by
     // feeding the same airborne state for 2 s of samples before the run.
     let s0 = *sim.state();

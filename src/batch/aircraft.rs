@@ -166,7 +166,8 @@ pub fn simulate_observed<W: Write>(
     };
 
     let mut metrics = AircraftMetrics::new(n_ticks);
-    let mut touchdown = touchdown_metrics(scenario);
+    let land_ne_m = mission_land_point_ne_m(pilot.autopilot());
+    let mut touchdown = touchdown_metrics(scenario, land_ne_m);
     for k in 0..=n_ticks {
         let t = k as f64 * dt;
         let s = *sim.state();
@@ -252,11 +253,32 @@ pub fn simulate_observed<W: Write>(
     Ok(summary)
 }
 
+/// The horizontal point [m, local NE] of the mission's last NAV_LAND (None without one).
+pub fn mission_land_point_ne_m(autopilot: &crate::vehicle::Autopilot) -> Option<[f64; 2]> {
+    autopilot
+        .mission()
+        .items()
+        .iter()
+        .rev()
+        .find_map(|it| match &it.kind {
+            crate::vehicle::mission::ItemKind::Land { point, .. } => {
+                let (ne, _) = autopilot.frame().point(point);
+                Some([ne.x, ne.y])
+            }
+            _ => None,
+        })
+}
+
 /// The touchdown figures' accumulator for a scenario with a runway (None without one). The
-/// land point: the runway's `land_point_ned_m`, else its threshold.
-pub fn touchdown_metrics(scenario: &Scenario) -> Option<TouchdownMetrics> {
+/// land point: `mission_land_ne_m` (the mission's NAV_LAND) when given, else the runway's
+/// `land_point_ned_m`, else its threshold.
+pub fn touchdown_metrics(
+    scenario: &Scenario,
+    mission_land_ne_m: Option<[f64; 2]>,
+) -> Option<TouchdownMetrics> {
     let r = scenario.runway.as_ref()?;
-    let land = r.land_point_ned_m.unwrap_or(r.threshold_ned_m);
+    let fallback = r.land_point_ned_m.unwrap_or(r.threshold_ned_m);
+    let land = mission_land_ne_m.unwrap_or([fallback[0], fallback[1]]);
     Some(TouchdownMetrics::new(
         RunwayBox {
             threshold_ne_m: [r.threshold_ned_m[0], r.threshold_ned_m[1]],

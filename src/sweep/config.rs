@@ -118,6 +118,14 @@ pub struct MonteCarlo {
     /// Steady horizontal wind speed U(0, wind_max) [m/s], direction U(0, 2 pi).
     #[serde(default)]
     pub wind_max_mps: f64,
+    /// A crosswind U(0, crosswind_max) [m/s] from a random side, at right angles to
+    /// `crosswind_course_deg`, added to the wind above (0: none). For landings: the runway's
+    /// course, so the draw is a pure crosswind, no head- or tailwind.
+    #[serde(default)]
+    pub crosswind_max_mps: f64,
+    /// The course [deg, true] the crosswind blows across (a runway's heading).
+    #[serde(default)]
+    pub crosswind_course_deg: f64,
 }
 
 fn default_rates() -> Vec<f64> {
@@ -274,6 +282,10 @@ impl SweepConfig {
             anyhow::ensure!(
                 mc.wind_max_mps >= 0.0,
                 "monte_carlo.wind_max_mps must be >= 0"
+            );
+            anyhow::ensure!(
+                mc.crosswind_max_mps >= 0.0 && mc.crosswind_course_deg.is_finite(),
+                "monte_carlo.crosswind_max_mps must be >= 0 and crosswind_course_deg finite"
             );
         }
         c.cases()?;

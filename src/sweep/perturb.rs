@@ -75,11 +75,20 @@ impl Perturbation {
         }
         let speed = mc.wind_max_mps * rng.uniform();
         let dir = 2.0 * std::f64::consts::PI * rng.uniform();
+        let mut wind_ned_mps = [speed * dir.cos(), speed * dir.sin(), 0.0];
+        if mc.crosswind_max_mps > 0.0 {
+            // Drawn after everything else, so the draws above stay those of a file without it.
+            let cross = mc.crosswind_max_mps * (2.0 * rng.uniform() - 1.0);
+            let course = mc.crosswind_course_deg.to_radians();
+            // Unit vector to the course's right: (-sin, cos) in (north, east).
+            wind_ned_mps[0] += -cross * course.sin();
+            wind_ned_mps[1] += cross * course.cos();
+        }
         Self {
             mass,
             inertia,
             aero,
-            wind_ned_mps: [speed * dir.cos(), speed * dir.sin(), 0.0],
+            wind_ned_mps,
         }
     }
 
@@ -152,7 +161,32 @@ mod tests {
             inertia: 0.2,
             aero: 0.2,
             wind_max_mps: 10.0,
+            crosswind_max_mps: 0.0,
+            crosswind_course_deg: 0.0,
         }
+    }
+
+    #[test]
+    fn a_crosswind_is_at_right_angles_to_the_course_and_leaves_the_other_draws() {
+        let plain = mc();
+        let mut cross = mc();
+        cross.wind_max_mps = 0.0;
+        cross.crosswind_max_mps = 8.0;
+        cross.crosswind_course_deg = 90.0; // a runway heading east: the crosswind is north/south
+        let mut both_sides = (false, false);
+        for i in 0..200 {
+            let p = Perturbation::draw(&cross, i);
+            let q = Perturbation::draw(&plain, i);
+            assert_eq!((p.mass, p.inertia, p.aero), (q.mass, q.inertia, q.aero));
+            assert!(p.wind_ned_mps[1].abs() < 1e-12, "{:?}", p.wind_ned_mps);
+            assert!(p.wind_ned_mps[0].abs() <= 8.0);
+            both_sides.0 |= p.wind_ned_mps[0] > 4.0;
+            both_sides.1 |= p.wind_ned_mps[0] < -4.0;
+        }
+        assert!(
+            both_sides.0 && both_sides.1,
+            "from both sides, up to the bound"
+        );
     }
 
     #[test]
