@@ -9,8 +9,7 @@
 
 mod common;
 
-use std::path::Path;
-
+use common::table::Csv;
 use common::{ndscd, root, run_ok, scratch};
 
 /// The runway (configs/scenarios/airfield.toml): threshold at the origin, heading 090, so the
@@ -21,38 +20,6 @@ const RUNWAY_HALF_WIDTH_M: f64 = 15.0;
 const LAND_E_M: f64 = 300.0;
 /// The plan's NAV_LAND item.
 const LAND_SEQ: &str = "5";
-
-struct Csv {
-    header: Vec<String>,
-    rows: Vec<Vec<String>>,
-}
-
-impl Csv {
-    fn read(path: &Path) -> Self {
-        let text = std::fs::read_to_string(path).unwrap();
-        let mut lines = text.lines();
-        let header = lines.next().unwrap().split(',').map(String::from).collect();
-        let rows = lines
-            .map(|l| l.split(',').map(String::from).collect())
-            .collect();
-        Self { header, rows }
-    }
-
-    fn col(&self, name: &str) -> usize {
-        self.header
-            .iter()
-            .position(|h| h == name)
-            .unwrap_or_else(|| panic!("no column {name} in {:?}", self.header))
-    }
-
-    fn f(&self, row: usize, name: &str) -> f64 {
-        self.rows[row][self.col(name)].parse().unwrap()
-    }
-
-    fn s(&self, row: usize, name: &str) -> &str {
-        &self.rows[row][self.col(name)]
-    }
-}
 
 #[test]
 fn a_qgc_shaped_plan_takes_off_flies_the_pattern_and_lands_on_the_runway() {

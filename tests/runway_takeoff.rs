@@ -11,6 +11,7 @@ mod common;
 
 use std::path::Path;
 
+use common::table::Csv;
 use common::{ndscd, root, run_ok, scratch};
 
 /// The runway's centre line is north = 0 (configs/scenarios/airfield.toml: threshold at the
@@ -20,38 +21,6 @@ const CENTRE_LINE_N_M: f64 = 0.0;
 const ROTATION_MPS: f64 = 31.5;
 /// The plan's takeoff altitude above home [m].
 const TAKEOFF_ALT_M: f64 = 80.0;
-
-struct Csv {
-    header: Vec<String>,
-    rows: Vec<Vec<String>>,
-}
-
-impl Csv {
-    fn read(path: &Path) -> Self {
-        let text = std::fs::read_to_string(path).unwrap();
-        let mut lines = text.lines();
-        let header = lines.next().unwrap().split(',').map(String::from).collect();
-        let rows = lines
-            .map(|l| l.split(',').map(String::from).collect())
-            .collect();
-        Self { header, rows }
-    }
-
-    fn col(&self, name: &str) -> usize {
-        self.header
-            .iter()
-            .position(|h| h == name)
-            .unwrap_or_else(|| panic!("no column {name} in {:?}", self.header))
-    }
-
-    fn f(&self, row: usize, name: &str) -> f64 {
-        self.rows[row][self.col(name)].parse().unwrap()
-    }
-
-    fn s(&self, row: usize, name: &str) -> &str {
-        &self.rows[row][self.col(name)]
-    }
-}
 
 /// `ndscd batch` of `scenario` with the takeoff plan for `duration` [s], its CSV.
 fn batch(dir: &Path, scenario: &Path, duration: &str) -> Csv {

@@ -9,6 +9,7 @@
 pub mod gcs;
 pub mod mission_machine;
 pub mod sim;
+pub mod table;
 
 use std::io::{BufRead, BufReader};
 use std::path::PathBuf;
