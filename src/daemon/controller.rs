@@ -46,6 +46,8 @@ pub struct ControllerReport {
     pub held: bool,
     /// The flight mode's name when a vehicle flies it ("" = the scenario's trajectory, OFFBOARD).
     pub mode: &'static str,
+    /// The land detector's state ("ON_GROUND", "IN_AIR", ...; "" without a vehicle).
+    pub landed: &'static str,
 }
 
 /// Holds one command (the simulator's trim), reporting the scenario's reference so errors can
@@ -119,6 +121,7 @@ impl Controller for CascadeController {
             saturated: inn.saturated,
             held: inn.held,
             mode: "",
+            landed: "",
         };
         cmd
     }

@@ -147,6 +147,7 @@ impl Controller for VehicleController {
             } else {
                 "DISARMED"
             },
+            landed: ap.landed_state().name(),
         };
         if let Some(g) = &self.gcs {
             if !out.is_empty() {

@@ -57,7 +57,7 @@ impl TickSink for StatusLine {
         }
         self.last = Some(Instant::now());
         let line = format!(
-            "[{}] t={:7.1}s {} ({}) pos err={:7.2} m airspeed={:5.1} m/s{}",
+            "[{}] t={:7.1}s {}{}{} ({}) alt={:6.1} m pos err={:7.2} m airspeed={:5.1} m/s{}",
             self.label,
             rec.t_s,
             if v.report.mode.is_empty() {
@@ -65,7 +65,10 @@ impl TickSink for StatusLine {
             } else {
                 v.report.mode
             },
+            if v.report.landed.is_empty() { "" } else { " " },
+            v.report.landed,
             self.controller,
+            -v.state.body.pos_ned_m.z,
             err,
             v.state.airspeed_mps,
             if rec.crashed { " CRASHED" } else { "" }
