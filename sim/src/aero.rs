@@ -82,6 +82,23 @@ pub fn c_d_alpha(af: &Airframe, alpha: f64) -> f64 {
     a.c_d_p + cl * cl / (std::f64::consts::PI * af.geometry.e_oswald * af.geometry.aspect_ratio())
 }
 
+/// Drag coefficient at any angle of attack [-]: the polar [`c_d_alpha`] up to the stall angle
+/// alpha_0, blended beyond it into the flat plate whose normal force coefficient
+/// `C_N = 2 sin^2(alpha)` gives eq. 4.9's post-stall lift (`C_N cos(alpha) sign(alpha)`); its
+/// drag component is `C_N |sin(alpha)| = 2 |sin(alpha)|^3`, plus the parasite C_D_p:
+/// `(1 - w) polar + w (C_D_p + 2 |sin(alpha)|^3)` with `w = max(0, 2 sigma - 1)` (sigma of
+/// Beard eq. 4.10 is 1/2 at |alpha| = alpha_0 and tends to 1 beyond: w is 0 for attached flow,
+/// so flight below the stall is the polar exactly, and rises continuously to 1 past the stall).
+/// The polar alone is a fit for attached flow: extended to alpha = 180 deg (air from behind, a
+/// parked aircraft in a gust) its `(C_L_0 + C_L_alpha alpha)^2` term gives C_D of order 10 to
+/// 15, several times a flat plate across the flow (C_D 2.0 at 90 deg here; Hoerner,
+/// "Fluid-Dynamic Drag", 1965, ch. 3: 1.98 for a two-dimensional plate).
+pub fn c_d_alpha_all(af: &Airframe, alpha: f64) -> f64 {
+    let w = (2.0 * sigma(&af.aero, alpha) - 1.0).max(0.0);
+    let sa = alpha.sin().abs();
+    (1.0 - w) * c_d_alpha(af, alpha) + w * (af.aero.c_d_p + 2.0 * sa * sa * sa)
+}
+
 /// Aerodynamic force and moment in body axes [N], [N m] (no propulsion, no gravity) for
 /// air data `ad`, body rates `omega` [rad/s], surfaces in Beard's signs, density `rho`.
 pub fn forces_moments(
@@ -106,7 +123,7 @@ pub fn forces_moments(
     let (de, da, dr) = (s.elevator_rad, s.aileron_rad, s.rudder_rad);
 
     let f_lift = qbar_s * (c_l_alpha(a, alpha) + a.c_l_q * cq + a.c_l_delta_e * de);
-    let f_drag = qbar_s * (c_d_alpha(af, alpha) + a.c_d_q * cq + a.c_d_delta_e * de);
+    let f_drag = qbar_s * (c_d_alpha_all(af, alpha) + a.c_d_q * cq + a.c_d_delta_e * de);
     let (sa, ca) = alpha.sin_cos();
     // Stability to body axes (Beard eq. 4.19).
     let fx = -ca * f_drag + sa * f_lift;
@@ -136,4 +153,37 @@ pub fn forces_moments(
             + a.c_n_delta_a * da
             + a.c_n_delta_r * dr);
     (Vector3::new(fx, fy, fz), Vector3::new(mx, my, mz))
+}
+
+#[cfg(test)]
+#[allow(clippy::unwrap_used)]
+mod tests {
+    use super::*;
+    use std::f64::consts::{FRAC_PI_2, PI};
+
+    #[test]
+    fn drag_is_the_polar_below_the_stall_and_a_flat_plate_beyond() {
+        let path = std::path::Path::new(env!("CARGO_MANIFEST_DIR"))
+            .join("../configs/airframes/cessna182.toml");
+        let af = Airframe::load(&path).unwrap();
+        // Attached flow, up to the stall angle alpha_0 = 0.29 rad: the polar exactly.
+        for deg in [-16.0f64, -5.0, 0.0, 5.0, 16.0] {
+            let a = deg.to_radians();
+            assert_eq!(c_d_alpha_all(&af, a), c_d_alpha(&af, a), "{deg}");
+        }
+        // Across the flow: the plate's 2 plus the parasite drag; from behind: the parasite
+        // drag alone (the polar says 10 to 15 there).
+        for a in [FRAC_PI_2, -FRAC_PI_2] {
+            assert!((c_d_alpha_all(&af, a) - (2.0 + af.aero.c_d_p)).abs() < 1e-6);
+        }
+        assert!((c_d_alpha_all(&af, PI) - af.aero.c_d_p).abs() < 1e-6);
+        assert!(c_d_alpha(&af, PI) > 5.0);
+        // Positive and continuous all round.
+        let mut prev = c_d_alpha_all(&af, -PI);
+        for k in 1..=3600 {
+            let c = c_d_alpha_all(&af, -PI + k as f64 * PI / 1800.0);
+            assert!(c > 0.0 && (c - prev).abs() < 0.05, "{k}: {prev} -> {c}");
+            prev = c;
+        }
+    }
 }

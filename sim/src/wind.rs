@@ -28,6 +28,8 @@ pub struct DrydenParams {
     pub sigma_mps: [f64; 3],
     /// L_u, L_v, L_w [m].
     pub scale_m: [f64; 3],
+    /// The level's wind speed at 20 ft, W20 [m/s] (15 kt light, 30 kt moderate).
+    pub w20_mps: f64,
 }
 
 /// MIL-F-8785C low-altitude intensities and scale lengths at altitude `alt_m` [m];
@@ -47,6 +49,7 @@ pub fn dryden_params(turb: Turbulence, alt_m: f64) -> Option<DrydenParams> {
     Some(DrydenParams {
         sigma_mps: [sigma_uv, sigma_uv, sigma_w],
         scale_m: [l_uv, l_uv, l_w],
+        w20_mps: w20_kt * KT_MPS,
     })
 }
 
@@ -80,8 +83,13 @@ impl Dryden {
         let Some(p) = dryden_params(self.turb, alt_m) else {
             return [0.0; 3];
         };
-        // The filters need a moving airframe; hold the time constant finite near rest.
-        let va = va_mps.max(1.0);
+        // Taylor's frozen field passes the aircraft at its airspeed; a slow or parked aircraft
+        // still sees the field carried past it by the wind the turbulence level belongs to,
+        // so the filters' speed is held at W20 or above. Below that the time form (tau = L/Va,
+        // Va including the gust) fed its own gust back: its output gain sigma sqrt(tau)/tau^2
+        // grows as Va^1.5 while the states keep the old tau's variance, and on a parked Cessna
+        // (Va 1-5 m/s) it ran away to a 1369 m/s airspeed. In flight (Va > W20) nothing changes.
+        let va = va_mps.max(p.w20_mps);
         let n: [f64; 3] = [
             StandardNormal.sample(&mut self.rng),
             StandardNormal.sample(&mut self.rng),
@@ -129,5 +137,25 @@ mod tests {
         }
         assert!((p.scale_m[0] - 304.8).abs() < 1e-9);
         assert!(dryden_params(Turbulence::None, 100.0).is_none());
+    }
+
+    #[test]
+    fn a_parked_aircraft_fed_its_own_gust_as_airspeed_stays_bounded() {
+        // The loop of the simulator at rest: the airspeed the filters get is the gust itself.
+        for turb in [Turbulence::Light, Turbulence::Moderate] {
+            let p = dryden_params(turb, 1.4).unwrap();
+            let mut d = Dryden::new(turb, 7);
+            let mut g = [0.0f64; 3];
+            let mut peak: f64 = 0.0;
+            for _ in 0..600_000 {
+                let va = (g[0] * g[0] + g[1] * g[1] + g[2] * g[2]).sqrt();
+                g = d.step(1e-3, 1.4, va);
+                peak = peak.max(g.iter().fold(0.0f64, |m, x| m.max(x.abs())));
+            }
+            // A Gaussian process of 600 s with correlation times of seconds: |gust| beyond
+            // 6 sigma has a negligible chance; a runaway goes far past it.
+            let bound = 6.0 * p.sigma_mps[0].max(p.sigma_mps[2]);
+            assert!(peak < bound, "{turb:?}: peak {peak} m/s, bound {bound} m/s");
+        }
     }
 }

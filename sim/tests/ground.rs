@@ -437,3 +437,56 @@ fn an_airframe_without_gear_cannot_start_on_the_ground() {
     let err = Simulator::new(af, &sc).unwrap_err().to_string();
     assert!(err.contains("no [ground] section"), "{err}");
 }
+
+/// Parked on the gear, disarmed (idle, brakes released, surfaces neutral) for 300 s in
+/// Dryden turbulence with and without an 8 m/s crosswind (about the Cessna 182 POH's 15 kt
+/// maximum demonstrated crosswind): no crash, the CG within 1 m of where it stood, and the
+/// velocities those of an aircraft rocking on its tyres (under 2 m/s, under 1 rad/s). The gust
+/// filters once fed their own gust back through the airspeed into their time constant and
+/// blew up to a 1000 m/s "gust" on a parked aircraft.
+#[test]
+fn parked_in_turbulence_and_crosswind_it_stays_put() {
+    use ndsc_sim::scenario::Turbulence;
+    for (turb, cross_mps) in [
+        (Turbulence::Light, 0.0),
+        (Turbulence::Moderate, 0.0),
+        (Turbulence::Light, 8.0),
+        (Turbulence::Moderate, 8.0),
+    ] {
+        for seed in [1u64, 2, 3] {
+            let (_, mut sc) = airfield();
+            sc.seed = seed;
+            sc.wind.turbulence = turb;
+            // The runway heads east: a crosswind blows from the south (air moving north).
+            sc.wind.steady_ned_mps = [cross_mps, 0.0, 0.0];
+            let af = Airframe::load(&sc.airframe).unwrap();
+            let mut sim = Simulator::new(af, &sc).unwrap();
+            let p0 = sim.state().body.pos_ned_m;
+            let (mut drift, mut v_max, mut w_max, mut va_max) = (0.0f64, 0.0f64, 0.0f64, 0.0f64);
+            for _ in 0..(300.0 / DT_S).round() as usize {
+                sim.step(&cmd(0.0, 0.0, 0.0), DT_S);
+                let s = sim.state();
+                assert!(
+                    !s.crashed,
+                    "{turb:?} {cross_mps} m/s seed {seed}: crashed at {:.3} s ({:?})",
+                    s.time_s,
+                    sim.crash_reason()
+                );
+                drift = drift.max((s.body.pos_ned_m - p0).norm());
+                v_max = v_max.max(s.body.vel_body_mps.norm());
+                w_max = w_max.max(s.body.omega_body_radps.norm());
+                va_max = va_max.max(s.airspeed_mps);
+            }
+            println!(
+                "parked 300 s, {turb:?}, crosswind {cross_mps} m/s, seed {seed}: drift {drift:.3} \
+                 m, max |v| {v_max:.3} m/s, max |omega| {w_max:.3} rad/s, max airspeed \
+                 {va_max:.2} m/s"
+            );
+            assert!(
+                drift < 1.0 && v_max < 2.0 && w_max < 1.0,
+                "{turb:?} {cross_mps} {seed}"
+            );
+            assert!(va_max.is_finite() && va_max < cross_mps + 30.0, "{va_max}");
+        }
+    }
+}
