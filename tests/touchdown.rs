@@ -5,7 +5,7 @@ use std::path::PathBuf;
 
 use nalgebra::Vector3;
 use ndsc_sim::{ActuatorCommand, Airframe, RigidBodyState, Scenario, Simulator};
-use ndscd::batch::aircraft::touchdown_metrics;
+use ndscd::batch::aircraft::{touchdown_metrics, touchdown_sample};
 use ndscd::metrics::TouchdownOutcome;
 
 #[test]
@@ -34,14 +34,7 @@ fn a_sink_onto_the_mains_gives_consistent_touchdown_figures() {
     let (mut hist, mut td_state) = (Vec::new(), None);
     for _ in 0..(60.0 / dt) as usize {
         let s = *sim.state();
-        td.on_sample(
-            s.time_s,
-            &s.body.pos_ned_m,
-            &s.vel_ned_mps,
-            s.on_ground,
-            sim.mains_on_ground(),
-            s.crashed,
-        );
+        touchdown_sample(&mut td, &sim);
         if td_state.is_none() {
             if sim.mains_on_ground() {
                 td_state = Some(s);

@@ -172,14 +172,7 @@ pub fn simulate_observed<W: Write>(
         let t = k as f64 * dt;
         let s = *sim.state();
         if let Some(td) = touchdown.as_mut() {
-            td.on_sample(
-                s.time_s,
-                &s.body.pos_ned_m,
-                &s.vel_ned_mps,
-                s.on_ground,
-                sim.mains_on_ground(),
-                s.crashed,
-            );
+            touchdown_sample(td, &sim);
         }
         let vs = VehicleState::from(&s);
         pilot.autopilot_mut().observe(t, &observation(&s));
@@ -288,6 +281,20 @@ pub fn touchdown_metrics(
         },
         [land[0], land[1]],
     ))
+}
+
+/// Feeds the simulator's current state (its truth: wheels on the ground, mains, crash) to the
+/// touchdown figures.
+pub fn touchdown_sample(td: &mut TouchdownMetrics, sim: &Simulator) {
+    let s = sim.state();
+    td.on_sample(
+        s.time_s,
+        &s.body.pos_ned_m,
+        &s.vel_ned_mps,
+        s.on_ground,
+        sim.mains_on_ground(),
+        s.crashed,
+    );
 }
 
 /// The touchdown part of the end line ("" without a runway, so air-start lines are unchanged).

@@ -50,15 +50,16 @@ pub fn run(args: UpArgs) -> anyhow::Result<()> {
         duration.is_finite() && duration > 0.0,
         "--duration must be > 0"
     );
-    // Read and checked before the simulator starts: a bad file flies nothing.
-    let mission = match &args.mission {
-        Some(p) => Some(crate::batch::load_mission(p)?),
-        None => None,
-    };
-    // A `.plan`'s geofence and rally points come with its mission.
-    let plan_geo = match &args.mission {
-        Some(p) => crate::vehicle::mission::plan_geo::load(p)?,
-        None => Default::default(),
+    // Read once and checked before the simulator starts: a bad file flies nothing. A `.plan`'s
+    // geofence and rally points come with its mission.
+    let (mission, plan_geo) = match &args.mission {
+        Some(p) => {
+            use crate::vehicle::mission::{plan_file, plan_geo};
+            let (items, geo) =
+                plan_file::load_with(p, |t| Ok((plan_file::parse(t)?, plan_geo::parse(t)?)))?;
+            (Some(items), geo)
+        }
+        None => (None, Default::default()),
     };
 
     let mode = match cfg.time.mode {

@@ -246,12 +246,29 @@ def vehicle_factory():
             v.m.close()
 
 
-@pytest.fixture
-def flying(ndscd_factory, vehicle_factory):
-    """A pymavlink Vehicle on a freshly started daemon at --speed 20, heartbeat received."""
+# The --speed of the `on_ground` fixture (the runway tests' wall-time budgets use it).
+ON_GROUND_SPEED = 10.0
+
+
+def _connected(ndscd_factory, vehicle_factory, **daemon_args):
+    """A pymavlink Vehicle on a freshly started daemon (`daemon_args` to the factory),
+    heartbeat received; the daemon is `v.daemon`."""
     v = vehicle_factory("udpin:127.0.0.1:0")
-    d = ndscd_factory(v.local_port(), speed=20.0)
+    d = ndscd_factory(v.local_port(), **daemon_args)
     hb = v.wait_heartbeat(wall_s=10.0)
     assert hb is not None, "no heartbeat from system 1 component 1 within 10 s\n" + d.tail()
     v.daemon = d
     return v
+
+
+@pytest.fixture
+def flying(ndscd_factory, vehicle_factory):
+    """A pymavlink Vehicle on a freshly started daemon at --speed 20, heartbeat received."""
+    return _connected(ndscd_factory, vehicle_factory, speed=20.0)
+
+
+@pytest.fixture
+def on_ground(ndscd_factory, vehicle_factory):
+    """A pymavlink Vehicle on the airfield scenario (at rest on the runway, disarmed) at
+    --speed ON_GROUND_SPEED, heartbeat received."""
+    return _connected(ndscd_factory, vehicle_factory, speed=ON_GROUND_SPEED, scenario=AIRFIELD)

@@ -9,27 +9,17 @@ import math
 import pytest
 from pymavlink import mavutil
 
-from conftest import AIRFIELD
+from conftest import ON_GROUND_SPEED
 from ndsc_tools import mav
 
 mavlink = mavutil.mavlink
 
-SPEED = 10.0
+SPEED = ON_GROUND_SPEED
 RUNWAY_HEADING_DEG = 90.0  # configs/scenarios/airfield.toml [runway] heading_deg
 
 
 def wall_for(sim_s: float) -> float:
     return sim_s / SPEED * 6.0 + 10.0
-
-
-@pytest.fixture
-def on_ground(ndscd_factory, vehicle_factory):
-    v = vehicle_factory("udpin:127.0.0.1:0")
-    d = ndscd_factory(v.local_port(), speed=SPEED, scenario=AIRFIELD)
-    hb = v.wait_heartbeat(wall_s=10.0)
-    assert hb is not None, "no heartbeat within 10 s\n" + d.tail()
-    v.daemon = d
-    return v
 
 
 def _vehicle_hb(v):

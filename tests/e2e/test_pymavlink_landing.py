@@ -15,13 +15,13 @@ import time
 import pytest
 from pymavlink import mavutil
 
-from conftest import AIRFIELD
+from conftest import ON_GROUND_SPEED
 from ndsc_tools import geo, mav
 from ndsc_tools.mav import Item
 
 mavlink = mavutil.mavlink
 
-SPEED = 10.0
+SPEED = ON_GROUND_SPEED
 RUNWAY_LENGTH_M = 1200.0  # configs/scenarios/airfield.toml [runway]
 RUNWAY_HALF_WIDTH_M = 15.0
 LAND_PAST_THRESHOLD_M = 300.0
@@ -34,16 +34,6 @@ FLIGHT_SIM_S = 700.0
 
 def wall_for(sim_s: float) -> float:
     return sim_s / SPEED * 6.0 + 10.0
-
-
-@pytest.fixture
-def on_ground(ndscd_factory, vehicle_factory):
-    v = vehicle_factory("udpin:127.0.0.1:0")
-    d = ndscd_factory(v.local_port(), speed=SPEED, scenario=AIRFIELD)
-    hb = v.wait_heartbeat(wall_s=10.0)
-    assert hb is not None, "no heartbeat within 10 s\n" + d.tail()
-    v.daemon = d
-    return v
 
 
 def landing_plan(home_lat, home_lon, heading_rad):

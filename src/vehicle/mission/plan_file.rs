@@ -82,6 +82,14 @@ pub enum MissionFileError {
 
 /// Reads a mission file (format from its content: a `QGC WPL` header, else `.plan` JSON).
 pub fn load(path: &Path) -> Result<Vec<MissionItem>, MissionFileError> {
+    load_with(path, parse)
+}
+
+/// Reads the file at `path` and parses it with `parse`, both errors naming the file.
+pub fn load_with<T>(
+    path: &Path,
+    parse: impl FnOnce(&str) -> Result<T, ParseError>,
+) -> Result<T, MissionFileError> {
     let text = std::fs::read_to_string(path).map_err(|source| MissionFileError::Io {
         path: path.to_path_buf(),
         source,

@@ -1,5 +1,5 @@
-//! The geofence and rally points of a QGroundControl `.plan` (pure, except the thin
-//! [`load`]): its `geoFence` and `rallyPoints` sections as the fence and rally items QGC
+//! The geofence and rally points of a QGroundControl `.plan` (pure; `up` reads the file once
+//! for both, through [`super::plan_file::load_with`]): its `geoFence` and `rallyPoints` sections as the fence and rally items QGC
 //! uploads for them (MAV_MISSION_TYPE_FENCE / _RALLY), which the vehicle then validates as an
 //! upload (`crate::vehicle::geofence`). The mission itself is [`super::plan_file`]'s.
 //!
@@ -20,12 +20,10 @@
     clippy::panic
 )]
 
-use std::path::Path;
-
 use serde_json::Value;
 
 use super::item::{ItemFields, FRAME_GLOBAL, FRAME_GLOBAL_RELATIVE_ALT};
-use super::plan_file::{MissionFileError, ParseError};
+use super::plan_file::ParseError;
 use crate::vehicle::geofence::{
     CMD_FENCE_CIRCLE_EXCLUSION, CMD_FENCE_CIRCLE_INCLUSION, CMD_FENCE_POLYGON_EXCLUSION,
     CMD_FENCE_POLYGON_INCLUSION, CMD_RALLY_POINT,
@@ -171,18 +169,6 @@ pub fn parse(text: &str) -> Result<PlanGeo, ParseError> {
         }
     }
     Ok(out)
-}
-
-/// Reads the fence and rally points of a mission file.
-pub fn load(path: &Path) -> Result<PlanGeo, MissionFileError> {
-    let text = std::fs::read_to_string(path).map_err(|source| MissionFileError::Io {
-        path: path.to_path_buf(),
-        source,
-    })?;
-    parse(&text).map_err(|error| MissionFileError::Parse {
-        path: path.to_path_buf(),
-        error,
-    })
 }
 
 #[cfg(test)]
