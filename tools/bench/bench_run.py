@@ -131,11 +131,11 @@ def bench_jsbsim(python, seconds):
     return json.loads(r.stdout.strip().splitlines()[-1])
 
 
-def bench_lockstep(logs, prefix=()):
+def bench_lockstep(logs, prefix=(), ndscd=None):
     r = subprocess.run(
         [
             *prefix,
-            NDSCD,
+            ndscd or NDSCD,
             "up",
             "--speed",
             "0",
@@ -274,6 +274,141 @@ def bench_realtime(tmp, seconds, flood, prefix=(), trigger="state", rt_priority=
     return res
 
 
+def flood_cpu_run(tmp, flood_s, ndscd, idle_s=5.0, burst_ms=1.0):
+    """One run of the daemon's CPU with the ground link idle, then flooded: `ndscd up` in real
+    time (the configuration of `bench_realtime`), 1 s to start, `idle_s` without traffic, then
+    `tools/bench/flood.py` at 10 000 datagrams/s for `flood_s`; the daemon's utime+stime over
+    each window (the flood's window starts 0.5 s after the flooder, as Python takes that long to
+    start). Returns the two CPU shares [% of a core] and the daemon's gcs link line."""
+    cfg = realtime_config(tmp, "state", 0)
+    logs = tempfile.mkdtemp(dir=tmp, prefix="flood")
+    port = free_port()
+    total = 1.0 + idle_s + 0.5 + flood_s + 1.0
+    cmd = [
+        ndscd,
+        "up",
+        "--config",
+        cfg,
+        "--duration",
+        str(total),
+        "--quiet",
+        "--log-dir",
+        logs,
+        "--state-dir",
+        f"{logs}/state",
+        "--gcs-bind",
+        f"127.0.0.1:{port}",
+        "--api-bind",
+        "127.0.0.1:0",
+    ]
+    p = subprocess.Popen(cmd, stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True)
+    try:
+        t_start = time.monotonic()
+
+        def at(t, what):
+            time.sleep(max(0.0, t_start + t - time.monotonic()))
+            s = proc_sample(p.pid)
+            if s is None:
+                raise SystemExit(f"flood run: the daemon is gone before {what}")
+            return time.monotonic(), s[1]
+
+        i0 = at(1.0, "the idle window")
+        i1 = at(1.0 + idle_s, "the flood")
+        flooder = subprocess.Popen(
+            [
+                sys.executable,
+                "tools/bench/flood.py",
+                "--target",
+                f"127.0.0.1:{port}",
+                "--rate",
+                "10000",
+                "--seconds",
+                str(flood_s + 0.5),
+                "--burst-ms",
+                str(burst_ms),
+            ],
+            stdout=subprocess.PIPE,
+            text=True,
+        )
+        f0 = at(1.0 + idle_s + 0.5, "the flood window")
+        f1 = at(1.0 + idle_s + 0.5 + flood_s, "the end of the flood")
+        fo, _ = flooder.communicate(timeout=30)
+        out, err = p.communicate(timeout=60)
+    finally:
+        if p.poll() is None:
+            p.kill()
+            p.wait()
+    if p.returncode != 0:
+        raise SystemExit(f"flood run failed: {err[-2000:]}")
+    gcs = re.search(r"^gcs link: .*?(?= \| api link|$)", out, re.MULTILINE)
+    return {
+        "idle_cpu_pct": 100.0 * (i1[1] - i0[1]) / (i1[0] - i0[0]),
+        "flood_cpu_pct": 100.0 * (f1[1] - f0[1]) / (f1[0] - f0[0]),
+        "flood": json.loads(fo.strip().splitlines()[-1]),
+        "gcs_line": gcs.group(0) if gcs else "",
+    }
+
+
+def spread(xs):
+    """median, min, max."""
+    xs = sorted(xs)
+    n = len(xs)
+    med = xs[n // 2] if n % 2 else 0.5 * (xs[n // 2 - 1] + xs[n // 2])
+    return med, xs[0], xs[-1]
+
+
+def only_flood(tmp, repeats, flood_s, binaries, burst_ms=1.0):
+    """`--only flood`: `repeats` rounds of `flood_cpu_run`, the binaries alternated in each
+    round; per binary every run and the median with the spread."""
+    say(
+        f"flood: daemon CPU, 5 s idle then {flood_s:.0f} s at 10 000 datagrams/s, "
+        f"bursts every {burst_ms:g} ms, {repeats} rounds, load average at start {' '.join(machine()['loadavg'])}"
+    )
+    res = {b: [] for b in binaries}
+    for k in range(repeats):
+        for b in binaries:
+            r = flood_cpu_run(tmp, flood_s, b, burst_ms=burst_ms)
+            res[b].append(r)
+            say(
+                f"   round {k + 1} {b}: idle {r['idle_cpu_pct']:.2f} %, flooded "
+                f"{r['flood_cpu_pct']:.2f} %; {r['gcs_line']}"
+            )
+    for b, rs in res.items():
+        fm, flo, fhi = spread([r["flood_cpu_pct"] for r in rs])
+        im, ilo, ihi = spread([r["idle_cpu_pct"] for r in rs])
+        say(
+            f"   {b}: flooded median {fm:.2f} % ({flo:.2f} to {fhi:.2f}), idle median "
+            f"{im:.2f} % ({ilo:.2f} to {ihi:.2f})"
+        )
+    return res
+
+
+def only_lockstep(tmp, repeats, binaries):
+    """`--only lockstep`: `repeats` rounds of the lockstep run and the ping-pong, both on CPU 0
+    and where the scheduler puts them, the binaries alternated; medians of the ratio."""
+    say(
+        f"lockstep vs ping-pong, {repeats} rounds, load average at start "
+        f"{' '.join(machine()['loadavg'])}"
+    )
+    placements = [("cpu0", ("taskset", "-c", "0")), ("scheduler", ())]
+    res = {(b, pl): [] for b in binaries for pl, _ in placements}
+    for k in range(repeats):
+        for pl, prefix in placements:
+            pp = bench_pingpong(3.0, 320, 93, prefix)
+            for b in binaries:
+                ls = bench_lockstep(f"{tmp}/lockstep", prefix, b)
+                r = ls["ticks_per_s"] / pp["round_trips_per_s"]
+                res[(b, pl)].append(r)
+                say(
+                    f"   round {k + 1} {pl:9s} {b}: {ls['ticks_per_s']:.0f} periods/s, "
+                    f"ping-pong {pp['round_trips_per_s']:.0f}/s, ratio {r:.3f}"
+                )
+    for (b, pl), rs in res.items():
+        m, lo, hi = spread(rs)
+        say(f"   {pl:9s} {b}: ratio median {m:.3f} ({lo:.3f} to {hi:.3f})")
+    return res
+
+
 def bench_sweep(tmp):
     r0 = resource.getrusage(resource.RUSAGE_CHILDREN)
     t0 = time.perf_counter()
@@ -305,11 +440,38 @@ def fmt3(xs):
 
 def main():
     ap = argparse.ArgumentParser()
-    ap.add_argument("--jsbsim-python", required=True)
+    ap.add_argument("--jsbsim-python", help="python of the JSBSim venv (the full run)")
     ap.add_argument("--realtime-s", type=float, default=60.0)
     ap.add_argument("--json", default=None, help="also write all results here")
+    ap.add_argument(
+        "--only",
+        choices=("flood", "lockstep"),
+        help="only the ground-link flood's CPU, or only lockstep vs ping-pong, repeated",
+    )
+    ap.add_argument("--repeats", type=int, default=3, help="rounds of --only")
+    ap.add_argument("--flood-s", type=float, default=15.0, help="flood window of --only flood [s]")
+    ap.add_argument("--burst-ms", type=float, default=1.0, help="the flood's burst period [ms]")
+    ap.add_argument(
+        "--ndscd",
+        action="append",
+        help="ndscd binaries for --only, alternated in each round (default target/release/ndscd)",
+    )
     args = ap.parse_args()
     tmp = tempfile.mkdtemp(prefix="ndscd-bench-")
+    if args.only:
+        binaries = args.ndscd or [NDSCD]
+        if args.only == "flood":
+            res = only_flood(tmp, args.repeats, args.flood_s, binaries, args.burst_ms)
+        else:
+            res = {
+                f"{b} {pl}": v for (b, pl), v in only_lockstep(tmp, args.repeats, binaries).items()
+            }
+        if args.json:
+            with open(args.json, "w") as f:
+                json.dump(res, f, indent=1)
+        return
+    if not args.jsbsim_python:
+        ap.error("--jsbsim-python is needed for the full run")
     ok = {}
 
     m = machine()

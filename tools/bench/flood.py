@@ -85,6 +85,9 @@ def main() -> None:
     ap.add_argument("--rate", type=float, default=10000.0, help="datagrams per second")
     ap.add_argument("--seconds", type=float, default=20.0, help="how long [s] (bounded)")
     ap.add_argument("--seed", type=int, default=1)
+    ap.add_argument(
+        "--burst-ms", type=float, default=1.0, help="datagrams leave in bursts this far apart [ms]"
+    )
     args = ap.parse_args()
     host, port = args.target.rsplit(":", 1)
     dst = (host, int(port))
@@ -93,7 +96,7 @@ def main() -> None:
     sock.bind(("127.0.0.1", 0))
     sock.setblocking(False)
     sent = valid = invalid = replies = errors = 0
-    burst_period = 0.001
+    burst_period = max(args.burst_ms, 0.01) * 1e-3
     per_burst = max(1, round(args.rate * burst_period))
     t0 = time.monotonic()
     next_t = t0
