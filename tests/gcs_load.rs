@@ -6,7 +6,8 @@
 //! and the configured ground station (`--gcs-remote`) never reads, so its receive buffer fills.
 //! The flooded run must fly the same 40 s, the same flight (lockstep is deterministic and nothing
 //! in the flood changes the vehicle), with the loop's wall-clock period p99 near the unloaded
-//! one, and the flood must have reached the link (its malformed and bad-CRC counters).
+//! one, and the flood must have reached the link (its malformed, kernel-dropped and bad-CRC
+//! counters).
 
 mod common;
 
@@ -225,6 +226,8 @@ struct Run {
     /// The GCS link's counters (the `gcs link: ...` segment).
     gcs_rx_dgrams: u64,
     gcs_malformed: u64,
+    /// Unframed datagrams the socket filter had the kernel drop (Linux).
+    gcs_kernel_drop: u64,
     gcs_bad_crc: u64,
     gcs_inbound_dropped: u64,
     lines: String,
@@ -360,6 +363,7 @@ fn fly(name: &str, loaded: bool) -> (Run, Option<FloodReport>, Option<u64>) {
         period_max_ms: num(period, "max"),
         gcs_rx_dgrams: num(gcs_link, "dgrams"),
         gcs_malformed: num(gcs_link, "malformed"),
+        gcs_kernel_drop: num(gcs_link, "kernel_drop"),
         gcs_bad_crc: num(gcs_link, "bad_crc"),
         gcs_inbound_dropped: num(&gcs, "in"),
         lines: all,
@@ -376,10 +380,10 @@ fn a_flooding_and_a_stalled_ground_client_do_not_change_the_flight_or_delay_the_
     eprintln!(
         "calm: {} ticks, pos err last/RMS/max {:?} m, period mean {:.3} p50 {:.3} p99 {:.3} max {:.3} ms\n\
          flood: {} ticks, pos err last/RMS/max {:?} m, period mean {:.3} p50 {:.3} p99 {:.3} max {:.3} ms; \
-         gcs rx dgrams {} malformed {} bad_crc {} inbound dropped {}; flooder {flood:?}; stalled client's kernel drops {drops:?}",
+         gcs rx dgrams {} malformed {} kernel_drop {} bad_crc {} inbound dropped {}; flooder {flood:?}; stalled client's kernel drops {drops:?}",
         calm.ticks, calm.pos_err, calm.period_mean_ms, calm.period_p50_ms, calm.period_p99_ms, calm.period_max_ms,
         loaded.ticks, loaded.pos_err, loaded.period_mean_ms, loaded.period_p50_ms, loaded.period_p99_ms, loaded.period_max_ms,
-        loaded.gcs_rx_dgrams, loaded.gcs_malformed, loaded.gcs_bad_crc, loaded.gcs_inbound_dropped,
+        loaded.gcs_rx_dgrams, loaded.gcs_malformed, loaded.gcs_kernel_drop, loaded.gcs_bad_crc, loaded.gcs_inbound_dropped,
     );
 
     // The flood happened at its rate: 10 s at 10,000/s, less what a late thread could not catch
@@ -387,11 +391,17 @@ fn a_flooding_and_a_stalled_ground_client_do_not_change_the_flight_or_delay_the_
     assert!(flood.wall >= FLOOD_FOR, "{flood:?}");
     assert!(flood.sent >= 99_000, "{flood:?}");
     // ... and reached the link: its invalid datagrams were counted there, its valid ones answered.
-    assert!(loaded.gcs_malformed > 0, "{}", loaded.lines);
+    // Unframed datagrams: dropped by the kernel's socket filter on Linux, by the decoder elsewhere.
+    if cfg!(target_os = "linux") {
+        assert!(loaded.gcs_kernel_drop > 0, "{}", loaded.lines);
+    } else {
+        assert!(loaded.gcs_malformed > 0, "{}", loaded.lines);
+    }
     assert!(loaded.gcs_bad_crc > 0, "{}", loaded.lines);
     assert!(loaded.gcs_rx_dgrams > 0, "{}", loaded.lines);
     assert!(flood.replies > 0, "{flood:?}");
     assert_eq!(calm.gcs_malformed, 0, "{}", calm.lines);
+    assert_eq!(calm.gcs_kernel_drop, 0, "{}", calm.lines);
     // The stalled client really was stalled: the kernel dropped datagrams for its full buffer.
     if cfg!(target_os = "linux") {
         assert!(drops.unwrap_or(0) > 0, "stalled client's drops: {drops:?}");

@@ -211,12 +211,16 @@ fn decode_frame(buf: &[u8]) -> Result<(usize, Option<Decoded>), DecodeError> {
             byte(5)? as u32,
         ),
     };
-    if MavMessage::default_message_from_id(msgid).is_none() {
+    // The dialect's CRC_EXTRA is a `match` on the id, 0 for an id outside it: cheaper than
+    // building the id's default message only to learn that it exists. No message of the common
+    // dialect has a CRC_EXTRA of 0; one that had would still be told apart by the second test.
+    let extra = MavMessage::extra_crc(msgid);
+    if extra == 0 && MavMessage::default_message_from_id(msgid).is_none() {
         return Ok((total, None));
     }
     let crc_at = header_len + payload_len;
     let crc_input = frame.get(1..crc_at).ok_or(DecodeError::Malformed)?;
-    let crc = crc::frame_crc(crc_input, MavMessage::extra_crc(msgid));
+    let crc = crc::frame_crc(crc_input, extra);
     if crc != u16::from_le_bytes([byte(crc_at)?, byte(crc_at + 1)?]) {
         return Err(DecodeError::BadCrc { msgid });
     }

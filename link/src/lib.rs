@@ -8,6 +8,7 @@
 //! | `codec.rs` | MAVLink 2 framing one datagram at a time (no parser state between datagrams): the decoder and the encoder |
 //! | `crc.rs` | MAVLink's checksum (CRC-16/MCRF4XX), table-driven |
 //! | `stats.rs` | [`LinkStats`]: what the decoder threw away and why, what the socket sent |
+//! | `mmsg.rs`, `filter.rs` | Linux: several datagrams per system call; a socket filter that has the kernel drop unframed datagrams |
 //! | `socket.rs` | [`MavSocket`] (blocking) and [`AsyncMavSocket`] (tokio) around one receive path; the [`Peers`] a socket answers |
 //! | `rt.rs` | real-time helpers for the loop threads: a precise wait on a socket, timer slack, SCHED_FIFO |
 //!
@@ -16,6 +17,8 @@
 
 pub mod codec;
 pub mod crc;
+#[cfg(target_os = "linux")]
+pub mod filter;
 #[cfg(target_os = "linux")]
 pub mod mmsg;
 pub mod rt;

@@ -303,7 +303,12 @@ impl std::os::fd::AsRawFd for MavSocket {
 
 /// The same codec around a tokio socket (the daemon's links).
 pub struct AsyncMavSocket {
-    sock: tokio::net::UdpSocket,
+    /// The socket as tokio's reactor knows it; `None` only while a paced socket is parked
+    /// ([`AsyncMavSocket::pace_wake_ups`]).
+    sock: Option<tokio::net::UdpSocket>,
+    /// A second descriptor of the same socket, kept open while the tokio one is dropped
+    /// (paced sockets only).
+    raw: Option<std::net::UdpSocket>,
     /// Outgoing framing.
     pub encoder: Encoder,
     rx: Rx,
@@ -311,6 +316,49 @@ pub struct AsyncMavSocket {
     /// Datagrams received by one `recvmmsg` and not yet handed out (their bytes in `rx.buf`).
     #[cfg(target_os = "linux")]
     batch: crate::mmsg::Batch,
+    #[cfg(target_os = "linux")]
+    pace: Pace,
+}
+
+/// Wake-up pacing of a socket open to floods ([`AsyncMavSocket::pace_wake_ups`]).
+#[cfg(target_os = "linux")]
+#[derive(Debug, Default)]
+struct Pace {
+    /// Least time between two wake-ups under load (None: pacing off).
+    gap: Option<Duration>,
+    /// The last two wake-ups that found datagrams, newest first.
+    wakes: [Option<tokio::time::Instant>; 2],
+    /// Re-registering with the reactor failed once: from then on the socket is only polled,
+    /// once per `gap`.
+    poll_only: bool,
+}
+
+#[cfg(target_os = "linux")]
+impl Pace {
+    /// A read at `at` that found datagrams, or found none (then pacing rests until two
+    /// wake-ups come close again).
+    fn read(&mut self, at: tokio::time::Instant, found: bool) {
+        self.wakes = if found {
+            [Some(at), self.wakes[0]]
+        } else {
+            [None, None]
+        };
+    }
+
+    /// Until when the socket stays parked before its next read, if it is to be: the last two
+    /// reads that found datagrams were less than 1.5 `gap` apart (a paced read comes `gap`
+    /// after the one before, plus the timer's lateness), so datagrams keep coming at least that
+    /// fast; or polling is all that is left.
+    fn park_until(&self) -> Option<tokio::time::Instant> {
+        let gap = self.gap?;
+        if self.poll_only {
+            return Some(tokio::time::Instant::now() + gap);
+        }
+        match self.wakes {
+            [Some(last), Some(prev)] if last - prev < gap + gap / 2 => Some(last + gap),
+            _ => None,
+        }
+    }
 }
 
 impl AsyncMavSocket {
@@ -327,23 +375,98 @@ impl AsyncMavSocket {
         #[cfg(not(target_os = "linux"))]
         let rx = Rx::new();
         Self {
-            sock,
+            sock: Some(sock),
+            raw: None,
             encoder: Encoder::new(system_id, component_id),
             rx,
             out: Vec::with_capacity(1024),
             #[cfg(target_os = "linux")]
             batch: crate::mmsg::Batch::new(),
+            #[cfg(target_os = "linux")]
+            pace: Pace::default(),
         }
     }
 
     /// The bound address.
     pub fn local_addr(&self) -> io::Result<SocketAddr> {
-        self.sock.local_addr()
+        match (&self.sock, &self.raw) {
+            (Some(s), _) => s.local_addr(),
+            (None, Some(r)) => r.local_addr(),
+            (None, None) => Err(io::ErrorKind::NotConnected.into()),
+        }
+    }
+
+    /// The socket's descriptor for system calls of our own (registered or parked).
+    #[cfg(target_os = "linux")]
+    fn fd(&self) -> std::os::fd::RawFd {
+        use std::os::fd::AsRawFd;
+        match (&self.sock, &self.raw) {
+            (_, Some(r)) => r.as_raw_fd(),
+            (Some(s), None) => s.as_raw_fd(),
+            (None, None) => -1,
+        }
+    }
+
+    /// Under load, wakes for this socket at most once per `gap`: when two wake-ups in a row
+    /// found datagrams less than `gap` apart, the socket leaves tokio's reactor (its
+    /// datagrams queue in the kernel without waking anyone) until `gap` after the last one,
+    /// then what queued is read in batches and the socket waits on readiness again. Sparser
+    /// traffic is read as it comes, as without pacing. A datagram waits at most `gap` longer
+    /// than it would; nothing is lost that the kernel's receive buffer holds. For the ground
+    /// links, whose messages the control loop takes only once per tick anyway: a flood in bursts
+    /// every millisecond then costs a wake-up per `gap`, not per burst (docs/PERFORMANCE.md).
+    /// Linux only (elsewhere an `Unsupported` error, nothing changed).
+    pub fn pace_wake_ups(&mut self, gap: Duration) -> io::Result<()> {
+        #[cfg(target_os = "linux")]
+        {
+            if self.raw.is_none() {
+                let Some(s) = &self.sock else {
+                    return Err(io::ErrorKind::NotConnected.into());
+                };
+                use std::os::fd::AsFd;
+                self.raw = Some(std::net::UdpSocket::from(s.as_fd().try_clone_to_owned()?));
+            }
+            self.pace.gap = Some(gap);
+            Ok(())
+        }
+        #[cfg(not(target_os = "linux"))]
+        {
+            let _ = gap;
+            Err(io::ErrorKind::Unsupported.into())
+        }
+    }
+
+    /// The socket is parked (paced and out of the reactor until its next read).
+    pub fn is_parked(&self) -> bool {
+        self.sock.is_none()
     }
 
     /// Counters.
     pub fn stats(&self) -> LinkStats {
+        #[cfg(target_os = "linux")]
+        {
+            let mut s = self.rx.stats;
+            s.kernel_dropped = u64::from(self.batch.kernel_drops());
+            s
+        }
+        #[cfg(not(target_os = "linux"))]
         self.rx.stats
+    }
+
+    /// Has the kernel drop the datagrams whose first frame is not framed (empty, bad magic,
+    /// unknown incompatibility flags, shorter than the frame claims) before they are queued,
+    /// instead of this socket reading and counting them as `malformed`: they are counted in
+    /// [`LinkStats::kernel_dropped`], and every datagram the decoder would take a frame from
+    /// still arrives ([`crate::filter`]). For a socket open to untrusted senders: a flood of
+    /// garbage then costs the receiver neither a wake-up nor a read. Linux only (elsewhere an
+    /// `Unsupported` error, nothing changed).
+    pub fn drop_unframed_in_kernel(&mut self) -> io::Result<()> {
+        #[cfg(target_os = "linux")]
+        {
+            crate::filter::attach(self.fd())
+        }
+        #[cfg(not(target_os = "linux"))]
+        Err(io::ErrorKind::Unsupported.into())
     }
 
     /// Known peers.
@@ -377,14 +500,49 @@ impl AsyncMavSocket {
                 self.rx.start = start;
                 return self.rx.take(Ok((n, from)), frames);
             }
-            use std::os::fd::AsRawFd;
-            let fd = self.sock.as_raw_fd();
-            let ready = self.sock.readable().await;
+            let fd = self.fd();
+            if let Some(at) = self.pace.park_until() {
+                // Paced: out of the reactor (dropping tokio's descriptor deregisters it; `raw`
+                // keeps the socket open) until `at`, then read what queued meanwhile. While
+                // every such read finds datagrams the socket stays parked.
+                self.sock = None;
+                tokio::time::sleep_until(at).await;
+                let got = self.batch.fill(fd, &mut self.rx.buf);
+                let found = !self.batch.is_drained();
+                self.pace.read(tokio::time::Instant::now(), found);
+                match got {
+                    Err(e) if e.kind() != io::ErrorKind::WouldBlock => {
+                        self.rx.start = 0;
+                        return self.rx.take(Err(e), frames);
+                    }
+                    _ => {}
+                }
+                if found {
+                    continue;
+                }
+            }
+            if self.sock.is_none() && !self.pace.poll_only {
+                // Back into the reactor, which reports at once what queued since the read.
+                match self
+                    .raw
+                    .as_ref()
+                    .map(|r| r.try_clone().and_then(tokio::net::UdpSocket::from_std))
+                {
+                    Some(Ok(s)) => self.sock = Some(s),
+                    _ => self.pace.poll_only = true,
+                }
+            }
+            let Some(sock) = self.sock.as_ref() else {
+                // only polling is left (re-registering failed)
+                continue;
+            };
+            let ready = sock.readable().await;
             let (batch, buf) = (&mut self.batch, &mut self.rx.buf);
-            let got = ready.and_then(|()| {
-                self.sock
-                    .try_io(tokio::io::Interest::READABLE, || batch.fill(fd, buf))
-            });
+            let got = ready
+                .and_then(|()| sock.try_io(tokio::io::Interest::READABLE, || batch.fill(fd, buf)));
+            if !self.batch.is_drained() {
+                self.pace.read(tokio::time::Instant::now(), true);
+            }
             match got {
                 // `WouldBlock` also when a short batch drained the queue: that clears the
                 // readiness, saving the call that would only have said so (tokio keeps a
@@ -399,16 +557,56 @@ impl AsyncMavSocket {
         }
         #[cfg(not(target_os = "linux"))]
         {
-            let read = self.sock.recv_from(&mut self.rx.buf).await;
+            let read = match &self.sock {
+                Some(s) => s.recv_from(&mut self.rx.buf).await,
+                None => Err(io::ErrorKind::NotConnected.into()),
+            };
             self.rx.take(read, frames)
         }
+    }
+
+    /// [`AsyncMavSocket::recv_into`] without waiting: the next datagram a receive already took
+    /// from the kernel, or, when that batch filled every slot, the first of another batch;
+    /// `None` when nothing is pending. A loop that calls it after each `recv_into` until `None`
+    /// handles every datagram of a wake-up in one go (one pass through the caller's `select!`
+    /// per wake-up, not per datagram). Without `recvmmsg` (not Linux) always `None`.
+    pub fn try_recv_into(&mut self, frames: &mut Vec<FrameAt>) -> Option<io::Result<RecvInfo>> {
+        frames.clear();
+        #[cfg(target_os = "linux")]
+        {
+            if self.batch.maybe_more() && self.batch.is_drained() {
+                let fd = self.fd();
+                let (batch, buf) = (&mut self.batch, &mut self.rx.buf);
+                let got = match &self.sock {
+                    Some(s) => s.try_io(tokio::io::Interest::READABLE, || batch.fill(fd, buf)),
+                    None => batch.fill(fd, buf),
+                };
+                match got {
+                    Ok(_) => {}
+                    Err(e) if e.kind() == io::ErrorKind::WouldBlock => {}
+                    Err(e) => {
+                        self.rx.start = 0;
+                        return Some(self.rx.take(Err(e), frames));
+                    }
+                }
+            }
+            let (start, n, from) = self.batch.pop()?;
+            self.rx.start = start;
+            Some(self.rx.take(Ok((n, from)), frames))
+        }
+        #[cfg(not(target_os = "linux"))]
+        None
     }
 
     /// Encodes `msgs` as one datagram and sends it to `to`; returns the bytes sent (the frames,
     /// back to back, for `.tlog` files).
     pub async fn send_to(&mut self, msgs: &[MavMessage], to: SocketAddr) -> io::Result<&[u8]> {
         encode_all(&mut self.encoder, msgs, &mut self.out);
-        let sent = self.sock.send_to(&self.out, to).await;
+        let sent = match (&self.sock, &self.raw) {
+            (Some(s), _) => s.send_to(&self.out, to).await,
+            (None, Some(r)) => r.send_to(&self.out, to),
+            (None, None) => Err(io::ErrorKind::NotConnected.into()),
+        };
         count_sent(&mut self.rx.stats, sent, msgs.len())?;
         Ok(&self.out)
     }
@@ -422,7 +620,13 @@ impl AsyncMavSocket {
         frames: usize,
         to: SocketAddr,
     ) -> io::Result<()> {
-        let sent = self.sock.try_send_to(dgram, to);
+        // A paced socket sends on its own descriptor: tokio's `try_send_to` says `WouldBlock`
+        // without trying while a fresh registration waits for its first readiness event.
+        let sent = match (&self.sock, &self.raw) {
+            (_, Some(r)) => r.send_to(dgram, to),
+            (Some(s), None) => s.try_send_to(dgram, to),
+            (None, None) => Err(io::ErrorKind::NotConnected.into()),
+        };
         count_sent(&mut self.rx.stats, sent, frames)
     }
 }
@@ -520,6 +724,148 @@ mod tests {
             assert_eq!(st.datagrams, 40);
             assert_eq!(st.datagrams_dropped, 10, "{}", st.summary());
             assert_eq!(a.peers().all(), &[b.local_addr().unwrap()]);
+        });
+    }
+
+    #[test]
+    #[cfg(target_os = "linux")]
+    fn unframed_datagrams_are_dropped_and_counted_by_the_kernel_and_a_burst_drains_without_waiting()
+    {
+        let rt = tokio::runtime::Builder::new_current_thread()
+            .enable_all()
+            .build()
+            .unwrap();
+        rt.block_on(async {
+            let mut a = AsyncMavSocket::bind("127.0.0.1:0".parse().unwrap(), 1, 1)
+                .await
+                .unwrap();
+            a.drop_unframed_in_kernel().unwrap();
+            let to = a.local_addr().unwrap();
+            let mut b = MavSocket::bind("127.0.0.1:0", 255, 190).unwrap();
+            let c = UdpSocket::bind("127.0.0.1:0").unwrap();
+            // 20 unframed (garbage, empty, a frame cut short) among 20 valid datagrams, and one
+            // with a bad CRC, which is framed and so still read and counted by the decoder.
+            let mut cut = Vec::new();
+            b.encoder.encode(&heartbeat(), &mut cut);
+            cut.pop();
+            let mut bad_crc = Vec::new();
+            b.encoder.encode(&heartbeat(), &mut bad_crc);
+            *bad_crc.last_mut().unwrap() ^= 0xFF;
+            for k in 0..40 {
+                match k % 6 {
+                    1 => drop(c.send_to(b"garbage", to).unwrap()),
+                    3 => drop(c.send_to(b"", to).unwrap()),
+                    5 => drop(c.send_to(&cut, to).unwrap()),
+                    _ => b.send_to(&[heartbeat()], to).unwrap(),
+                }
+            }
+            c.send_to(&bad_crc, to).unwrap();
+            let mut frames = Vec::new();
+            let wait = Duration::from_secs(5);
+            let first = tokio::time::timeout(wait, a.recv_into(&mut frames))
+                .await
+                .expect("datagram")
+                .unwrap();
+            assert_eq!(first.from, b.local_addr().unwrap());
+            let mut valid = 1;
+            let mut rest = 0;
+            // The rest is queued already: taken without waiting, more than one batch of it.
+            let deadline = std::time::Instant::now() + wait;
+            while valid + rest < 21 && std::time::Instant::now() < deadline {
+                match a.try_recv_into(&mut frames) {
+                    Some(r) => {
+                        let r = r.unwrap();
+                        if r.error.is_none() {
+                            assert_eq!(frames.len(), 1);
+                            valid += 1;
+                        } else {
+                            assert_eq!(r.error, Some(DecodeError::BadCrc { msgid: 0 }));
+                            rest += 1;
+                        }
+                    }
+                    None => tokio::task::yield_now().await,
+                }
+            }
+            assert_eq!((valid, rest), (20, 1));
+            assert!(a.try_recv_into(&mut frames).is_none());
+            let st = a.stats();
+            assert_eq!(st.datagrams, 21, "{}", st.summary());
+            assert_eq!(st.malformed, 0, "{}", st.summary());
+            assert_eq!(st.bad_crc, 1, "{}", st.summary());
+            assert_eq!(st.kernel_dropped, 20, "{}", st.summary());
+        });
+    }
+
+    #[test]
+    #[cfg(target_os = "linux")]
+    fn a_paced_socket_parks_after_two_close_wake_ups_and_loses_nothing() {
+        let rt = tokio::runtime::Builder::new_current_thread()
+            .enable_all()
+            .build()
+            .unwrap();
+        rt.block_on(async {
+            let mut a = AsyncMavSocket::bind("127.0.0.1:0".parse().unwrap(), 1, 1)
+                .await
+                .unwrap();
+            // Long enough that the two receives below are always closer than 1.5 gaps.
+            a.pace_wake_ups(Duration::from_secs(2)).unwrap();
+            let to = a.local_addr().unwrap();
+            let mut b = MavSocket::bind("127.0.0.1:0", 255, 190).unwrap();
+            let mut frames = Vec::new();
+            let wait = Duration::from_secs(10);
+            let mut seq: Vec<u8> = Vec::new();
+            for _ in 0..2 {
+                b.send_to(&[heartbeat()], to).unwrap();
+                tokio::time::timeout(wait, a.recv_into(&mut frames))
+                    .await
+                    .expect("datagram")
+                    .unwrap();
+                seq.extend(frames.iter().map(|f| f.header.sequence));
+                assert!(!a.is_parked());
+            }
+            // Two wake-ups in a row: the next receive parks the socket (polled once here).
+            tokio::select! {
+                biased;
+                _ = a.recv_into(&mut frames) => panic!("nothing was sent"),
+                _ = std::future::ready(()) => {}
+            }
+            assert!(a.is_parked());
+            // Parked: it still sends, and what arrives meanwhile queues in the kernel.
+            a.send_to(&[heartbeat()], b.local_addr().unwrap())
+                .await
+                .unwrap();
+            let back = b.recv(Some(wait)).unwrap().expect("sent while parked");
+            assert_eq!(back.frames.len(), 1);
+            for _ in 0..3 {
+                b.send_to(&[heartbeat()], to).unwrap();
+            }
+            tokio::time::timeout(wait, a.recv_into(&mut frames))
+                .await
+                .expect("the queued datagrams")
+                .unwrap();
+            seq.extend(frames.iter().map(|f| f.header.sequence));
+            while let Some(r) = a.try_recv_into(&mut frames) {
+                r.unwrap();
+                seq.extend(frames.iter().map(|f| f.header.sequence));
+            }
+            assert_eq!(seq, vec![0, 1, 2, 3, 4]);
+            // Quiet again: an empty paced read puts it back into the reactor, and a datagram
+            // is read on its arrival.
+            let late = async {
+                tokio::time::sleep(Duration::from_secs(5)).await;
+                b.send_to(&[heartbeat()], to).unwrap();
+                std::future::pending::<()>().await;
+            };
+            tokio::select! {
+                r = tokio::time::timeout(wait, a.recv_into(&mut frames)) => {
+                    r.expect("the late datagram").unwrap();
+                }
+                _ = late => unreachable!(),
+            }
+            assert_eq!(frames.len(), 1);
+            assert_eq!(frames[0].header.sequence, 5);
+            assert!(!a.is_parked());
+            assert_eq!(a.stats().datagrams, 6);
         });
     }
 

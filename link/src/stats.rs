@@ -26,6 +26,11 @@ pub struct LinkStats {
     pub send_errors: u64,
     /// Frames sent.
     pub frames_sent: u64,
+    /// Datagrams the kernel dropped before queueing them for us: unframed ones, by the socket
+    /// filter of a link that has it (they are not counted in `datagrams` or `malformed`), and
+    /// any a full receive buffer dropped. As of the last datagram received (the kernel reports
+    /// the count with each datagram); 0 on a socket without the filter.
+    pub kernel_dropped: u64,
 }
 
 impl LinkStats {
@@ -37,7 +42,7 @@ impl LinkStats {
     /// A one-line summary, e.g. for STATUSTEXT or stderr.
     pub fn summary(&self) -> String {
         format!(
-            "rx dgrams={} frames={} malformed={} bad_crc={} unknown={} bad_payload={} recv_err={} tx frames={} send_err={}",
+            "rx dgrams={} frames={} malformed={} bad_crc={} unknown={} bad_payload={} recv_err={} kernel_drop={} tx frames={} send_err={}",
             self.datagrams,
             self.frames,
             self.malformed,
@@ -45,6 +50,7 @@ impl LinkStats {
             self.unknown,
             self.bad_payload,
             self.recv_errors,
+            self.kernel_dropped,
             self.frames_sent,
             self.send_errors
         )

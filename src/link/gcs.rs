@@ -7,8 +7,9 @@
 //! to the task through two bounded queues ([`GcsHandle::inbound`], [`GcsHandle::outbound`]),
 //! polled without blocking at each tick; when a queue is full the newest item is dropped and
 //! counted. Every datagram is decoded on its own ([`AsyncMavSocket`]: malformed, bad-CRC and
-//! unknown frames counted and dropped); MAVLink 1 input is accepted, output is always MAVLink 2
-//! from sysid 1, compid 1.
+//! unknown frames counted and dropped; on Linux a datagram whose first frame is not even framed
+//! is dropped by the kernel before it is queued, counted as `kernel_drop`); MAVLink 1 input is
+//! accepted, output is always MAVLink 2 from sysid 1, compid 1.
 //!
 //! With a [`GroundTlog`] every frame the GCS link sends or receives is logged as it goes
 //! (the API link is not logged: it carries the same telemetry).
@@ -53,6 +54,10 @@ pub const INBOUND_QUEUE: usize = 4096;
 pub const OUTBOUND_QUEUE: usize = 1024;
 /// Largest datagram we build [bytes] (several frames per datagram, as PX4 does).
 pub const DATAGRAM_BUDGET: usize = 1400;
+/// Under a flood the ground links wake at most once per this long
+/// ([`AsyncMavSocket::pace_wake_ups`]): one control period at the default 250 Hz, the most
+/// a message then waits beyond its tick.
+pub const GROUND_WAKE_GAP: Duration = Duration::from_millis(4);
 
 /// Addresses of the ground links.
 #[derive(Clone, Copy, Debug, PartialEq)]
@@ -245,12 +250,25 @@ pub async fn start_logged(
         api_addr: api.local_addr()?,
         stats: stats.clone(),
     };
-    let mk = |id, sock, remote, tlog| Link {
-        id,
-        sock: AsyncMavSocket::from_socket(sock, OURS.system_id, OURS.component_id),
-        remote,
-        frames: Vec::new(),
-        tlog,
+    let mk = |id, sock, remote, tlog| {
+        let mut sock = AsyncMavSocket::from_socket(sock, OURS.system_id, OURS.component_id);
+        // Open to any sender: unframed datagrams are dropped (and counted) by the kernel,
+        // not woken for and read (docs/PERFORMANCE.md, the ground-link flood).
+        if let Err(e) = sock.drop_unframed_in_kernel() {
+            tracing::debug!("ground link {id}: no socket filter ({e}); the decoder drops them");
+        }
+        // The loop takes the ground's messages once per tick: under a flood, one wake-up per
+        // GROUND_WAKE_GAP rather than per burst.
+        if let Err(e) = sock.pace_wake_ups(GROUND_WAKE_GAP) {
+            tracing::debug!("ground link {id}: no wake-up pacing ({e})");
+        }
+        Link {
+            id,
+            sock,
+            remote,
+            frames: Vec::new(),
+            tlog,
+        }
     };
     let links = [
         mk(GCS, gcs, addrs.gcs_remote, tlog),
@@ -335,77 +353,84 @@ async fn run(
                 None
             }
         };
-        if let Some((l, r)) = received.and_then(|(id, r)| Some((links.get_mut(id as usize)?, r))) {
+        if let Some((l, first)) =
+            received.and_then(|(id, r)| Some((links.get_mut(id as usize)?, r)))
+        {
             let id = l.id;
-            match r {
-                Ok(info) => {
-                    let datagram = l.sock.datagram();
-                    if let Some(t) = l.tlog.as_mut() {
-                        for f in &l.frames {
-                            if let Some(b) = datagram.get(f.span.clone()) {
-                                t.frame(b);
+            // Every datagram this wake-up brought, in one go (not one `select!` pass each).
+            let mut next = Some(first);
+            while let Some(r) = next.take() {
+                match r {
+                    Ok(info) => {
+                        let datagram = l.sock.datagram();
+                        if let Some(t) = l.tlog.as_mut() {
+                            for f in &l.frames {
+                                if let Some(b) = datagram.get(f.span.clone()) {
+                                    t.frame(b);
+                                }
                             }
                         }
-                    }
-                    // A command whose MAV_CMD the dialect lacks fails to parse after its CRC
-                    // passed: decode it by hand so it gets its UNSUPPORTED. It starts where the
-                    // decoded frames end (unless frames of unknown messages were skipped).
-                    let mut extra = None;
-                    if let Some(DecodeError::BadPayload { msgid }) = info.error {
-                        let command_msg = msgid == mav::COMMAND_LONG_DATA::ID
-                            || msgid == mav::COMMAND_INT_DATA::ID;
-                        if command_msg && info.unknown == 0 {
-                            let off = l.frames.last().map_or(0, |f| f.span.end);
-                            let bytes = datagram.get(off..).unwrap_or_default();
-                            // a command: needs the signature when signing is on
-                            if verifier.as_ref().is_some_and(|v| !v.verify(bytes)) {
-                                unsigned_refused += 1;
-                            } else {
-                                extra = translate::decode_unknown_command(bytes);
+                        // A command whose MAV_CMD the dialect lacks fails to parse after its CRC
+                        // passed: decode it by hand so it gets its UNSUPPORTED. It starts where the
+                        // decoded frames end (unless frames of unknown messages were skipped).
+                        let mut extra = None;
+                        if let Some(DecodeError::BadPayload { msgid }) = info.error {
+                            let command_msg = msgid == mav::COMMAND_LONG_DATA::ID
+                                || msgid == mav::COMMAND_INT_DATA::ID;
+                            if command_msg && info.unknown == 0 {
+                                let off = l.frames.last().map_or(0, |f| f.span.end);
+                                let bytes = datagram.get(off..).unwrap_or_default();
+                                // a command: needs the signature when signing is on
+                                if verifier.as_ref().is_some_and(|v| !v.verify(bytes)) {
+                                    unsigned_refused += 1;
+                                } else {
+                                    extra = translate::decode_unknown_command(bytes);
+                                }
                             }
                         }
-                    }
-                    let extra_peer = extra.is_some();
-                    let decoded = l
-                        .frames
-                        .drain(..)
-                        .filter(|f| match &verifier {
-                            Some(v)
-                                if super::signing::protected(&f.msg)
-                                    && !v.verify(
-                                        datagram.get(f.span.clone()).unwrap_or_default(),
-                                    ) =>
-                            {
-                                unsigned_refused += 1;
-                                false
+                        let extra_peer = extra.is_some();
+                        let decoded = l
+                            .frames
+                            .drain(..)
+                            .filter(|f| match &verifier {
+                                Some(v)
+                                    if super::signing::protected(&f.msg)
+                                        && !v.verify(
+                                            datagram.get(f.span.clone()).unwrap_or_default(),
+                                        ) =>
+                                {
+                                    unsigned_refused += 1;
+                                    false
+                                }
+                                _ => true,
+                            })
+                            .filter_map(|f| translate::decode(&f.header, &f.msg, &geo))
+                            .chain(extra);
+                        for (from, msg) in decoded {
+                            if msg == GroundIn::Heartbeat {
+                                last_gcs_hb = Some(Instant::now());
                             }
-                            _ => true,
-                        })
-                        .filter_map(|f| translate::decode(&f.header, &f.msg, &geo))
-                        .chain(extra);
-                    for (from, msg) in decoded {
-                        if msg == GroundIn::Heartbeat {
-                            last_gcs_hb = Some(Instant::now());
+                            let m = Inbound {
+                                link: l.id,
+                                from,
+                                msg,
+                            };
+                            if in_tx.try_send(m).is_err() {
+                                inbound_dropped += 1;
+                            }
                         }
-                        let m = Inbound {
-                            link: l.id,
-                            from,
-                            msg,
-                        };
-                        if in_tx.try_send(m).is_err() {
-                            inbound_dropped += 1;
+                        if extra_peer {
+                            // the socket remembers senders of decoded frames; this one too
+                            l.sock.note_peer(info.from);
                         }
                     }
-                    if extra_peer {
-                        // the socket remembers senders of decoded frames; this one too
-                        l.sock.note_peer(info.from);
+                    Err(e) => {
+                        // ICMP port unreachable from a remote not listening, etc.: counted by the
+                        // socket, go on.
+                        tracing::debug!("ground link {id}: {e}");
                     }
                 }
-                Err(e) => {
-                    // ICMP port unreachable from a remote not listening, etc.: counted by the
-                    // socket, go on.
-                    tracing::debug!("ground link {id}: {e}");
-                }
+                next = l.sock.try_recv_into(&mut l.frames);
             }
         }
         if let Ok(mut s) = stats.try_lock() {
