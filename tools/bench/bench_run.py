@@ -383,9 +383,16 @@ def only_flood(tmp, repeats, flood_s, binaries, burst_ms=1.0):
     return res
 
 
+def child_cpu_s():
+    """utime+stime of the waited-for children so far [s]."""
+    r = resource.getrusage(resource.RUSAGE_CHILDREN)
+    return r.ru_utime + r.ru_stime
+
+
 def only_lockstep(tmp, repeats, binaries):
     """`--only lockstep`: `repeats` rounds of the lockstep run and the ping-pong, both on CPU 0
-    and where the scheduler puts them, the binaries alternated; medians of the ratio."""
+    and where the scheduler puts them, the binaries alternated; the ratio and the CPU time
+    (both processes, user + system) per control period and per round trip, with medians."""
     say(
         f"lockstep vs ping-pong, {repeats} rounds, load average at start "
         f"{' '.join(machine()['loadavg'])}"
@@ -394,18 +401,32 @@ def only_lockstep(tmp, repeats, binaries):
     res = {(b, pl): [] for b in binaries for pl, _ in placements}
     for k in range(repeats):
         for pl, prefix in placements:
+            c0 = child_cpu_s()
             pp = bench_pingpong(3.0, 320, 93, prefix)
+            pp_cpu_us = (child_cpu_s() - c0) / (pp["round_trips_per_s"] * 3.0) * 1e6
             for b in binaries:
+                c0 = child_cpu_s()
                 ls = bench_lockstep(f"{tmp}/lockstep", prefix, b)
+                n = ls["ticks_per_s"] * ls["wall_s"]
+                ls_cpu_us = (child_cpu_s() - c0) / n * 1e6
                 r = ls["ticks_per_s"] / pp["round_trips_per_s"]
-                res[(b, pl)].append(r)
+                res[(b, pl)].append(
+                    {"ratio": r, "period_cpu_us": ls_cpu_us, "rtt_cpu_us": pp_cpu_us}
+                )
                 say(
-                    f"   round {k + 1} {pl:9s} {b}: {ls['ticks_per_s']:.0f} periods/s, "
-                    f"ping-pong {pp['round_trips_per_s']:.0f}/s, ratio {r:.3f}"
+                    f"   round {k + 1} {pl:9s} {b}: {ls['ticks_per_s']:.0f} periods/s "
+                    f"({ls_cpu_us:.2f} us CPU each), ping-pong {pp['round_trips_per_s']:.0f}/s "
+                    f"({pp_cpu_us:.2f} us CPU each), ratio {r:.3f}"
                 )
     for (b, pl), rs in res.items():
-        m, lo, hi = spread(rs)
-        say(f"   {pl:9s} {b}: ratio median {m:.3f} ({lo:.3f} to {hi:.3f})")
+        m, lo, hi = spread([r["ratio"] for r in rs])
+        cm, clo, chi = spread([r["period_cpu_us"] for r in rs])
+        pm, plo, phi = spread([r["rtt_cpu_us"] for r in rs])
+        say(
+            f"   {pl:9s} {b}: ratio median {m:.3f} ({lo:.3f} to {hi:.3f}); CPU per period "
+            f"{cm:.2f} us ({clo:.2f} to {chi:.2f}), per round trip {pm:.2f} us ({plo:.2f} to "
+            f"{phi:.2f})"
+        )
     return res
 
 
