@@ -328,6 +328,8 @@ struct Pace {
     gap: Option<Duration>,
     /// The last two wake-ups that found datagrams, newest first.
     wakes: [Option<tokio::time::Instant>; 2],
+    /// The last read, found datagrams or not.
+    last_read: Option<tokio::time::Instant>,
     /// Re-registering with the reactor failed once: from then on the socket is only polled,
     /// once per `gap`.
     poll_only: bool,
@@ -338,6 +340,7 @@ impl Pace {
     /// A read at `at` that found datagrams, or found none (then pacing rests until two
     /// wake-ups come close again).
     fn read(&mut self, at: tokio::time::Instant, found: bool) {
+        self.last_read = Some(at);
         self.wakes = if found {
             [Some(at), self.wakes[0]]
         } else {
@@ -348,11 +351,15 @@ impl Pace {
     /// Until when the socket stays parked before its next read, if it is to be: the last two
     /// reads that found datagrams were less than 1.5 `gap` apart (a paced read comes `gap`
     /// after the one before, plus the timer's lateness), so datagrams keep coming at least that
-    /// fast; or polling is all that is left.
+    /// fast; or polling is all that is left (then `gap` after the last read: a fixed deadline,
+    /// so a caller that re-creates the receive more often than `gap` still gets there).
     fn park_until(&self) -> Option<tokio::time::Instant> {
         let gap = self.gap?;
         if self.poll_only {
-            return Some(tokio::time::Instant::now() + gap);
+            return Some(
+                self.last_read
+                    .map_or_else(tokio::time::Instant::now, |l| l + gap),
+            );
         }
         match self.wakes {
             [Some(last), Some(prev)] if last - prev < gap + gap / 2 => Some(last + gap),
@@ -408,7 +415,7 @@ impl AsyncMavSocket {
     }
 
     /// Under load, wakes for this socket at most once per `gap`: when two wake-ups in a row
-    /// found datagrams less than `gap` apart, the socket leaves tokio's reactor (its
+    /// found datagrams less than 1.5 `gap` apart, the socket leaves tokio's reactor (its
     /// datagrams queue in the kernel without waking anyone) until `gap` after the last one,
     /// then what queued is read in batches and the socket waits on readiness again. Sparser
     /// traffic is read as it comes, as without pacing. A datagram waits at most `gap` longer

@@ -9,7 +9,8 @@
 //! counted. Every datagram is decoded on its own ([`AsyncMavSocket`]: malformed, bad-CRC and
 //! unknown frames counted and dropped; on Linux a datagram whose first frame is not even framed
 //! is dropped by the kernel before it is queued, counted as `kernel_drop`); MAVLink 1 input is
-//! accepted, output is always MAVLink 2 from sysid 1, compid 1.
+//! accepted, output is always MAVLink 2 from sysid 1, compid 1. Under a flood a link wakes at
+//! most once per [`GROUND_WAKE_GAP`] and reads what queued meanwhile.
 //!
 //! With a [`GroundTlog`] every frame the GCS link sends or receives is logged as it goes
 //! (the API link is not logged: it carries the same telemetry).
