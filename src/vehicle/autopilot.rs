@@ -386,9 +386,10 @@ impl Autopilot {
                 vel_down_mps: obs.pv.vel_ned_mps.z,
                 airspeed_mps: obs.airspeed_mps,
             };
+            let armed = self.commander.armed();
             match self
                 .detector
-                .update(now_s, &m, &self.params.land_detector())
+                .update(now_s, &m, armed, &self.params.land_detector())
             {
                 Some(true) => events.push(info("Landing detected")),
                 Some(false) => events.push(info("Takeoff detected")),
@@ -1947,7 +1948,11 @@ mod tests {
             ev.extend(a.step(t).events);
         }
         let landed_at = landed_at.expect("landing detected");
-        assert!((landed_at - 2.0).abs() < 0.02, "{landed_at}");
+        // The detector's ground speed filter (PX4's: 0.97 kept per 20 ms) falls from 20 to
+        // LNDFW_VEL_XY_MAX = 5 m/s after 0.02 ln(5/20) / ln(0.97) = 0.91 s; then the 2 s
+        // LNDFW_TRIG_TIME.
+        let below_s = 0.02 * (5.0f64 / 20.0).ln() / 0.97f64.ln();
+        assert!((landed_at - below_s - 2.0).abs() < 0.02, "{landed_at}");
         assert!((t - landed_at - 2.0).abs() < 0.02, "disarmed {t} s");
         assert!(texts(&ev)
             .iter()

@@ -498,11 +498,11 @@ pub static PARAMS: &[ParamDecl] = &[
         .src(PX4_FW_POS),
     // ----- Land detector and automatic disarm (PX4's defaults) -----
     real("LNDFW_VEL_XY_MAX", LandDetector, "m/s", 0.5, 10.0, Fixed(5.0),
-        "Largest horizontal ground speed of the landed state.").src(PX4_LNDFW),
+        "Largest horizontal ground speed of the landed state (low-passed as PX4 does, time constant 0.66 s).").src(PX4_LNDFW),
     real("LNDFW_VEL_Z_MAX", LandDetector, "m/s", 0.1, 20.0, Fixed(1.0),
-        "Largest vertical speed (up or down) of the landed state.").src(PX4_LNDFW),
+        "Largest vertical speed (up or down) of the landed state (low-passed as PX4 does, time constant 1.99 s).").src(PX4_LNDFW),
     real("LNDFW_AIRSPD_MAX", LandDetector, "m/s", 2.0, 30.0, Fixed(6.0),
-        "Largest airspeed of the landed state.").src(PX4_LNDFW),
+        "Largest airspeed of the landed state (low-passed as PX4 does, time constant 0.39 s).").src(PX4_LNDFW),
     real("LNDFW_TRIG_TIME", LandDetector, "s", 0.1, 10.0, Fixed(2.0),
         "How long every landed condition must hold before the vehicle counts as landed.")
         .src(PX4_LNDFW),
