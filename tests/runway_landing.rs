@@ -23,7 +23,22 @@ const LAND_SEQ: &str = "5";
 
 #[test]
 fn a_qgc_shaped_plan_takes_off_flies_the_pattern_and_lands_on_the_runway() {
-    let dir = scratch("runway_landing");
+    fly_and_judge(
+        "runway_landing",
+        "configs/missions/runway_landing.waypoints",
+    );
+}
+
+/// The same circuit as a `.plan` whose landing is QGroundControl's fixed-wing landing pattern
+/// (a "fwLandingPattern" complex item), expanded on loading.
+#[test]
+fn a_plan_with_a_qgc_landing_pattern_lands_on_the_runway() {
+    fly_and_judge("airfield_circuit", "configs/missions/airfield_circuit.plan");
+}
+
+/// Flies `mission` from the airfield's runway and judges the landing.
+fn fly_and_judge(name: &str, mission: &str) {
+    let dir = scratch(name);
     let out = dir.join("batch.csv");
     run_ok(
         ndscd()
@@ -31,7 +46,7 @@ fn a_qgc_shaped_plan_takes_off_flies_the_pattern_and_lands_on_the_runway() {
             .arg("--scenario")
             .arg(root().join("configs/scenarios/airfield.toml"))
             .arg("--mission")
-            .arg(root().join("configs/missions/runway_landing.waypoints"))
+            .arg(root().join(mission))
             .args(["--duration", "520", "--out"])
             .arg(&out),
     );

@@ -7,10 +7,29 @@
 //! `.plan` (`fileType` "Plan", `mission.version` 2): each `mission.items[i]` of `type`
 //! "SimpleItem" carries `command`, `frame`, `autoContinue`, `params[7]` (a NaN is written as
 //! `null`) and `doJumpId`. A DO_JUMP's param1 names its target's `doJumpId`; it becomes the
-//! target's index in the mission (what QGroundControl uploads). "ComplexItem" entries (survey,
-//! corridor scan, landing patterns) are refused with their index and kind: expanding them needs
-//! QGroundControl's geometry. `plannedHomePosition` is read and sets nothing, as in PX4 (home is
-//! where the vehicle is).
+//! target's index in the mission (what QGroundControl uploads). `plannedHomePosition` is read
+//! and sets nothing, as in PX4 (home is where the vehicle is).
+//!
+//! The fixed-wing landing pattern, a "ComplexItem" of `complexItemType` "fwLandingPattern", is
+//! expanded into the items QGroundControl uploads for it (its `LandingComplexItem::
+//! appendMissionItems`, src/MissionManager/LandingComplexItem.cc, and `FixedWingLandingComplexItem`,
+//! versions 1 and 2 of the item as its `load` reads them):
+//! 1. DO_LAND_START, frame MISSION, every parameter 0;
+//! 2. the final approach's start at `landingApproachCoordinate` (`loiterCoordinate` in older
+//!    files) [lat, lon, alt]: with `useLoiterToAlt` (default true) NAV_LOITER_TO_ALT with
+//!    param1 = 1 (heading required), param2 = `loiterRadius` [m], negative unless
+//!    `loiterClockwise`, param3 = 0, param4 = 1 (exit at the tangent); else NAV_WAYPOINT with
+//!    params 0, 0, 0, NaN;
+//! 3. NAV_LAND at `landCoordinate` [lat, lon, alt], params 0.
+//!
+//! Items 2 and 3 take frame GLOBAL_RELATIVE_ALT when `altitudesAreRelative` (version 2; version
+//! 1 has `loiterAltitudeRelative` and `landAltitudeRelative`, and QGroundControl makes both
+//! relative when they differ), else GLOBAL. `stopTakingPhotos` and `stopVideoPhotos` (default
+//! false when absent) make QGroundControl upload camera items after the DO_LAND_START
+//! (DO_SET_CAM_TRIGG_DIST and IMAGE_STOP_CAPTURE, VIDEO_STOP_CAPTURE); this vehicle has no camera
+//! and refuses those commands in an upload, so a pattern with either set is refused, naming the
+//! setting. Other complex items (survey, corridor scan, structure scan, the VTOL landing) are
+//! refused with their index and kind: expanding them needs QGroundControl's geometry.
 //!
 //! `QGC WPL 110`: after the header, one item a line, whitespace-separated (tabs in practice):
 //! seq, current, frame, command, p1..p4, x (lat deg), y (lon deg), z (alt m), autocontinue;
@@ -37,8 +56,8 @@ use serde_json::Value;
 use thiserror::Error;
 
 use super::item::{
-    validate_mission, ItemError, ItemFields, MissionItem, CMD_DO_JUMP, CMD_LAND, CMD_LOITER_TIME,
-    CMD_LOITER_TO_ALT, CMD_LOITER_TURNS, CMD_LOITER_UNLIM, CMD_WAYPOINT,
+    validate_mission, ItemError, ItemFields, MissionItem, CMD_DO_JUMP, CMD_DO_LAND_START, CMD_LAND,
+    CMD_LOITER_TIME, CMD_LOITER_TO_ALT, CMD_LOITER_TURNS, CMD_LOITER_UNLIM, CMD_WAYPOINT,
 };
 
 /// Why a mission file's text is refused (no mission is produced).
@@ -273,6 +292,13 @@ pub fn parse_plan(text: &str) -> Result<Vec<MissionItem>, ParseError> {
                     .get("complexItemType")
                     .and_then(Value::as_str)
                     .unwrap_or("unknown");
+                if kind == FW_LANDING_PATTERN {
+                    for r in fw_landing_pattern(obj, &at)? {
+                        raw.push(r);
+                        jump_ids.push(None);
+                    }
+                    continue;
+                }
                 return Err(item_err(
                     &at,
                     format!(
@@ -350,6 +376,181 @@ pub fn parse_plan(text: &str) -> Result<Vec<MissionItem>, ParseError> {
         }
     }
     finish(raw)
+}
+
+/// QGroundControl's `complexItemType` of the fixed-wing landing pattern.
+pub const FW_LANDING_PATTERN: &str = "fwLandingPattern";
+/// MAV_FRAME_MISSION.
+const FRAME_MISSION: u8 = 2;
+/// MAV_FRAME_GLOBAL.
+const FRAME_GLOBAL: u8 = 0;
+/// MAV_FRAME_GLOBAL_RELATIVE_ALT.
+const FRAME_GLOBAL_RELATIVE_ALT: u8 = 3;
+
+/// A required boolean of a complex item.
+fn json_bool(
+    obj: &serde_json::Map<String, Value>,
+    at: &str,
+    key: &str,
+) -> Result<bool, ParseError> {
+    obj.get(key).and_then(Value::as_bool).ok_or_else(|| {
+        item_err(
+            at,
+            format!(
+                "`{key}` must be true or false (got {})",
+                shown(obj.get(key))
+            ),
+        )
+    })
+}
+
+/// An optional boolean of a complex item (`default` when absent).
+fn json_bool_or(
+    obj: &serde_json::Map<String, Value>,
+    at: &str,
+    key: &str,
+    default: bool,
+) -> Result<bool, ParseError> {
+    match obj.get(key) {
+        None => Ok(default),
+        Some(_) => json_bool(obj, at, key),
+    }
+}
+
+/// A [lat, lon, alt] coordinate of a complex item, every entry a number (QGroundControl's
+/// `JsonHelper::loadGeoCoordinate` with the altitude required).
+fn json_coord(
+    obj: &serde_json::Map<String, Value>,
+    at: &str,
+    key: &str,
+) -> Result<(f64, f64, f64), ParseError> {
+    let bad = || {
+        item_err(
+            at,
+            format!(
+                "`{key}` must be [lat, lon, alt] in numbers (got {})",
+                shown(obj.get(key))
+            ),
+        )
+    };
+    let a = obj.get(key).and_then(Value::as_array).ok_or_else(bad)?;
+    match a.as_slice() {
+        [lat, lon, alt] => match (lat.as_f64(), lon.as_f64(), alt.as_f64()) {
+            (Some(lat), Some(lon), Some(alt)) => Ok((lat, lon, alt)),
+            _ => Err(bad()),
+        },
+        _ => Err(bad()),
+    }
+}
+
+/// Expands a "fwLandingPattern" complex item into the items QGroundControl uploads for it (see
+/// the module doc); `at` names the item in the file.
+fn fw_landing_pattern(
+    obj: &serde_json::Map<String, Value>,
+    at: &str,
+) -> Result<Vec<RawItem>, ParseError> {
+    let version = json_uint(obj.get("version"), at, "version", u64::MAX)?;
+    let relative = match version {
+        1 => {
+            let loiter = json_bool(obj, at, "loiterAltitudeRelative")?;
+            let land = json_bool(obj, at, "landAltitudeRelative")?;
+            // QGroundControl: differing settings are no longer supported, both become relative.
+            loiter || land
+        }
+        2 => {
+            json_bool(obj, at, "valueSetIsDistance")?;
+            json_bool(obj, at, "altitudesAreRelative")?
+        }
+        v => {
+            return Err(item_err(
+                at,
+                format!("{FW_LANDING_PATTERN} version {v} is not supported (want 1 or 2)"),
+            ))
+        }
+    };
+    let approach_key = if obj.contains_key("landingApproachCoordinate") {
+        "landingApproachCoordinate"
+    } else {
+        "loiterCoordinate"
+    };
+    let (a_lat, a_lon, a_alt) = json_coord(obj, at, approach_key)?;
+    let (l_lat, l_lon, l_alt) = json_coord(obj, at, "landCoordinate")?;
+    let radius_m = obj
+        .get("loiterRadius")
+        .and_then(Value::as_f64)
+        .ok_or_else(|| {
+            item_err(
+                at,
+                format!(
+                    "`loiterRadius` must be a number (got {})",
+                    shown(obj.get("loiterRadius"))
+                ),
+            )
+        })?;
+    let clockwise = json_bool(obj, at, "loiterClockwise")?;
+    let use_loiter = json_bool_or(obj, at, "useLoiterToAlt", true)?;
+    for (key, what) in [
+        (
+            "stopTakingPhotos",
+            "DO_SET_CAM_TRIGG_DIST and IMAGE_STOP_CAPTURE",
+        ),
+        ("stopVideoPhotos", "VIDEO_STOP_CAPTURE"),
+    ] {
+        if json_bool_or(obj, at, key, false)? {
+            return Err(item_err(
+                at,
+                format!(
+                    "`{key}` is set: QGroundControl would upload {what}, which this vehicle \
+                     (no camera) refuses; clear it in the landing pattern's camera settings"
+                ),
+            ));
+        }
+    }
+    let frame = if relative {
+        FRAME_GLOBAL_RELATIVE_ALT
+    } else {
+        FRAME_GLOBAL
+    };
+    let item =
+        |k: usize, command: u16, frame: u8, params: [f32; 4], pos: (f64, f64, f64)| RawItem {
+            at: format!("{at} ({FW_LANDING_PATTERN} item {k})"),
+            command,
+            frame,
+            autocontinue: true,
+            params,
+            lat_deg: pos.0,
+            lon_deg: pos.1,
+            alt_m: pos.2 as f32,
+        };
+    let approach = if use_loiter {
+        let signed = if clockwise { radius_m } else { -radius_m };
+        item(
+            1,
+            CMD_LOITER_TO_ALT,
+            frame,
+            [1.0, signed as f32, 0.0, 1.0],
+            (a_lat, a_lon, a_alt),
+        )
+    } else {
+        item(
+            1,
+            CMD_WAYPOINT,
+            frame,
+            [0.0, 0.0, 0.0, f32::NAN],
+            (a_lat, a_lon, a_alt),
+        )
+    };
+    Ok(vec![
+        item(
+            0,
+            CMD_DO_LAND_START,
+            FRAME_MISSION,
+            [0.0; 4],
+            (0.0, 0.0, 0.0),
+        ),
+        approach,
+        item(2, CMD_LAND, frame, [0.0; 4], (l_lat, l_lon, l_alt)),
+    ])
 }
 
 // ---- QGC WPL 110 -----------------------------------------------------------------------------
@@ -725,6 +926,221 @@ mod tests {
         let e = load(&p).unwrap_err().to_string();
         assert!(e.contains("bad.plan") && e.contains("mission"), "{e}");
         std::fs::remove_dir_all(&dir).unwrap();
+    }
+
+    /// A plan holding one fixed-wing landing pattern written with QGroundControl's keys
+    /// (`LandingComplexItem::_save` plus `FixedWingLandingComplexItem::save`), `extra` spliced
+    /// into the complex item, which replaces `"KEY": value` pairs listed in `drop`.
+    fn landing_plan(extra: &str, drop: &[&str]) -> String {
+        let mut keys = vec![
+            r#""altitudesAreRelative": true"#.to_string(),
+            r#""complexItemType": "fwLandingPattern""#.to_string(),
+            r#""landCoordinate": [47.397742, 8.549568, 0]"#.to_string(),
+            r#""landingApproachCoordinate": [47.4004404, 8.5336719, 60]"#.to_string(),
+            r#""loiterClockwise": true"#.to_string(),
+            r#""loiterRadius": 75"#.to_string(),
+            r#""stopTakingPhotos": false"#.to_string(),
+            r#""stopVideoPhotos": false"#.to_string(),
+            r#""type": "ComplexItem""#.to_string(),
+            r#""useLoiterToAlt": true"#.to_string(),
+            r#""valueSetIsDistance": false"#.to_string(),
+            r#""version": 2"#.to_string(),
+        ];
+        keys.retain(|k| !drop.iter().any(|d| k.starts_with(&format!("\"{d}\""))));
+        if !extra.is_empty() {
+            keys.push(extra.to_string());
+        }
+        format!(
+            r#"{{"fileType": "Plan", "version": 1,
+  "geoFence": {{"circles": [], "polygons": [], "version": 2}},
+  "rallyPoints": {{"points": [], "version": 2}},
+  "mission": {{"version": 2, "firmwareType": 12, "vehicleType": 1,
+    "plannedHomePosition": [47.397742, 8.545594, 488],
+    "items": [
+      {{"autoContinue": true, "command": 16, "doJumpId": 1, "frame": 3,
+        "params": [0, 0, 0, null, 47.4067365, 8.5853345, 150], "type": "SimpleItem"}},
+      {{{}}}
+    ]}}}}"#,
+            keys.join(", ")
+        )
+    }
+
+    /// The fields QGroundControl uploads for the pattern of [`landing_plan`], written from its
+    /// `appendMissionItems` / `_createFinalApproachItem` / `_createLandItem`.
+    fn qgc_upload(frame: u8, approach: (u16, [f32; 4])) -> Vec<ItemFields> {
+        vec![
+            ItemFields {
+                command: 189,
+                frame: 2,
+                autocontinue: true,
+                params: [0.0; 4],
+                x: 0,
+                y: 0,
+                z: 0.0,
+            },
+            ItemFields {
+                command: approach.0,
+                frame,
+                autocontinue: true,
+                params: approach.1,
+                x: 474_004_404,
+                y: 85_336_719,
+                z: 60.0,
+            },
+            ItemFields {
+                command: 21,
+                frame,
+                autocontinue: true,
+                params: [0.0; 4],
+                x: 473_977_420,
+                y: 85_495_680,
+                z: 0.0,
+            },
+        ]
+    }
+
+    fn landing_fields(text: &str) -> Vec<String> {
+        parse(text)
+            .unwrap()
+            .iter()
+            .skip(1)
+            .map(|it| format!("{:?}", it.fields))
+            .collect()
+    }
+
+    fn debug(fields: Vec<ItemFields>) -> Vec<String> {
+        fields.iter().map(|f| format!("{f:?}")).collect()
+    }
+
+    #[test]
+    fn a_fw_landing_pattern_expands_into_what_qgc_uploads() {
+        // Loiter to altitude, clockwise (positive radius), relative altitudes.
+        assert_eq!(
+            landing_fields(&landing_plan("", &[])),
+            debug(qgc_upload(3, (31, [1.0, 75.0, 0.0, 1.0])))
+        );
+        // Counter-clockwise: negative radius; absolute altitudes: frame GLOBAL.
+        let ccw = landing_plan(
+            r#""loiterClockwise": false, "altitudesAreRelative": false"#,
+            &["loiterClockwise", "altitudesAreRelative"],
+        );
+        assert_eq!(
+            landing_fields(&ccw),
+            debug(qgc_upload(0, (31, [1.0, -75.0, 0.0, 1.0])))
+        );
+        // A waypoint instead of the loiter: params 0, 0, 0, NaN.
+        let wp = landing_plan(r#""useLoiterToAlt": false"#, &["useLoiterToAlt"]);
+        assert_eq!(
+            landing_fields(&wp),
+            debug(qgc_upload(3, (16, [0.0, 0.0, 0.0, f32::NAN])))
+        );
+        // Absent useLoiterToAlt and camera keys take QGroundControl's load defaults (loiter,
+        // no camera items).
+        let bare = landing_plan(
+            "",
+            &["useLoiterToAlt", "stopTakingPhotos", "stopVideoPhotos"],
+        );
+        assert_eq!(
+            landing_fields(&bare),
+            landing_fields(&landing_plan("", &[]))
+        );
+        // Version 1: `loiterCoordinate`, per-point relative flags (differing: both relative).
+        let v1 = landing_plan(
+            r#""version": 1, "loiterCoordinate": [47.4004404, 8.5336719, 60],
+               "loiterAltitudeRelative": false, "landAltitudeRelative": true"#,
+            &[
+                "version",
+                "landingApproachCoordinate",
+                "altitudesAreRelative",
+                "valueSetIsDistance",
+            ],
+        );
+        assert_eq!(
+            landing_fields(&v1),
+            debug(qgc_upload(3, (31, [1.0, 75.0, 0.0, 1.0])))
+        );
+        // The mission decodes as a landing: the waypoint, DO_LAND_START, the loiter, NAV_LAND.
+        let items = parse(&landing_plan("", &[])).unwrap();
+        assert_eq!(items.len(), 4);
+        assert!(matches!(
+            items[1].kind,
+            ItemKind::LandStart {
+                horizontal_e7: None
+            }
+        ));
+        assert!(matches!(items[3].kind, ItemKind::Land { .. }));
+    }
+
+    #[test]
+    fn a_fw_landing_pattern_qgc_could_not_upload_here_is_refused_naming_the_cause() {
+        let refused = |extra: &str, drop: &[&str], want: &str| {
+            let e = parse(&landing_plan(extra, drop)).unwrap_err().to_string();
+            assert!(e.starts_with("mission.items[1]"), "{e}");
+            assert!(e.contains(want), "{e} (want {want})");
+        };
+        refused(
+            r#""stopTakingPhotos": true"#,
+            &["stopTakingPhotos"],
+            "`stopTakingPhotos` is set",
+        );
+        refused(
+            r#""stopVideoPhotos": true"#,
+            &["stopVideoPhotos"],
+            "`stopVideoPhotos` is set",
+        );
+        refused(
+            r#""version": 3"#,
+            &["version"],
+            "version 3 is not supported",
+        );
+        refused(
+            "",
+            &["landCoordinate"],
+            "`landCoordinate` must be [lat, lon, alt]",
+        );
+        refused(
+            r#""landingApproachCoordinate": [47.4, 8.5]"#,
+            &["landingApproachCoordinate"],
+            "`landingApproachCoordinate` must be",
+        );
+        refused("", &["loiterRadius"], "`loiterRadius` must be a number");
+        refused(
+            "",
+            &["altitudesAreRelative"],
+            "`altitudesAreRelative` must be true or false",
+        );
+        refused("", &["valueSetIsDistance"], "`valueSetIsDistance`");
+        // A landing point the validation refuses names the expanded item.
+        refused(
+            r#""landCoordinate": [95, 8.5, 0]"#,
+            &["landCoordinate"],
+            "(fwLandingPattern item 2)",
+        );
+    }
+
+    #[test]
+    fn the_bundled_circuit_plan_lands_as_the_bundled_waypoints_file_does() {
+        // configs/missions/airfield_circuit.plan holds the landing of runway_landing.waypoints
+        // (a file QGroundControl's upload was written out to) as a fwLandingPattern.
+        let root = Path::new(env!("CARGO_MANIFEST_DIR")).join("configs/missions");
+        let plan = load(&root.join("airfield_circuit.plan")).unwrap();
+        let wpl = load(&root.join("runway_landing.waypoints")).unwrap();
+        assert_eq!(plan.len(), 6);
+        assert_eq!(wpl.len(), 6);
+        for k in 3..6 {
+            assert_eq!(
+                format!("{:?}", plan[k].fields),
+                format!("{:?}", wpl[k].fields),
+                "{k}"
+            );
+        }
+        for k in 0..3 {
+            let (p, w) = (&plan[k].fields, &wpl[k].fields);
+            assert_eq!(
+                (p.command, p.frame, p.x, p.y, p.z),
+                (w.command, w.frame, w.x, w.y, w.z)
+            );
+        }
     }
 
     #[test]
