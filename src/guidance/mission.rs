@@ -74,8 +74,6 @@ pub struct NavParams {
     pub limits: LeaderLimits,
     /// The landing's settings (FW_LND_*).
     pub landing: LandingParams,
-    /// RTL_TYPE 2 or 3: RTL continues the mission at its DO_LAND_START when it has one.
-    pub rtl_mission_landing: bool,
     /// The runway (from the scenario): a LAND item on it lands along its centre line.
     pub runway: Option<RunwayGeometry>,
 }
@@ -102,7 +100,6 @@ impl Default for NavParams {
             takeoff_alt_m: 100.0,
             limits: LeaderLimits::new(20f64.to_radians(), 4.0, 6.0),
             landing: LandingParams::default(),
-            rtl_mission_landing: true,
             runway: None,
         }
     }

@@ -30,9 +30,10 @@ use crate::vehicle::failsafe::{
 use crate::vehicle::frame::Frame;
 use crate::vehicle::geofence::{self, Breach, FenceError, FenceStore, RallyStore};
 use crate::vehicle::land_detector::{landed_state, LandDetector, LandedState, Motion};
+use crate::vehicle::mission::land_start_seq;
 use crate::vehicle::mission::{ItemError, ItemKind, MissionItem, MissionStore};
 use crate::vehicle::modes::FlightMode;
-use crate::vehicle::navigator::{nav_params, AfterTakeoff, Navigator};
+use crate::vehicle::navigator::{nav_params, AfterTakeoff, Navigator, RtlRoute};
 use crate::vehicle::params::{
     DatalinkLossAction, FenceAction, OffboardLossAction, ParamStore, RtlType,
 };
@@ -312,27 +313,106 @@ impl Autopilot {
         self.fence_breach.is_some()
     }
 
-    /// The frame AUTO.RTL flies in: home moved (horizontally) to the rally point RTL_TYPE
-    /// chooses, the return altitude still RTL_RETURN_ALT above the real home. The rally point
-    /// chosen, if any.
-    fn rtl_frame(&self) -> (Frame, Option<nalgebra::Vector3<f64>>) {
+    /// Where the mission's landing starts (north, east [m]) and its DO_LAND_START's index:
+    /// the DO_LAND_START's coordinate when it has one, else the first positioned item after it
+    /// (the final approach's start), as PX4 takes the landing's start position.
+    fn mission_landing(&self) -> Option<(u16, nalgebra::Vector2<f64>)> {
+        let items = self.mission.items();
+        let seq = land_start_seq(items)?;
+        let ne = items
+            .iter()
+            .skip(seq as usize)
+            .find_map(|it| match it.kind {
+                ItemKind::LandStart {
+                    horizontal_e7: Some((lat, lon)),
+                } => Some(self.frame.ne_of_deg(lat as f64 * 1e-7, lon as f64 * 1e-7)),
+                ItemKind::Waypoint { point, .. }
+                | ItemKind::LoiterUnlim { point, .. }
+                | ItemKind::LoiterTurns { point, .. }
+                | ItemKind::LoiterTime { point, .. }
+                | ItemKind::LoiterToAlt { point, .. }
+                | ItemKind::Land { point, .. } => Some(self.frame.point(&point).0),
+                _ => None,
+            })?;
+        Some((seq, ne))
+    }
+
+    /// What AUTO.RTL flies, from RTL_TYPE: the frame it flies in (home moved horizontally to
+    /// the rally point chosen, the return altitude still RTL_RETURN_ALT above the real home),
+    /// the route, and what to say. Candidates, by distance from here: home, the nearest rally
+    /// point, the mission landing's start ([`Self::mission_landing`]); RTL_TYPE 0 picks among
+    /// home and the rally point, 1 among the rally point and the landing (home when neither
+    /// exists), 3 among all three; 2 flies the mission from its current item when it lands
+    /// (a NAV_TAKEOFF there is skipped: the vehicle is in the air), else straight home.
+    fn rtl_plan(&self) -> (Frame, RtlRoute, Option<String>) {
         let pos = self.pv.pos_ned_m;
-        let Some(r) = self.rally.nearest(&self.frame, &pos) else {
-            return (self.frame, None);
-        };
         let home = self.frame.home_ned_m;
-        let to_rally = (r.xy() - pos.xy()).norm();
-        let to_home = (home.xy() - pos.xy()).norm();
-        let use_rally = match self.params.safety().rtl_type {
-            RtlType::ClosestRally => true,
-            RtlType::ClosestSafePoint => to_rally < to_home,
-        };
-        if !use_rally {
-            return (self.frame, None);
+        let dist = |ne: nalgebra::Vector2<f64>| (ne - pos.xy()).norm();
+        let rally = self.rally.nearest(&self.frame, &pos);
+        let landing = self.mission_landing();
+        let rtl_type = self.params.safety().rtl_type;
+        if rtl_type == RtlType::MissionPath {
+            let items = self.mission.items();
+            return match landing {
+                Some(_) => {
+                    let mut from = self.mission.current();
+                    if items
+                        .get(from as usize)
+                        .is_some_and(|it| matches!(it.kind, ItemKind::Takeoff { .. }))
+                    {
+                        from += 1;
+                    }
+                    (
+                        self.frame,
+                        RtlRoute::Mission(from),
+                        Some(format!(
+                            "Return along the mission from item {from} to its landing"
+                        )),
+                    )
+                }
+                None => (self.frame, RtlRoute::Home, None),
+            };
         }
-        let mut f = self.frame;
-        f.home_ned_m = nalgebra::Vector3::new(r.x, r.y, home.z);
-        (f, Some(r))
+        enum Dest {
+            Home,
+            Rally(nalgebra::Vector3<f64>),
+            Landing(u16, nalgebra::Vector2<f64>),
+        }
+        let mut candidates = Vec::with_capacity(3);
+        if matches!(rtl_type, RtlType::ClosestSafePoint | RtlType::Closest) {
+            candidates.push((dist(home.xy()), Dest::Home));
+        }
+        if let Some(r) = rally {
+            candidates.push((dist(r.xy()), Dest::Rally(r)));
+        }
+        if let (Some((seq, ne)), RtlType::ClosestNotHome | RtlType::Closest) = (landing, rtl_type) {
+            candidates.push((dist(ne), Dest::Landing(seq, ne)));
+        }
+        let best = candidates
+            .into_iter()
+            .min_by(|a, b| a.0.total_cmp(&b.0))
+            .map_or(Dest::Home, |(_, d)| d);
+        match best {
+            Dest::Home => (self.frame, RtlRoute::Home, None),
+            Dest::Rally(r) => {
+                let mut f = self.frame;
+                f.home_ned_m = nalgebra::Vector3::new(r.x, r.y, home.z);
+                let d = dist(r.xy());
+                (
+                    f,
+                    RtlRoute::Rally,
+                    Some(format!("Return to the nearest rally point, {d:.0} m away")),
+                )
+            }
+            Dest::Landing(seq, ne) => (
+                self.frame,
+                RtlRoute::Mission(seq),
+                Some(format!(
+                    "Return to the mission landing, {:.0} m away",
+                    dist(ne)
+                )),
+            ),
+        }
     }
 
     /// The navigation parameters in force.
@@ -687,8 +767,8 @@ impl Autopilot {
         }
         let (pv, p, frame) = (self.pv, self.nav, self.frame);
         let landed = self.detector.landed();
-        let (rtl_frame, rally) = self.rtl_frame();
-        let mut to_rally = None;
+        let (rtl_frame, rtl_route, rtl_text) = self.rtl_plan();
+        let mut say_rtl = None;
         let nav = &mut self.navigator;
         let items = self.mission.items();
         let current = self.mission.current();
@@ -702,10 +782,13 @@ impl Autopilot {
                     } else {
                         &frame
                     };
+                    if m == FlightMode::Rtl {
+                        nav.set_rtl_route(rtl_route);
+                    }
                     nav.enter(m, &pv, now_s, &p, f, items, current)?;
                     self.commander.mode = m;
                     if m == FlightMode::Rtl {
-                        to_rally = rally;
+                        say_rtl = rtl_text;
                     }
                 }
             }
@@ -760,11 +843,8 @@ impl Autopilot {
                 self.commander.mode = FlightMode::Loiter;
             }
         }
-        if let Some(r) = to_rally {
-            let d = (r.xy() - pv.pos_ned_m.xy()).norm();
-            extra.push(info(format!(
-                "Return to the nearest rally point, {d:.0} m away"
-            )));
+        if let Some(t) = say_rtl {
+            extra.push(info(t));
         }
         Ok(())
     }
@@ -1549,7 +1629,7 @@ mod tests {
         assert!(pv.pos_ned_m.x > 500.0 + 1143.0 && pv.pos_ned_m.x < 500.0 + 2000.0);
     }
 
-    /// The landing pattern of a mission: RTL (RTL_TYPE 2) continues at its DO_LAND_START; the
+    /// The landing pattern of a mission: RTL (RTL_TYPE 1) continues at its DO_LAND_START; the
     /// DO_LAND_START command without a landing in the mission is refused; a go-around on the
     /// final climbs to MIS_LND_ABRT_ALT and loiters.
     #[test]
@@ -1610,8 +1690,9 @@ mod tests {
             item(CMD_LAND, rel, [0.0; 4], Some((0.0, 300.0)), 0.0),
         ];
         a.load_mission(mission, 0.0).unwrap();
+        // RTL_TYPE 1 (PX4: the closest of the mission landing and the rally points).
         a.params_mut()
-            .set("RTL_TYPE", ParamValue::Int32(2))
+            .set("RTL_TYPE", ParamValue::Int32(1))
             .unwrap();
         a.apply(VehicleCommand::SetMode(FlightMode::Rtl), 0.0)
             .unwrap();
@@ -2063,6 +2144,124 @@ mod tests {
 
     /// RTL_TYPE 0 returns to the closer of home and the nearest rally point; 1 to the rally
     /// point whatever the distance.
+    /// RTL_TYPE as PX4 means it (rtl_params.c): 0 home or the rally point, 1 the rally point or
+    /// the mission landing (home when neither), 2 the mission path to the landing, 3 the
+    /// closest of all three. From (0, -2000): home 2000 m away, the landing's start (the
+    /// loiter at (-400, -1500)) 640 m, the rally point 3000 m, then 300 m.
+    #[test]
+    fn rtl_type_picks_its_destination_as_px4_does() {
+        use crate::vehicle::geofence::tests::{item as rally_item, ll};
+        use crate::vehicle::geofence::CMD_RALLY_POINT;
+        use crate::vehicle::mission::item::*;
+        use crate::vehicle::mission::ItemFields;
+        let f = Frame::default();
+        let item = |command: u16, params: [f32; 4], ne: Option<(f64, f64)>, z: f32| {
+            let (x, y) = ne.map_or((0, 0), |(n, e)| {
+                let (lat, lon, _) = f.geodetic(&Vector3::new(n, e, 0.0));
+                ((lat * 1e7).round() as i32, (lon * 1e7).round() as i32)
+            });
+            MissionItem::decode(ItemFields {
+                command,
+                frame: FRAME_GLOBAL_RELATIVE_ALT,
+                autocontinue: true,
+                params,
+                x,
+                y,
+                z,
+            })
+            .unwrap()
+        };
+        let wp = item(CMD_WAYPOINT, [0.0; 4], Some((3000.0, 0.0)), 100.0);
+        let landing = vec![
+            wp,
+            item(CMD_DO_LAND_START, [0.0; 4], None, 0.0),
+            item(
+                CMD_LOITER_TO_ALT,
+                [1.0, 400.0, 0.0, 1.0],
+                Some((-400.0, -1500.0)),
+                60.0,
+            ),
+            item(CMD_LAND, [0.0; 4], Some((0.0, 300.0)), 0.0),
+        ];
+        let start = PosVel {
+            pos_ned_m: Vector3::new(0.0, -2000.0, -100.0),
+            vel_ned_mps: Vector3::new(40.0, 0.0, 0.0),
+        };
+        let said = |mission: &[MissionItem], rally_e_m: Option<f64>, rtl_type: i32| {
+            let mut a = autopilot();
+            a.observe(0.0, &obs(start, 0.0));
+            a.load_mission(mission.to_vec(), 0.0).unwrap();
+            if let Some(e) = rally_e_m {
+                let n = if e > -3000.0 { -300.0 } else { 0.0 };
+                a.load_rally(vec![rally_item(CMD_RALLY_POINT, 0.0, ll(n, e))])
+                    .unwrap();
+            }
+            a.params_mut()
+                .set("RTL_TYPE", ParamValue::Int32(rtl_type))
+                .unwrap();
+            let ev = a
+                .apply(VehicleCommand::SetMode(FlightMode::Rtl), 0.0)
+                .unwrap();
+            assert_eq!(a.mode(), FlightMode::Rtl);
+            texts(&ev).join("; ")
+        };
+        let far = Some(-5000.0);
+        let near = Some(-2000.0);
+        let to_landing = "Return to the mission landing, 640 m away";
+        let to_far = "Return to the nearest rally point, 3000 m away";
+        let to_near = "Return to the nearest rally point, 300 m away";
+        let along = "Return along the mission from item 0 to its landing";
+        // 0: home (nearer than the far rally point) or the near rally point; never the landing.
+        assert_eq!(said(&landing, far, 0), "");
+        assert_eq!(said(&landing, near, 0), to_near);
+        // 1: never home while something else exists.
+        assert_eq!(said(&landing, far, 1), to_landing);
+        assert_eq!(said(&landing, near, 1), to_near);
+        assert_eq!(said(&[wp], far, 1), to_far);
+        assert_eq!(said(&[wp], None, 1), "");
+        // 2: the mission path, rally points not considered; without a landing, home.
+        assert_eq!(said(&landing, near, 2), along);
+        assert_eq!(said(&[wp], near, 2), "");
+        // 3: the closest of all.
+        assert_eq!(said(&landing, far, 3), to_landing);
+        assert_eq!(said(&landing, near, 3), to_near);
+        assert_eq!(said(&[wp], far, 3), "");
+        // With a runway: home lands on it (AUTO.LAND's pattern), a rally point does not.
+        for (rally, lands) in [(far, true), (near, false)] {
+            let mut a = autopilot();
+            a.set_runway(Some(runway_east()));
+            a.observe(0.0, &obs(start, 0.0));
+            if let Some(e) = rally {
+                let n = if e > -3000.0 { -300.0 } else { 0.0 };
+                a.load_rally(vec![rally_item(CMD_RALLY_POINT, 0.0, ll(n, e))])
+                    .unwrap();
+            }
+            a.apply(VehicleCommand::SetMode(FlightMode::Rtl), 0.0)
+                .unwrap();
+            let landing = matches!(
+                a.navigator.source(),
+                crate::vehicle::navigator::Source::Land(_)
+            );
+            assert_eq!(landing, lands, "{rally:?}");
+        }
+        // RTL_TYPE 2 flies the mission from its current item: the waypoint first.
+        let mut a = autopilot();
+        a.observe(0.0, &obs(start, 0.0));
+        a.load_mission(landing.clone(), 0.0).unwrap();
+        a.params_mut()
+            .set("RTL_TYPE", ParamValue::Int32(2))
+            .unwrap();
+        a.apply(VehicleCommand::SetMode(FlightMode::Rtl), 0.0)
+            .unwrap();
+        let (t, _, events, _) = fly_until(&mut a, 0.02, 400.0, start, |a| a.mission.current() >= 1);
+        assert!(t < 400.0, "never reached the waypoint");
+        assert!(
+            events.contains(&Event::Mission(MissionEvent::ItemReached(0))),
+            "not along the mission"
+        );
+        assert_eq!(a.mode(), FlightMode::Rtl);
+    }
+
     #[test]
     fn rtl_goes_to_the_rally_point_rtl_type_chooses() {
         use crate::vehicle::geofence::tests::{item, ll};

@@ -104,7 +104,6 @@ pub fn nav_params(store: &ParamStore) -> NavParams {
             abort_alt_m: g.abort_alt_m,
             ..LandingParams::default()
         },
-        rtl_mission_landing: g.rtl_mission_landing,
         runway: None,
     }
 }
@@ -164,6 +163,19 @@ pub struct NavNotes {
     pub ground: Option<GroundRoll>,
 }
 
+/// What AUTO.RTL flies, as the autopilot chose it from RTL_TYPE.
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub enum RtlRoute {
+    /// Straight home: the runway's landing pattern when the vehicle knows a runway (AUTO.LAND's
+    /// own), else the loiter over home.
+    Home,
+    /// Straight to the rally point the RTL frame's home was moved to, and the loiter over it.
+    Rally,
+    /// The mission from item `seq` on: its DO_LAND_START (straight to the landing pattern) or
+    /// the current item (the mission path to the landing).
+    Mission(u16),
+}
+
 /// The navigator.
 #[derive(Clone, Debug)]
 pub struct Navigator {
@@ -179,6 +191,8 @@ pub struct Navigator {
     gear_height_m: f64,
     /// The last airspeed observed [m/s] (the runway takeoff's rotation).
     airspeed_mps: f64,
+    /// The route AUTO.RTL flies when entered.
+    rtl_route: RtlRoute,
 }
 
 impl Navigator {
@@ -195,7 +209,13 @@ impl Navigator {
             land_status: None,
             gear_height_m: 0.0,
             airspeed_mps: 0.0,
+            rtl_route: RtlRoute::Home,
         }
+    }
+
+    /// The route the next AUTO.RTL entry flies (the autopilot chooses it from RTL_TYPE).
+    pub fn set_rtl_route(&mut self, route: RtlRoute) {
+        self.rtl_route = route;
     }
 
     /// This tick's airspeed [m/s].
@@ -457,12 +477,14 @@ impl Navigator {
                 _ => Source::Builtin,
             },
             FlightMode::Loiter => self.loiter_here(pv, now_s, p),
-            FlightMode::Rtl => match land_start_seq(mission) {
-                // RTL_TYPE 2 or 3: the mission's landing.
-                Some(seq) if p.rtl_mission_landing => Source::Mission(MissionGuidance::new(
-                    mission, seq, *frame, *p, &start, now_s,
-                )),
-                _ if self.runway.is_some() => self.land_source(&start, now_s, p, frame),
+            FlightMode::Rtl => match self.rtl_route {
+                // The mission's landing (RTL_TYPE 1, 3) or the mission path to it (2).
+                RtlRoute::Mission(seq) if (seq as usize) < mission.len() => Source::Mission(
+                    MissionGuidance::new(mission, seq, *frame, *p, &start, now_s),
+                ),
+                RtlRoute::Home if self.runway.is_some() => {
+                    self.land_source(&start, now_s, p, frame)
+                }
                 _ => Source::Rtl(Rtl::new(&start, now_s, frame, *p)),
             },
             FlightMode::Land => self.land_source(&start, now_s, p, frame),

@@ -212,18 +212,23 @@ pub const GF_ACTION_VALUES: &[(i32, &str)] = &[
     (3, "Return mode (AUTO.RTL)"),
     (5, "Land mode (AUTO.RTL: no landing yet)"),
 ];
-/// `RTL_TYPE` values ndscd implements (rtl_params.c: 0 closest safe point, home or rally;
-/// 1 closest rally point, else home; 2, 3 mission landing).
+/// `RTL_TYPE` values, PX4's meaning (rtl_params.c: 0 closest safe point, home or rally point;
+/// 1 closest safe point other than home, mission landing or rally point, else home; 2 mission
+/// landing using the mission path, else home by the reversed mission, no rally points;
+/// 3 closest of home, mission landing and rally points).
 pub const RTL_TYPE_VALUES: &[(i32, &str)] = &[
     (0, "Closest of home and the rally points"),
-    (1, "Closest rally point, else home"),
+    (
+        1,
+        "Closest of the mission landing and the rally points, else home",
+    ),
     (
         2,
-        "Mission landing: continue the mission at its DO_LAND_START, else as 0",
+        "Mission landing along the mission path (from the current item), else home straight",
     ),
     (
         3,
-        "Mission landing: continue the mission at its DO_LAND_START, else as 0",
+        "Closest of home, the mission landing and the rally points",
     ),
 ];
 const PX4_GEOFENCE: &str = "PX4 src/modules/navigator/geofence_params.c";
@@ -364,7 +369,7 @@ pub static PARAMS: &[ParamDecl] = &[
         "AUTO.RTL: altitude above home at which the aircraft returns, then loiters over home.")
         .src("PX4 src/modules/navigator/rtl_params.c (RTL_RETURN_ALT)"),
     int("RTL_TYPE", Guidance, "", 0.0, 3.0, Fixed(0.0),
-        "AUTO.RTL destination, PX4's numbering: 0 the closest of home and the rally points, 1 the closest rally point (home when there is none), 2 and 3 the mission landing (the mission from its DO_LAND_START when it has one, else as 0). With 0 or 1 and a runway in the scenario, RTL lands on it (AUTO.LAND's own pattern) unless a rally point is the destination. PX4's default, 0.")
+        "AUTO.RTL destination, PX4's values: 0 the closest of home and the rally points; 1 the closest of the mission landing and the rally points (home when there is neither); 2 the mission landing along the mission path, i.e. the mission from its current item (a NAV_TAKEOFF there skipped), and without a mission landing home straight (PX4 flies the mission backwards; rally points are not considered); 3 the closest of home, the mission landing and the rally points. Distances are from the aircraft to home, the nearest rally point and the mission landing's start (the DO_LAND_START's coordinate, else the first positioned item after it). A mission landing is flown from its DO_LAND_START (the mode stays AUTO.RTL). When home is the destination and the scenario has a runway, RTL lands on it with AUTO.LAND's own pattern (PX4 has no runway pattern: it loiters over home); else it loiters over the destination. PX4's default, 0.")
         .values(RTL_TYPE_VALUES).src("PX4 src/modules/navigator/rtl_params.c (RTL_TYPE)"),
     real("NAV_LOITER_RAD", Guidance, "m", 50.0, 5000.0, Fixed(900.0),
         "Loiter radius (AUTO.LOITER, RTL, after takeoff). Must be flyable: at least FW_AIRSPD_TRIM^2 / (g tan FW_R_LIM). Default: 16 deg of bank at 50 m/s, inside the 20 deg the guidance plans turns with so the position loop keeps margin (docs/MISSIONS.md); the guidance never flies a loiter tighter than 1.25 planned turn radii.")

@@ -72,8 +72,6 @@ pub struct GuidanceParams {
     pub landing_airspeed_mps: f64,
     /// MIS_LND_ABRT_ALT: go-around height above the ground [m].
     pub abort_alt_m: f64,
-    /// RTL_TYPE 2 or 3: RTL continues the mission at its DO_LAND_START.
-    pub rtl_mission_landing: bool,
 }
 
 struct LoopNames {
@@ -186,7 +184,6 @@ impl ParamStore {
             flare_sink_mps: self.f("FW_LND_FL_SINK"),
             landing_airspeed_mps: self.f("FW_LND_AIRSPD"),
             abort_alt_m: self.f("MIS_LND_ABRT_ALT"),
-            rtl_mission_landing: self.f("RTL_TYPE") >= 2.0,
         }
     }
 

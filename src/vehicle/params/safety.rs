@@ -26,13 +26,19 @@ pub enum OffboardLossAction {
     Return,
 }
 
-/// Where AUTO.RTL goes (RTL_TYPE).
+/// Where AUTO.RTL goes (RTL_TYPE, PX4's values of src/modules/navigator/rtl_params.c).
 #[derive(Clone, Copy, Debug, PartialEq, Eq)]
 pub enum RtlType {
-    /// 0: the closest of home and the rally points.
+    /// 0: the closest of home and the rally points, straight there.
     ClosestSafePoint,
-    /// 1: the closest rally point; home when there is none.
-    ClosestRally,
+    /// 1: the closest of the mission landing and the rally points, straight there; home when
+    /// there is neither.
+    ClosestNotHome,
+    /// 2: the mission landing along the mission path (the mission from its current item);
+    /// without one, home (PX4 flies the mission backwards; ndscd straight home).
+    MissionPath,
+    /// 3: the closest of home, the mission landing and the rally points, straight there.
+    Closest,
 }
 
 /// Geofence, offboard loss and RTL destination settings.
@@ -70,7 +76,9 @@ impl ParamStore {
                 _ => OffboardLossAction::Hold,
             },
             rtl_type: match self.i("RTL_TYPE") {
-                1 => RtlType::ClosestRally,
+                1 => RtlType::ClosestNotHome,
+                2 => RtlType::MissionPath,
+                3 => RtlType::Closest,
                 _ => RtlType::ClosestSafePoint,
             },
         }
