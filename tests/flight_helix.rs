@@ -29,6 +29,8 @@ fn run_from(law: LawKind, duration_s: f64, shift_ned_m: [f64; 3]) -> AircraftSum
         duration_s,
         nominal_airframe: None,
         mission: None,
+        plan_geo: Default::default(),
+        params: Vec::new(),
     };
     simulate::<std::io::Sink>(&scenario, airframe, &run, None).unwrap()
 }

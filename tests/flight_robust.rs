@@ -43,6 +43,8 @@ fn run(law: LawKind, mismatch: bool) -> AircraftSummary {
         duration_s: 300.0,
         nominal_airframe: mismatch.then(|| perturbed(&airframe)),
         mission: None,
+        plan_geo: Default::default(),
+        params: Vec::new(),
     };
     simulate::<std::io::Sink>(&scenario, airframe, &run, None).unwrap()
 }

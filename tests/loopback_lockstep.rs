@@ -222,6 +222,8 @@ fn lockstep_over_udp_agrees_with_batch_within_5_cm_rms_and_captures_the_helix() 
         duration_s: duration,
         nominal_airframe: None,
         mission: None,
+        plan_geo: Default::default(),
+        params: Vec::new(),
     };
     ndscd::batch::aircraft::simulate(&scenario, airframe.clone(), &run, Some(&mut csv)).unwrap();
     let text = String::from_utf8(csv.finish().unwrap()).unwrap();

@@ -17,8 +17,9 @@ use crate::flight::{
     ActuatorSetpoint, Cascade, CascadeConfig, CascadeInternals, StateSample, VehicleState,
 };
 use crate::guidance::mission::MissionEvent;
+use crate::vehicle::mission::plan_geo::PlanGeo;
 use crate::vehicle::mission::MissionItem;
-use crate::vehicle::params::ParamStore;
+use crate::vehicle::params::{ParamStore, ParamValue};
 use crate::vehicle::{Event, Observation, Pilot};
 
 use super::csv::{BaseRow, CsvWriter};
@@ -96,6 +97,11 @@ pub struct AircraftRun {
     /// A mission to fly from t = 0 in AUTO.MISSION (None: the scenario's trajectory in
     /// OFFBOARD).
     pub mission: Option<Vec<MissionItem>>,
+    /// The geofence and rally points stored with the mission (a `.plan`'s), validated as an
+    /// upload is (a fence that puts home in breach flies nothing).
+    pub plan_geo: PlanGeo,
+    /// Vehicle parameters set before t = 0 (`--param`), validated as a PARAM_SET is.
+    pub params: Vec<(String, ParamValue)>,
 }
 
 /// The autopilot's observation of the simulator's state `s`.
@@ -139,13 +145,29 @@ pub fn simulate_observed<W: Write>(
         .context("building the cascade")?;
     // The daemon's pilot: the scenario's trajectory in OFFBOARD, armed, nobody commanding; or
     // the mission, stored as if uploaded and flown in AUTO.MISSION from t = 0.
-    let mut autopilot =
-        crate::up::scenario_autopilot(scenario, ParamStore::from_cascade_config(&run.config).0)?;
+    let mut store = ParamStore::from_cascade_config(&run.config).0;
+    for (name, value) in &run.params {
+        store
+            .set(name, *value)
+            .map_err(|e| anyhow::anyhow!("--param {name}: {e}"))?;
+    }
+    let mut autopilot = crate::up::scenario_autopilot(scenario, store)?;
     autopilot.set_gear_height_m(crate::airframe_model::main_gear_height_m(&nominal));
     if let Some(items) = &run.mission {
         autopilot
             .start_on_mission(items.clone(), &observation(sim.state()), 0.0)
             .context("starting on the mission")?;
+    }
+    // As `up` stores them (up::flight): validated as uploads are, the fence against home.
+    if !run.plan_geo.fence.is_empty() {
+        autopilot
+            .load_fence(run.plan_geo.fence.clone())
+            .context("the mission file's geofence")?;
+    }
+    if !run.plan_geo.rally.is_empty() {
+        autopilot
+            .load_rally(run.plan_geo.rally.clone())
+            .context("the mission file's rally points")?;
     }
     let mut pilot = Pilot::with_cascade(autopilot, cascade, nominal);
     let mut reached: i64 = -1;
@@ -450,6 +472,13 @@ pub fn run_cli(args: &super::BatchArgs, scenario: &Scenario) -> anyhow::Result<(
     let af_path = scenario.airframe_path(&base);
     let airframe =
         Airframe::load(&af_path).with_context(|| format!("loading {}", af_path.display()))?;
+    let (mission, plan_geo) = match &args.mission {
+        Some(p) => {
+            let (items, geo) = super::load_plan(p)?;
+            (Some(items), geo)
+        }
+        None => (None, PlanGeo::default()),
+    };
     let run = AircraftRun {
         config,
         law: Some(args.controller),
@@ -457,10 +486,9 @@ pub fn run_cli(args: &super::BatchArgs, scenario: &Scenario) -> anyhow::Result<(
         rate_hz: args.rate,
         duration_s: args.duration.unwrap_or(scenario.duration_s),
         nominal_airframe: None,
-        mission: match &args.mission {
-            Some(p) => Some(super::load_mission(p)?),
-            None => None,
-        },
+        mission,
+        plan_geo,
+        params: super::parse_params(&args.params)?,
     };
     let out = args
         .out

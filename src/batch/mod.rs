@@ -22,7 +22,9 @@ use anyhow::Context;
 use ndsc_sim::scenario::Scenario;
 
 use crate::control::{DerivativeEstimate, LawKind, LawParams, Switching};
+use crate::vehicle::mission::plan_geo::PlanGeo;
 use crate::vehicle::mission::MissionItem;
+use crate::vehicle::params::{ParamType, ParamValue};
 
 /// Which plant a batch runs.
 #[derive(clap::ValueEnum, Clone, Copy, Debug, PartialEq, Eq)]
@@ -58,9 +60,14 @@ pub struct BatchArgs {
     #[arg(long)]
     pub out: Option<PathBuf>,
     /// Mission file to fly from t = 0 in AUTO.MISSION (QGroundControl `.plan` or `QGC WPL 110`),
-    /// stored as if uploaded; `plannedHomePosition` sets nothing (PX4).
+    /// stored as if uploaded; `plannedHomePosition` sets nothing (PX4). A `.plan`'s geofence
+    /// and rally points are stored with it, as `ndscd up` does.
     #[arg(long, value_name = "FILE")]
     pub mission: Option<PathBuf>,
+    /// A vehicle parameter set before t = 0, NAME=VALUE (repeatable; checked as a PARAM_SET
+    /// is, a refused one flies nothing), e.g. `--param GF_ACTION=2`.
+    #[arg(long = "param", value_name = "NAME=VALUE")]
+    pub params: Vec<String>,
     /// Overrides of the loop parameters and the cascade's config file (boxed: keeps the CLI
     /// enum small).
     #[command(flatten)]
@@ -168,9 +175,46 @@ impl LawOverrides {
     }
 }
 
-/// Loads and validates a `--mission` file (or a sweep's `mission`).
-pub fn load_mission(path: &Path) -> anyhow::Result<Vec<MissionItem>> {
-    Ok(crate::vehicle::mission::plan_file::load(path)?)
+/// Loads and validates a `--mission` file (or a sweep's `mission`) with a `.plan`'s geofence
+/// and rally points (read once, as `up` reads it; a `QGC WPL 110` file has neither).
+pub fn load_plan(path: &Path) -> anyhow::Result<(Vec<MissionItem>, PlanGeo)> {
+    use crate::vehicle::mission::{plan_file, plan_geo};
+    Ok(plan_file::load_with(path, |t| {
+        Ok((plan_file::parse(t)?, plan_geo::parse(t)?))
+    })?)
+}
+
+/// Parses `--param NAME=VALUE` arguments: the value takes the parameter's declared type (an
+/// INT32 must be a whole number) and is checked against its declaration (range, allowed
+/// values, read-only) here, before anything is written; rules across parameters are checked
+/// when the run sets them.
+pub fn parse_params(args: &[String]) -> anyhow::Result<Vec<(String, ParamValue)>> {
+    args.iter()
+        .map(|a| {
+            let (name, value) = a
+                .split_once('=')
+                .with_context(|| format!("--param {a}: want NAME=VALUE"))?;
+            let (name, value) = (name.trim(), value.trim());
+            let (_, decl) = crate::vehicle::params::find(name)
+                .with_context(|| format!("--param {a}: no parameter {name}"))?;
+            let v: f64 = value
+                .parse()
+                .with_context(|| format!("--param {a}: {value} is not a number"))?;
+            let pv = match decl.ty {
+                ParamType::Int32 => {
+                    anyhow::ensure!(
+                        v.fract() == 0.0 && v >= i32::MIN as f64 && v <= i32::MAX as f64,
+                        "--param {a}: {name} is an INT32, {value} is not a whole number"
+                    );
+                    ParamValue::Int32(v as i32)
+                }
+                ParamType::Real32 => ParamValue::Real32(v as f32),
+            };
+            let pv = crate::vehicle::params::store::check_single(decl, pv)
+                .map_err(|e| anyhow::anyhow!("--param {a}: {e}"))?;
+            Ok((name.to_string(), pv))
+        })
+        .collect()
 }
 
 /// Runs `ndscd batch`.

@@ -509,6 +509,13 @@ pub fn run_case(
             let file_airframe = Airframe::load(&af_path)
                 .with_context(|| format!("loading {}", af_path.display()))?;
             let (truth, believed) = airframes(perturbation.as_ref(), file_airframe);
+            let (mission, plan_geo) = match &cfg.mission {
+                Some(p) => {
+                    let (items, geo) = crate::batch::load_plan(p)?;
+                    (Some(items), geo)
+                }
+                None => (None, Default::default()),
+            };
             let run = aircraft::AircraftRun {
                 config: config.clone(),
                 law: Some(case.controller),
@@ -516,10 +523,9 @@ pub fn run_case(
                 rate_hz: case.rate_hz,
                 duration_s,
                 nominal_airframe: believed,
-                mission: match &cfg.mission {
-                    Some(p) => Some(crate::batch::load_mission(p)?),
-                    None => None,
-                },
+                mission,
+                plan_geo,
+                params: Vec::new(),
             };
             let mut csv = open(&aircraft::EXTRA_COLUMNS, &aircraft::MISSION_COLUMNS)?;
             let summary = aircraft::simulate_observed(
@@ -686,7 +692,7 @@ pub fn run(args: SweepArgs) -> anyhow::Result<()> {
     let (mut cfg, text) = SweepConfig::load(&args.config)?;
     if let Some(p) = &cfg.mission {
         // Read and checked once before any case runs (each case reads it again).
-        crate::batch::load_mission(p)?;
+        crate::batch::load_plan(p)?;
     }
     let mut cases = cfg.cases()?;
     if let Some(only) = &args.only {
