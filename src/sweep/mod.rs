@@ -68,9 +68,12 @@ pub struct SweepArgs {
 }
 
 /// The columns of summary.csv.
-/// The last six are the touchdown figures of a landing (`nan`, and `-` for
-/// `stopped_on_runway`, without a touchdown; see [`crate::metrics::TouchdownFigures`]).
-pub const SUMMARY_COLUMNS: [&str; 66] = [
+/// Six of the last seven are the touchdown figures of a landing (`nan`, and `-` for
+/// `stopped_on_runway`, without a touchdown; see [`crate::metrics::TouchdownFigures`]); the
+/// last, `landed`, is the verdict of a runway scenario (where the helix's `success` means
+/// nothing): 1 when the run did not crash, touched down and stopped on the runway, else 0; `-`
+/// on a scenario without a runway.
+pub const SUMMARY_COLUMNS: [&str; 67] = [
     "case",
     "plant",
     "scenario",
@@ -137,6 +140,7 @@ pub const SUMMARY_COLUMNS: [&str; 66] = [
     "td_cross_m",
     "rollout_m",
     "stopped_on_runway",
+    "landed",
 ];
 
 /// The outcome of one case: the parameters actually flown and the figures.
@@ -245,6 +249,7 @@ pub struct SummaryRow {
     pub td_cross_m: OptNum,
     pub rollout_m: OptNum,
     pub stopped_on_runway: String,
+    pub landed: String,
 }
 
 /// A number written with `Display` (`1`, not `1.0`; `NaN` as `NaN`).
@@ -379,6 +384,13 @@ impl CaseResult {
             rollout_m: OptNum(td.and_then(|f| f.rollout_m)),
             stopped_on_runway: td
                 .map_or_else(|| "-".into(), |f| u8::from(f.stopped_on_runway).to_string()),
+            landed: match self.touchdown {
+                TouchdownOutcome::NoRunway => "-".into(),
+                TouchdownOutcome::None => "0".into(),
+                TouchdownOutcome::Touchdown(t) => {
+                    u8::from(!f.crashed && t.stopped_on_runway).to_string()
+                }
+            },
         }
     }
 }
@@ -839,6 +851,38 @@ mod tests {
         assert_eq!(col("wall_s"), "0.123");
         assert_eq!(col("csv"), "-");
         assert_eq!(col("success"), "0");
+    }
+
+    /// `landed`: not crashed, a touchdown and stopped on the runway; `-` without a runway;
+    /// the columns before it unchanged.
+    #[test]
+    fn landed_is_the_runway_verdict() {
+        use crate::metrics::TouchdownFigures;
+        let (cfg, mut r) = result_with_scenario("configs/scenarios/airfield.toml");
+        let landed = |r: &CaseResult| r.row(&cfg).landed;
+        assert_eq!(landed(&r), "-");
+        r.touchdown = TouchdownOutcome::None;
+        assert_eq!(landed(&r), "0");
+        let td = |stopped| {
+            TouchdownOutcome::Touchdown(TouchdownFigures {
+                t_s: 300.0,
+                sink_mps: 0.5,
+                along_m: 100.0,
+                cross_m: 0.2,
+                rollout_m: Some(250.0),
+                stopped_on_runway: stopped,
+            })
+        };
+        r.touchdown = td(true);
+        assert_eq!(landed(&r), "1");
+        assert_eq!(r.row(&cfg).stopped_on_runway, "1");
+        r.touchdown = td(false);
+        assert_eq!(landed(&r), "0");
+        r.touchdown = td(true);
+        r.figures.crashed = true;
+        assert_eq!(landed(&r), "0");
+        assert_eq!(r.row(&cfg).crashed, 1);
+        assert_eq!(SUMMARY_COLUMNS.last(), Some(&"landed"));
     }
 
     #[test]
