@@ -98,6 +98,9 @@ pub enum StoreError {
 #[derive(Clone, Debug)]
 pub struct ParamStore {
     values: Vec<ParamValue>,
+    /// `values[i].as_f64()`, kept in step with `values` (the autopilot reads its parameters
+    /// every tick; the REAL32 decimal conversion formats and parses a string).
+    decoded: Vec<f64>,
     defaults: Vec<ParamValue>,
     index: HashMap<&'static str, usize>,
     generation: u64,
@@ -148,6 +151,7 @@ impl ParamStore {
     pub fn new() -> Self {
         let defaults = defaults();
         Self {
+            decoded: decode(&defaults),
             values: defaults.clone(),
             defaults,
             index: PARAMS
@@ -198,9 +202,9 @@ impl ParamStore {
     /// Value of `name` as f64 (see [`ParamValue::as_f64`]). Panics on a name that is not
     /// declared: only for names of this module's own mappings, which the tests cover.
     pub(crate) fn f(&self, name: &str) -> f64 {
-        self.get(name)
+        self.index_of(name)
+            .and_then(|i| self.decoded.get(i).copied())
             .unwrap_or_else(|| panic!("parameter {name} is not declared"))
-            .as_f64()
     }
 
     /// Value of the INT32 `name`. Panics like [`f`](Self::f).
@@ -232,6 +236,7 @@ impl ParamStore {
         })?;
         if self.values[index] != v {
             self.values[index] = v;
+            self.decoded[index] = v.as_f64();
             self.generation += 1;
         }
         Ok(v)
@@ -261,6 +266,7 @@ impl ParamStore {
         }
         if check_cross(&candidate, self).is_ok() {
             if candidate != self.values {
+                self.decoded = decode(&candidate);
                 self.values = candidate;
                 self.generation += 1;
             }
@@ -292,6 +298,10 @@ impl ParamStore {
             .filter(|(_, (v, def))| v != def)
             .map(|(d, (v, _))| (d, *v))
     }
+}
+
+fn decode(values: &[ParamValue]) -> Vec<f64> {
+    values.iter().map(|v| v.as_f64()).collect()
 }
 
 fn value_text(v: f64) -> String {
@@ -368,6 +378,7 @@ pub fn check_single(d: &'static ParamDecl, value: ParamValue) -> Result<ParamVal
 /// The rules across parameters, on a candidate value vector: `Err(rule)`.
 fn check_cross(candidate: &[ParamValue], like: &ParamStore) -> Result<(), String> {
     let s = ParamStore {
+        decoded: decode(candidate),
         values: candidate.to_vec(),
         defaults: Vec::new(),
         index: like.index.clone(),
