@@ -21,7 +21,7 @@ use crate::vehicle::mission::MissionItem;
 use crate::vehicle::params::ParamStore;
 use crate::vehicle::{Event, Observation, Pilot};
 
-use super::csv::{BaseRow, CsvWriter};
+use super::csv::{BaseRow, Cell, CsvWriter};
 use crate::metrics::{AircraftMetrics, RunwayBox, TouchdownMetrics, TouchdownOutcome};
 pub use crate::metrics::{AircraftSummary, CAPTURE_BAND_M, STEADY_FROM_S};
 use crate::record::{NoSink, TickRecord, TickSink};
@@ -343,11 +343,7 @@ fn log_row<W: Write>(
         vel_ref_ned_mps: r.vel_ned_mps,
         u_n_ned_mps2: inn.u_n_mps2,
     };
-    let (seq, reached) = (
-        progress.mission_seq.to_string(),
-        progress.reached.to_string(),
-    );
-    w.row_with_text(
+    w.row_with_cells(
         &base,
         &[
             phi,
@@ -373,12 +369,13 @@ fn log_row<W: Write>(
             inn.att_error_rad.norm(),
         ],
         &[
-            progress.mode,
-            &seq,
-            &reached,
-            if s.on_ground { "1" } else { "0" },
-            progress.landed_state,
-            &format!("{}", cmd.brake),
+            Cell::Text(progress.mode),
+            // Item numbers print as integers either way (-1, 3), as the numbers do.
+            Cell::Num(progress.mission_seq as f64),
+            Cell::Num(progress.reached as f64),
+            Cell::Text(if s.on_ground { "1" } else { "0" }),
+            Cell::Text(progress.landed_state),
+            Cell::Num(cmd.brake),
         ],
     )?;
     Ok(())
