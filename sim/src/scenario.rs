@@ -65,6 +65,37 @@ pub struct Scenario {
     pub sensors: Sensors,
     /// The reference trajectory the daemon flies (OFFBOARD with the built-in trajectory).
     pub trajectory: Trajectory,
+    /// The simulator's integration steps (default: [`crate::simulator::DEFAULT_STEP_S`]).
+    #[serde(default)]
+    pub physics: Physics,
+}
+
+/// `[physics]`: the simulator's integration steps. docs/SIMULATOR.md has the accuracy study
+/// (`cargo run --release --example step_study`) the default comes from.
+#[derive(Clone, Copy, Debug, Deserialize, PartialEq)]
+#[serde(deny_unknown_fields, default)]
+pub struct Physics {
+    /// RK4 step [s], in (0, 0.1]; a control period longer than it is split into equal steps
+    /// of at most this length.
+    pub step_s: f64,
+    /// Step of the Dryden turbulence filters [s] (default: the RK4 step, one gust sample per
+    /// step). Set, the gust is sampled on this fixed time grid and held between samples
+    /// whatever the RK4 step, so runs at different steps with one seed see the same gust.
+    pub turbulence_step_s: Option<f64>,
+    /// Largest RK4 step while some gear point is within reach of the ground or a wheel
+    /// touches it [s] (default [`crate::simulator::DEFAULT_GROUND_STEP_S`]; no effect when
+    /// the RK4 step is shorter): the gear's springs and friction sub-stepped.
+    pub ground_step_s: Option<f64>,
+}
+
+impl Default for Physics {
+    fn default() -> Self {
+        Self {
+            step_s: crate::simulator::DEFAULT_STEP_S,
+            turbulence_step_s: None,
+            ground_step_s: Some(crate::simulator::DEFAULT_GROUND_STEP_S),
+        }
+    }
 }
 
 /// `[origin]`: the geodetic point of local NED (0, 0, 0). The simulator publishes
@@ -323,6 +354,7 @@ impl Scenario {
         if !(s.state_rate_hz.is_finite() && s.state_rate_hz > 0.0) {
             return bad("sensors.state_rate_hz", "must be finite and > 0");
         }
+        self.validate_physics()?;
         match self.trajectory {
             Trajectory::Helix { radius_m, h0_m, .. } => {
                 if !(radius_m.is_finite() && radius_m > 0.0) {
@@ -342,6 +374,26 @@ impl Scenario {
                     return bad("trajectory.alt_m", "must be finite and > 0");
                 }
             }
+        }
+        Ok(())
+    }
+
+    /// Checks `[physics]` (a caller that changes it after loading checks again).
+    pub fn validate_physics(&self) -> Result<(), ScenarioError> {
+        let bad = |field, rule| Err(ScenarioError::Invalid { field, rule });
+        let step_ok = |h: f64| h.is_finite() && h > 0.0 && h <= 0.1;
+        let ph = &self.physics;
+        if !step_ok(ph.step_s) {
+            return bad("physics.step_s", "must be finite and in (0, 0.1] s");
+        }
+        if !ph.turbulence_step_s.is_none_or(step_ok) {
+            return bad(
+                "physics.turbulence_step_s",
+                "must be finite and in (0, 0.1] s",
+            );
+        }
+        if !ph.ground_step_s.is_none_or(step_ok) {
+            return bad("physics.ground_step_s", "must be finite and in (0, 0.1] s");
         }
         Ok(())
     }
@@ -445,6 +497,29 @@ mod tests {
         assert!(s.airframe.is_absolute(), "{}", s.airframe.display());
         assert!(s.airframe.ends_with("configs/airframes/cessna182.toml"));
         assert!(s.airframe.exists());
+    }
+
+    #[test]
+    fn physics_steps_default_to_the_simulator_step_and_are_checked() {
+        let s = Scenario::parse(HELIX).unwrap();
+        assert_eq!(s.physics, Physics::default());
+        assert_eq!(s.physics.step_s, crate::simulator::DEFAULT_STEP_S);
+        let with = |t: &str| Scenario::parse(&format!("{HELIX}\n[physics]\n{t}\n"));
+        let p = with("step_s = 0.004\nturbulence_step_s = 0.004\nground_step_s = 0.001")
+            .unwrap()
+            .physics;
+        assert_eq!(p.step_s, 0.004);
+        assert_eq!(p.turbulence_step_s, Some(0.004));
+        assert_eq!(p.ground_step_s, Some(0.001));
+        for (text, field) in [
+            ("step_s = 0.0", "physics.step_s"),
+            ("step_s = 0.5", "physics.step_s"),
+            ("turbulence_step_s = -1.0", "physics.turbulence_step_s"),
+            ("ground_step_s = nan", "physics.ground_step_s"),
+        ] {
+            let err = with(text).unwrap_err().to_string();
+            assert!(err.contains(field), "{text}: {err}");
+        }
     }
 
     #[test]

@@ -1,20 +1,25 @@
 //! The simulator facade: one aircraft, its actuators, the atmosphere, the wind and the ground,
-//! advanced with RK4 at a fixed physics step (default 1 ms). Pure: no I/O, no clock.
+//! advanced with RK4 at a fixed physics step (`[physics] step_s`, default [`DEFAULT_STEP_S`]).
+//! Pure: no I/O, no clock. Each RK4 stage sees the actuators where they are at its time
+//! (two exact half-steps of the actuator model per step); holding them at the step's end
+//! position made the whole step first order (docs/SIMULATOR.md, "Choosing the physics step").
 //!
 //! The ground (NED down = 0 everywhere): an airframe with a `[ground]` section rolls on its
 //! gear ([`crate::ground`]: forces in the RK4 derivative, friction anchors and crash criteria
 //! after each step); one without crashes when its CG reaches the ground. The gear's stiffest
 //! mode (JSBSim's C182 struts and the tyre friction elements) has eigenvalues below about
-//! 60 1/s, so the 1 ms step keeps |lambda h| < 0.1, far inside RK4's stability region (2.78):
-//! no contact sub-stepping. With the CG higher above the ground than the farthest contact
-//! point, the ground costs one comparison per derivative.
+//! 60 1/s, inside RK4's stability region (|lambda h| < 2.78) at any step up to 40 ms; for
+//! accuracy (the friction anchors move once per step) a step longer than
+//! `[physics] ground_step_s` (default [`DEFAULT_GROUND_STEP_S`]) is split into steps of at most
+//! that length while some gear point is within reach of the ground. With the CG higher above
+//! the ground than the farthest contact point, the ground costs one comparison per step.
 use nalgebra::Vector3;
 
 use crate::actuators::{ActuatorModel, ActuatorState};
 use crate::aero::AirData;
 use crate::atmosphere;
 use crate::ground::{self, CrashReason, GroundInputs, GroundParams, GroundState};
-use crate::integrator::rk4;
+use crate::integrator::{rk4_staged, Stage};
 use crate::model;
 use crate::rigid_body::{self, Inertia, StateVec};
 use crate::trim::{self, TrimRequest, TrimResult};
@@ -23,6 +28,9 @@ use crate::{ActuatorCommand, Airframe, Scenario, SimState};
 
 /// Default physics step [s] (1 kHz).
 pub const DEFAULT_STEP_S: f64 = 1e-3;
+
+/// Default largest step near the ground [s] (`[physics] ground_step_s`).
+pub const DEFAULT_GROUND_STEP_S: f64 = 1e-3;
 
 /// Errors building or running a simulator.
 #[derive(Debug, thiserror::Error)]
@@ -75,6 +83,12 @@ pub struct Simulator {
     dryden: Dryden,
     gust_body: Vector3<f64>,
     h_s: f64,
+    /// The turbulence's own time grid [s] (None: one gust sample per RK4 step).
+    gust_h_s: Option<f64>,
+    /// Gust samples drawn on that grid.
+    gust_samples: u64,
+    /// Largest RK4 step near the ground [s] (None: the RK4 step).
+    ground_h_s: Option<f64>,
     time_s: f64,
     crashed: bool,
     crash_reason: Option<CrashReason>,
@@ -102,6 +116,7 @@ impl Simulator {
         scenario: &Scenario,
         radius_m: Option<f64>,
     ) -> Result<Self, SimError> {
+        scenario.validate_physics()?;
         let i = &scenario.initial;
         if i.on_ground {
             return Self::new_on_ground(airframe, scenario);
@@ -128,14 +143,17 @@ impl Simulator {
         let trim_cmd = model::command_from_surfaces(&airframe, &t.surfaces(), t.throttle);
         let mut sim = Self {
             inertia: model::inertia(&airframe),
-            act_model: ActuatorModel::new(&airframe, DEFAULT_STEP_S),
+            act_model: ActuatorModel::new(&airframe, scenario.physics.step_s),
             af: airframe,
             x: rigid_body::pack(&body),
             act,
             steady_wind_ned,
             dryden: Dryden::new(scenario.wind.turbulence, scenario.seed),
             gust_body: Vector3::zeros(),
-            h_s: DEFAULT_STEP_S,
+            h_s: scenario.physics.step_s,
+            gust_h_s: scenario.physics.turbulence_step_s,
+            gust_samples: 0,
+            ground_h_s: scenario.physics.ground_step_s,
             time_s: 0.0,
             crashed: false,
             crash_reason: None,
@@ -184,7 +202,7 @@ impl Simulator {
         };
         let mut sim = Self {
             inertia: model::inertia(&airframe),
-            act_model: ActuatorModel::new(&airframe, DEFAULT_STEP_S),
+            act_model: ActuatorModel::new(&airframe, scenario.physics.step_s),
             gear: Gear::new(&airframe),
             af: airframe,
             x: rigid_body::pack(&body),
@@ -195,7 +213,10 @@ impl Simulator {
             steady_wind_ned: Vector3::from(scenario.wind.steady_ned_mps),
             dryden: Dryden::new(scenario.wind.turbulence, scenario.seed),
             gust_body: Vector3::zeros(),
-            h_s: DEFAULT_STEP_S,
+            h_s: scenario.physics.step_s,
+            gust_h_s: scenario.physics.turbulence_step_s,
+            gust_samples: 0,
+            ground_h_s: scenario.physics.ground_step_s,
             time_s: 0.0,
             crashed: false,
             crash_reason: None,
@@ -234,6 +255,13 @@ impl Simulator {
         self.h_s
     }
 
+    /// Some gear point within reach of the ground, or a wheel on it (never without a gear).
+    fn near_ground(&self) -> bool {
+        self.gear
+            .as_ref()
+            .is_some_and(|g| g.near(&self.x) || g.state.on_ground())
+    }
+
     /// Advances by `dt_s` [s] holding `cmd` (sanitised: clamped, non-finite channels neutral),
     /// in RK4 sub-steps of at most the physics step. Once crashed, nothing moves. A non-finite
     /// or non-positive `dt_s` does nothing.
@@ -242,10 +270,22 @@ impl Simulator {
             return;
         }
         let cmd = cmd.sanitized();
-        let n = ((dt_s / self.h_s) - 1e-9).ceil().max(1.0) as u64;
+        let n = substeps(dt_s, self.h_s);
         let h = dt_s / n as f64;
         for _ in 0..n {
-            self.physics_step(&cmd, h);
+            match self.ground_h_s {
+                // Near the ground the gear's springs and friction get their own, shorter step.
+                Some(hg) if hg < h && self.near_ground() => {
+                    let m = substeps(h, hg);
+                    for _ in 0..m {
+                        self.physics_step(&cmd, h / m as f64);
+                        if self.crashed {
+                            break;
+                        }
+                    }
+                }
+                _ => self.physics_step(&cmd, h),
+            }
             if self.crashed {
                 break;
             }
@@ -253,12 +293,17 @@ impl Simulator {
         self.update_outputs();
     }
 
-    /// One RK4 step of `h` [s]: actuators, wind, then the rigid body with inputs held.
+    /// One RK4 step of `h` [s]: actuators, wind, then the rigid body, each RK4 stage with the
+    /// actuators where they are at its time (start, middle, end of the step: two exact
+    /// half-steps of the actuator model), the wind held.
     pub fn physics_step(&mut self, cmd: &ActuatorCommand, h: f64) {
         if self.crashed {
             return;
         }
-        self.act_model.step(&self.af, &mut self.act, cmd, h);
+        let act_start = self.act;
+        self.act_model.step(&self.af, &mut self.act, cmd, 0.5 * h);
+        let act_mid = self.act;
+        self.act_model.step(&self.af, &mut self.act, cmd, 0.5 * h);
         if let Some(g) = &self.gear {
             // Nose-wheel steering is linked to the rudder (after its actuator): positive yaw
             // command = trailing edge left = nose right = steer right.
@@ -269,11 +314,24 @@ impl Simulator {
             };
         }
         let alt = -self.x[2];
-        // Density once per step: altitude changes by centimetres in 1 ms.
+        // Density once per step: altitude changes by decimetres in 4 ms.
         let rho = atmosphere::density_kgpm3(alt);
-        let g = self.dryden.step(h, alt, self.state.airspeed_mps);
-        self.gust_body = Vector3::new(g[0], g[1], g[2]);
-        let (af, inertia, act, wind_ned, gust, gear, g_in) = (
+        match self.gust_h_s {
+            None => {
+                let g = self.dryden.step(h, alt, self.state.airspeed_mps);
+                self.gust_body = Vector3::new(g[0], g[1], g[2]);
+            }
+            Some(gh) => {
+                // Every grid point t_k = k gh inside this step's [t, t + h) (to half a step:
+                // the time is a sum of steps), the last one's gust held through the step.
+                while (self.gust_samples as f64) * gh < self.time_s + 0.5 * h {
+                    let g = self.dryden.step(gh, alt, self.state.airspeed_mps);
+                    self.gust_body = Vector3::new(g[0], g[1], g[2]);
+                    self.gust_samples += 1;
+                }
+            }
+        }
+        let (af, inertia, act_end, wind_ned, gust, gear, g_in) = (
             &self.af,
             &self.inertia,
             &self.act,
@@ -282,7 +340,12 @@ impl Simulator {
             &self.gear,
             self.ground_in,
         );
-        let next = rk4(&self.x, h, |x| {
+        let next = rk4_staged(&self.x, h, |stage, x| {
+            let act = match stage {
+                Stage::Start => &act_start,
+                Stage::Middle => &act_mid,
+                Stage::End => act_end,
+            };
             let r_nb = rigid_body::rotation_nb(x);
             let wind_body = r_nb.transpose() * wind_ned + gust;
             let mut d = model::state_derivative(
@@ -431,6 +494,11 @@ impl Simulator {
     pub fn trim_command(&self) -> ActuatorCommand {
         self.trim_cmd
     }
+}
+
+/// Equal steps of at most `h_max` [s] that make up `dt` [s] (at least one).
+fn substeps(dt: f64, h_max: f64) -> u64 {
+    ((dt / h_max) - 1e-9).ceil().max(1.0) as u64
 }
 
 fn placeholder_state() -> SimState {

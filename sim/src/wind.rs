@@ -10,8 +10,11 @@
 //! Forming filters driven by unit-intensity white noise (variance exactly sigma^2):
 //! `H_u = sigma_u sqrt(2 tau_u) / (1 + tau_u s)`,
 //! `H_v = sigma_v sqrt(tau_v) (1 + sqrt(3) tau_v s) / (1 + tau_v s)^2`, same for w,
-//! with `tau = L / Va` (Beard eq. 4.15 in time-constant form). The first-order filter is
-//! discretised exactly; the second-order ones with the exact transition of their double pole.
+//! with `tau = L / Va` (Beard eq. 4.15 in time-constant form). Every filter is discretised
+//! exactly over the step (transition and noise covariance, Van Loan's integral in closed
+//! form), so the gust's variance is sigma^2 at any step: the first-order one as an AR(1), the
+//! second-order ones with the transition of their double pole and the Cholesky factor of the
+//! step's noise covariance (two unit normals each).
 use rand::rngs::StdRng;
 use rand::SeedableRng;
 use rand_distr::{Distribution, StandardNormal};
@@ -90,26 +93,64 @@ impl Dryden {
         // grows as Va^1.5 while the states keep the old tau's variance, and on a parked Cessna
         // (Va 1-5 m/s) it ran away to a 1369 m/s airspeed. In flight (Va > W20) nothing changes.
         let va = va_mps.max(p.w20_mps);
-        let n: [f64; 3] = [
-            StandardNormal.sample(&mut self.rng),
-            StandardNormal.sample(&mut self.rng),
-            StandardNormal.sample(&mut self.rng),
-        ];
+        let mut n = [0.0f64; 5];
+        for x in &mut n {
+            *x = StandardNormal.sample(&mut self.rng);
+        }
         // u: exact AR(1) discretisation of the first-order Gauss-Markov process.
         let tau_u = p.scale_m[0] / va;
         let a = (-h_s / tau_u).exp();
         self.u = a * self.u + p.sigma_mps[0] * (1.0 - a * a).sqrt() * n[0];
-        let gv = second_order(&mut self.v, p.sigma_mps[1], p.scale_m[1] / va, h_s, n[1]);
-        let gw = second_order(&mut self.w, p.sigma_mps[2], p.scale_m[2] / va, h_s, n[2]);
+        let gv = second_order(
+            &mut self.v,
+            p.sigma_mps[1],
+            p.scale_m[1] / va,
+            h_s,
+            [n[1], n[2]],
+        );
+        let gw = second_order(
+            &mut self.w,
+            p.sigma_mps[2],
+            p.scale_m[2] / va,
+            h_s,
+            [n[3], n[4]],
+        );
         [self.u, gv, gw]
+    }
+}
+
+/// `I_n = integral_0^h s^n e^(-b s) ds` for n = 0, 1, 2: a series for small `b h` (the
+/// closed forms cancel there), the closed forms otherwise.
+fn exp_moments(b: f64, h: f64) -> [f64; 3] {
+    let x = b * h;
+    if x < 0.5 {
+        // sum_k (-b)^k h^(k+n+1) / (k! (k+n+1)); 30 terms: the next is below 0.5^30/30!.
+        let mut out = [0.0; 3];
+        for (n, o) in out.iter_mut().enumerate() {
+            let mut term = h.powi(n as i32 + 1); // (-b)^k h^(k+n+1) / k!
+            for k in 0..30 {
+                *o += term / (k + n + 1) as f64;
+                term *= -x / (k + 1) as f64;
+            }
+        }
+        out
+    } else {
+        let e = (-x).exp();
+        [
+            (1.0 - e) / b,
+            (1.0 - e * (1.0 + x)) / (b * b),
+            (2.0 - e * (2.0 + 2.0 * x + x * x)) / (b * b * b),
+        ]
     }
 }
 
 /// One step of `H(s) = sigma sqrt(tau) (1 + sqrt3 tau s) / (1 + tau s)^2` in the realisation
 /// `x1' = x2`, `x2' = -x1/tau^2 - 2 x2/tau + n` (unit white noise n), output
-/// `y = sigma sqrt(tau) / tau^2 (x1 + sqrt3 tau x2)`; exact state transition of the double pole,
-/// noise injected as the exact-variance impulse `n_k sqrt(h)` into x2 (accurate for h << tau).
-fn second_order(x: &mut [f64; 2], sigma: f64, tau: f64, h: f64, n: f64) -> f64 {
+/// `y = sigma sqrt(tau) / tau^2 (x1 + sqrt3 tau x2)`: the exact transition of the double pole
+/// and the exact noise of the step, `L [n1, n2]` with `L L^T = Q = integral_0^h Phi(s) B B^T
+/// Phi(s)^T ds`, `B = [0, 1]^T`, so that the discrete process has the continuous one's
+/// covariance at the sample times whatever `h / tau`.
+fn second_order(x: &mut [f64; 2], sigma: f64, tau: f64, h: f64, n: [f64; 2]) -> f64 {
     let a = 1.0 / tau;
     let e = (-a * h).exp();
     // Transition matrix of [[0, 1], [-a^2, -2a]] over h.
@@ -117,9 +158,17 @@ fn second_order(x: &mut [f64; 2], sigma: f64, tau: f64, h: f64, n: f64) -> f64 {
     let phi12 = e * h;
     let phi21 = -e * a * a * h;
     let phi22 = e * (1.0 - a * h);
+    // Phi(s) B = e^(-a s) [s, 1 - a s]: Q from the moments of e^(-2 a s).
+    let [i0, i1, i2] = exp_moments(2.0 * a, h);
+    let q11 = i2;
+    let q12 = i1 - a * i2;
+    let q22 = i0 - 2.0 * a * i1 + a * a * i2;
+    let l11 = q11.sqrt();
+    let l21 = if l11 > 0.0 { q12 / l11 } else { 0.0 };
+    let l22 = (q22 - l21 * l21).max(0.0).sqrt();
     let (x1, x2) = (x[0], x[1]);
-    x[0] = phi11 * x1 + phi12 * x2;
-    x[1] = phi21 * x1 + phi22 * x2 + h.sqrt() * n;
+    x[0] = phi11 * x1 + phi12 * x2 + l11 * n[0];
+    x[1] = phi21 * x1 + phi22 * x2 + l21 * n[0] + l22 * n[1];
     sigma * tau.sqrt() * a * a * (x[0] + 3f64.sqrt() * tau * x[1])
 }
 
@@ -137,6 +186,73 @@ mod tests {
         }
         assert!((p.scale_m[0] - 304.8).abs() < 1e-9);
         assert!(dryden_params(Turbulence::None, 100.0).is_none());
+    }
+
+    /// Stationary output variance of [`second_order`]'s discrete process, by iterating
+    /// `P = Phi P Phi^T + Q` (no random numbers): the transition and Q are read back from the
+    /// function's response to unit states and its noise inputs.
+    fn discrete_output_variance(tau: f64, h: f64) -> f64 {
+        let resp = |x0: [f64; 2], n: [f64; 2]| {
+            let mut x = x0;
+            second_order(&mut x, 1.0, tau, h, n);
+            x
+        };
+        let (c1, c2) = (resp([1.0, 0.0], [0.0; 2]), resp([0.0, 1.0], [0.0; 2]));
+        let phi = [[c1[0], c2[0]], [c1[1], c2[1]]];
+        let (l1, l2) = (resp([0.0; 2], [1.0, 0.0]), resp([0.0; 2], [0.0, 1.0]));
+        let q = [
+            [l1[0] * l1[0] + l2[0] * l2[0], l1[0] * l1[1] + l2[0] * l2[1]],
+            [l1[1] * l1[0] + l2[1] * l2[0], l1[1] * l1[1] + l2[1] * l2[1]],
+        ];
+        let mut p = [[0.0f64; 2]; 2];
+        for _ in 0..(200.0 * tau / h) as usize + 1000 {
+            let mut next = q;
+            for i in 0..2 {
+                for j in 0..2 {
+                    for k in 0..2 {
+                        for l in 0..2 {
+                            next[i][j] += phi[i][k] * p[k][l] * phi[j][l];
+                        }
+                    }
+                }
+            }
+            p = next;
+        }
+        let c = [1.0, 3f64.sqrt() * tau];
+        let a = 1.0 / tau;
+        let mut v = 0.0;
+        for i in 0..2 {
+            for j in 0..2 {
+                v += c[i] * p[i][j] * c[j];
+            }
+        }
+        tau * a.powi(4) * v
+    }
+
+    #[test]
+    fn second_order_filters_have_the_spec_variance_at_any_step() {
+        // Continuous: Var x1 = 1/(4 a^3), Var x2 = 1/(4 a), so Var y = sigma^2 exactly. The
+        // noise injected as an impulse sqrt(h) n (the earlier discretisation) gives 1.103
+        // sigma^2 at tau = 0.06 s (L_w = 3 m at 50 m/s) and h = 4 ms, 1.025 at 1 ms.
+        for tau in [0.06, 0.12, 0.5, 4.0, 40.0] {
+            for h in [1e-4, 1e-3, 4e-3, 0.02, 0.1] {
+                let v = discrete_output_variance(tau, h);
+                assert!((v - 1.0).abs() < 1e-6, "tau {tau} s, h {h} s: {v}");
+            }
+        }
+    }
+
+    #[test]
+    fn exp_moments_series_and_closed_forms_agree_at_the_switch() {
+        let b = 2.0;
+        let (lo, hi) = (exp_moments(b, 0.25 - 1e-12), exp_moments(b, 0.25 + 1e-12));
+        for n in 0..3 {
+            assert!((lo[n] - hi[n]).abs() < 1e-9 * hi[n], "{n}: {lo:?} {hi:?}");
+        }
+        // I_0 .. I_2 at b = 0 are h, h^2/2, h^3/3.
+        let z = exp_moments(0.0, 0.3);
+        assert!((z[0] - 0.3).abs() < 1e-15 && (z[1] - 0.045).abs() < 1e-15);
+        assert!((z[2] - 0.009).abs() < 1e-15);
     }
 
     #[test]

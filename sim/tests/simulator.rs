@@ -323,3 +323,81 @@ speed_mps = 50.0
     );
     assert_eq!(s.wind_ned_mps, nalgebra::Vector3::new(-8.0, 3.0, 0.0));
 }
+
+/// A ground roll with a long RK4 step and the default ground step: near the ground the
+/// simulator takes exactly the steps of the short one (`[physics] ground_step_s`), so the two
+/// runs agree to the last bit while a wheel touches.
+#[test]
+fn near_the_ground_a_long_step_is_split_into_ground_steps() {
+    let sc = Scenario::load(&root().join("configs/scenarios/airfield.toml")).unwrap();
+    let af = Airframe::load(&sc.airframe).unwrap();
+    let fly = |step_s: f64, ground_step_s: Option<f64>| {
+        let mut s = sc.clone();
+        s.physics.step_s = step_s;
+        s.physics.ground_step_s = ground_step_s;
+        let mut sim = Simulator::new(af.clone(), &s).unwrap();
+        let cmd = ActuatorCommand {
+            throttle: 0.4,
+            yaw: 0.1,
+            ..Default::default()
+        };
+        for k in 0..1500 {
+            sim.step(&cmd, 0.004);
+            let s = sim.state();
+            assert!(
+                s.on_ground && !s.crashed,
+                "step {step_s} s, tick {k}: {s:?}"
+            );
+        }
+        *sim.state()
+    };
+    let short = fly(1e-3, None);
+    let split = fly(4e-3, Some(1e-3));
+    assert_eq!(split.body.pos_ned_m, short.body.pos_ned_m);
+    assert_eq!(split.body.q_nb, short.body.q_nb);
+    // Not split, the 4 ms run does differ (the test can tell the two apart).
+    let long = fly(4e-3, None);
+    assert_ne!(long.body.pos_ned_m, short.body.pos_ned_m);
+    assert!(
+        short.vel_ned_mps.norm() > 5.0,
+        "it rolled: {:?}",
+        short.vel_ned_mps
+    );
+}
+
+/// With `[physics] turbulence_step_s` the gust is drawn on its own grid: runs at different
+/// RK4 steps with one seed see the same gust samples.
+#[test]
+fn a_fixed_turbulence_grid_gives_every_step_the_same_gust() {
+    let af = airframe("cessna182");
+    let gusts = |step_s: f64| {
+        let mut sc = scenario(50.0, -300.0, "moderate", 11);
+        sc.physics.step_s = step_s;
+        sc.physics.turbulence_step_s = Some(0.004);
+        let mut sim = Simulator::new(af.clone(), &sc).unwrap();
+        let cmd = sim.trim_command();
+        (0..500)
+            .map(|_| {
+                sim.step(&cmd, 0.004);
+                sim.state().wind_ned_mps
+            })
+            .collect::<Vec<_>>()
+    };
+    let (fine, coarse) = (gusts(1e-4), gusts(4e-3));
+    let mut worst: f64 = 0.0;
+    let mut size: f64 = 0.0;
+    for (a, b) in fine.iter().zip(&coarse) {
+        // The gust is the same; the wind in NED differs only by the attitudes' difference.
+        worst = worst.max((a - b).norm());
+        size = size.max(a.norm());
+    }
+    assert!(size > 0.5, "moderate turbulence: {size} m/s");
+    assert!(worst < 1e-3 * size, "{worst} m/s of {size} m/s");
+    // Without the grid the 4 ms run draws one sample per RK4 step: another realisation.
+    let mut sc = scenario(50.0, -300.0, "moderate", 11);
+    sc.physics.step_s = 1e-4;
+    let mut sim = Simulator::new(af, &sc).unwrap();
+    let cmd = sim.trim_command();
+    sim.step(&cmd, 0.004);
+    assert!((sim.state().wind_ned_mps - fine[0]).norm() > 1e-6);
+}

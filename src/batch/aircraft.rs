@@ -459,6 +459,20 @@ pub fn run_cli(args: &super::BatchArgs, scenario: &Scenario) -> anyhow::Result<(
             None => None,
         },
     };
+    let mut scenario = scenario.clone();
+    if let Some(h) = args.physics_step {
+        scenario.physics.step_s = h;
+        scenario
+            .validate_physics()
+            .context("--physics-step (seconds)")?;
+    }
+    if args.no_csv {
+        let wall = std::time::Instant::now();
+        let s = simulate::<std::io::Sink>(&scenario, airframe, &run, None)?;
+        let wall_s = wall.elapsed().as_secs_f64();
+        println!("{}", summary_line(&run, &s, wall_s, Path::new("none")));
+        return Ok(());
+    }
     let out = args
         .out
         .clone()
@@ -466,7 +480,7 @@ pub fn run_cli(args: &super::BatchArgs, scenario: &Scenario) -> anyhow::Result<(
     let file = File::create(&out).with_context(|| format!("creating {}", out.display()))?;
     let mut csv = csv_writer(BufWriter::new(file))?;
     let wall = std::time::Instant::now();
-    let s = simulate(scenario, airframe, &run, Some(&mut csv))?;
+    let s = simulate(&scenario, airframe, &run, Some(&mut csv))?;
     csv.finish()?;
     let wall_s = wall.elapsed().as_secs_f64();
     println!("{}", summary_line(&run, &s, wall_s, &out));

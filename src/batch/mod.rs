@@ -57,6 +57,13 @@ pub struct BatchArgs {
     /// CSV output file (default batch_<plant>_<controller>.csv).
     #[arg(long)]
     pub out: Option<PathBuf>,
+    /// Write no CSV (the aircraft plant; the summary line is printed as usual).
+    #[arg(long, conflicts_with = "out")]
+    pub no_csv: bool,
+    /// Physics (RK4) step [s] of the aircraft plant (default: the scenario's `[physics]
+    /// step_s`).
+    #[arg(long, value_name = "SECONDS")]
+    pub physics_step: Option<f64>,
     /// Mission file to fly from t = 0 in AUTO.MISSION (QGroundControl `.plan` or `QGC WPL 110`),
     /// stored as if uploaded; `plannedHomePosition` sets nothing (PX4).
     #[arg(long, value_name = "FILE")]
@@ -185,6 +192,10 @@ pub fn run(args: BatchArgs) -> anyhow::Result<()> {
     anyhow::ensure!(
         args.law.gains.is_none() || args.plant == Plant::Aircraft,
         "--gains applies to the aircraft cascade only (--plant aircraft)"
+    );
+    anyhow::ensure!(
+        !(args.no_csv || args.physics_step.is_some()) || args.plant == Plant::Aircraft,
+        "--no-csv and --physics-step apply to the aircraft plant only (--plant aircraft)"
     );
     match args.plant {
         Plant::Nominal => run_nominal(&args, &scenario),
