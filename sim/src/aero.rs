@@ -69,8 +69,14 @@ pub fn sigma(a: &AeroCoefficients, alpha: f64) -> f64 {
 /// Static lift coefficient C_L(alpha) with stall blending (Beard eq. 4.9):
 /// `(1 - sigma)(C_L_0 + C_L_alpha alpha) + sigma 2 sign(alpha) sin^2(alpha) cos(alpha)`.
 pub fn c_l_alpha(a: &AeroCoefficients, alpha: f64) -> f64 {
-    let s = sigma(a, alpha);
     let (sa, ca) = alpha.sin_cos();
+    c_l_blended(a, alpha, sigma(a, alpha), sa, ca)
+}
+
+/// [`c_l_alpha`] from sigma(alpha), sin(alpha) and cos(alpha) computed once for the step's
+/// lift, drag and axes.
+#[inline]
+fn c_l_blended(a: &AeroCoefficients, alpha: f64, s: f64, sa: f64, ca: f64) -> f64 {
     (1.0 - s) * (a.c_l_0 + a.c_l_alpha * alpha) + s * 2.0 * alpha.signum() * sa * sa * ca
 }
 
@@ -94,8 +100,14 @@ pub fn c_d_alpha(af: &Airframe, alpha: f64) -> f64 {
 /// 15, several times a flat plate across the flow (C_D 2.0 at 90 deg here; Hoerner,
 /// "Fluid-Dynamic Drag", 1965, ch. 3: 1.98 for a two-dimensional plate).
 pub fn c_d_alpha_all(af: &Airframe, alpha: f64) -> f64 {
-    let w = (2.0 * sigma(&af.aero, alpha) - 1.0).max(0.0);
-    let sa = alpha.sin().abs();
+    c_d_blended(af, alpha, sigma(&af.aero, alpha), alpha.sin())
+}
+
+/// [`c_d_alpha_all`] from sigma(alpha) and sin(alpha).
+#[inline]
+fn c_d_blended(af: &Airframe, alpha: f64, s: f64, sin_alpha: f64) -> f64 {
+    let w = (2.0 * s - 1.0).max(0.0);
+    let sa = sin_alpha.abs();
     (1.0 - w) * c_d_alpha(af, alpha) + w * (af.aero.c_d_p + 2.0 * sa * sa * sa)
 }
 
@@ -122,9 +134,11 @@ pub fn forces_moments(
     let br = g.b_m / (2.0 * va) * r;
     let (de, da, dr) = (s.elevator_rad, s.aileron_rad, s.rudder_rad);
 
-    let f_lift = qbar_s * (c_l_alpha(a, alpha) + a.c_l_q * cq + a.c_l_delta_e * de);
-    let f_drag = qbar_s * (c_d_alpha_all(af, alpha) + a.c_d_q * cq + a.c_d_delta_e * de);
     let (sa, ca) = alpha.sin_cos();
+    let s_blend = sigma(a, alpha);
+    let f_lift =
+        qbar_s * (c_l_blended(a, alpha, s_blend, sa, ca) + a.c_l_q * cq + a.c_l_delta_e * de);
+    let f_drag = qbar_s * (c_d_blended(af, alpha, s_blend, sa) + a.c_d_q * cq + a.c_d_delta_e * de);
     // Stability to body axes (Beard eq. 4.19).
     let fx = -ca * f_drag + sa * f_lift;
     let fz = -sa * f_drag - ca * f_lift;

@@ -215,6 +215,15 @@ impl ParamStore {
 
     /// The land detector's thresholds.
     pub fn land_detector(&self) -> crate::vehicle::land_detector::LandDetectorParams {
+        match &self.derived {
+            Some(d) => d.land_detector,
+            None => self.compute_land_detector(),
+        }
+    }
+
+    pub(super) fn compute_land_detector(
+        &self,
+    ) -> crate::vehicle::land_detector::LandDetectorParams {
         crate::vehicle::land_detector::LandDetectorParams {
             vel_xy_max_mps: self.f("LNDFW_VEL_XY_MAX"),
             vel_z_max_mps: self.f("LNDFW_VEL_Z_MAX"),
@@ -225,6 +234,13 @@ impl ParamStore {
 
     /// The automatic disarms' times.
     pub fn disarm(&self) -> crate::vehicle::arming::DisarmParams {
+        match &self.derived {
+            Some(d) => d.disarm,
+            None => self.compute_disarm(),
+        }
+    }
+
+    pub(super) fn compute_disarm(&self) -> crate::vehicle::arming::DisarmParams {
         crate::vehicle::arming::DisarmParams {
             after_landing_s: self.f("COM_DISARM_LAND"),
             preflight_s: self.f("COM_DISARM_PRFLT"),
@@ -233,6 +249,13 @@ impl ParamStore {
 
     /// Failsafe settings.
     pub fn failsafe(&self) -> FailsafeParams {
+        match &self.derived {
+            Some(d) => d.failsafe,
+            None => self.compute_failsafe(),
+        }
+    }
+
+    pub(super) fn compute_failsafe(&self) -> FailsafeParams {
         FailsafeParams {
             datalink_loss_timeout_s: self.f("COM_DL_LOSS_T"),
             datalink_loss_action: match self.i("NAV_DLL_ACT") {

@@ -55,6 +55,13 @@ pub struct SafetyParams {
 impl ParamStore {
     /// Geofence, offboard loss and RTL destination settings.
     pub fn safety(&self) -> SafetyParams {
+        match &self.derived {
+            Some(d) => d.safety,
+            None => self.compute_safety(),
+        }
+    }
+
+    pub(super) fn compute_safety(&self) -> SafetyParams {
         SafetyParams {
             fence_action: match self.i("GF_ACTION") {
                 0 => FenceAction::None,

@@ -101,9 +101,32 @@ pub struct ParamStore {
     /// `values[i].as_f64()`, kept in step with `values` (the autopilot reads its parameters
     /// every tick; the REAL32 decimal conversion formats and parses a string).
     decoded: Vec<f64>,
+    /// The settings the autopilot reads every tick, built from the values after every change
+    /// (None in a scratch store: built on each read).
+    pub(super) derived: Option<Derived>,
     defaults: Vec<ParamValue>,
     index: HashMap<&'static str, usize>,
     generation: u64,
+}
+
+/// The per-tick settings, derived from the values.
+#[derive(Clone, Copy, Debug)]
+pub(super) struct Derived {
+    pub(super) land_detector: crate::vehicle::land_detector::LandDetectorParams,
+    pub(super) disarm: crate::vehicle::arming::DisarmParams,
+    pub(super) failsafe: super::flight::FailsafeParams,
+    pub(super) safety: super::safety::SafetyParams,
+}
+
+impl Derived {
+    fn of(s: &ParamStore) -> Self {
+        Self {
+            land_detector: s.compute_land_detector(),
+            disarm: s.compute_disarm(),
+            failsafe: s.compute_failsafe(),
+            safety: s.compute_safety(),
+        }
+    }
 }
 
 impl PartialEq for ParamStore {
@@ -150,8 +173,9 @@ impl ParamStore {
     /// Every parameter at its default ([`defaults`]).
     pub fn new() -> Self {
         let defaults = defaults();
-        Self {
+        let mut s = Self {
             decoded: decode(&defaults),
+            derived: None,
             values: defaults.clone(),
             defaults,
             index: PARAMS
@@ -160,7 +184,9 @@ impl ParamStore {
                 .map(|(i, d)| (d.name, i))
                 .collect(),
             generation: 0,
-        }
+        };
+        s.derived = Some(Derived::of(&s));
+        s
     }
 
     /// The default of the parameter at `index`.
@@ -237,6 +263,7 @@ impl ParamStore {
         if self.values[index] != v {
             self.values[index] = v;
             self.decoded[index] = v.as_f64();
+            self.derived = Some(Derived::of(self));
             self.generation += 1;
         }
         Ok(v)
@@ -268,6 +295,7 @@ impl ParamStore {
             if candidate != self.values {
                 self.decoded = decode(&candidate);
                 self.values = candidate;
+                self.derived = Some(Derived::of(self));
                 self.generation += 1;
             }
             return errors;
@@ -379,6 +407,7 @@ pub fn check_single(d: &'static ParamDecl, value: ParamValue) -> Result<ParamVal
 fn check_cross(candidate: &[ParamValue], like: &ParamStore) -> Result<(), String> {
     let s = ParamStore {
         decoded: decode(candidate),
+        derived: None,
         values: candidate.to_vec(),
         defaults: Vec::new(),
         index: like.index.clone(),
