@@ -101,24 +101,76 @@ def stop_line(text):
     return m.group(0) if m else ""
 
 
-def bench_batch(repeats):
+def physics_step_s():
+    """The simulator's default RK4 step [s], as sim/src/simulator.rs declares it."""
+    with open("sim/src/simulator.rs") as f:
+        m = re.search(r"pub const DEFAULT_STEP_S: f64 = ([0-9.eE+-]+);", f.read())
+    return float(m.group(1))
+
+
+def bench_batch(repeats, write_csv=True):
+    """`ndscd batch` on the helix, 300 s, best of `repeats`: wall and CPU time of the process
+    (getrusage of the child: the figure a loaded machine disturbs least)."""
     best = None
     for _ in range(repeats):
         with tempfile.TemporaryDirectory() as d:
+            out = ["--out", f"{d}/b.csv"] if write_csv else ["--no-csv"]
+            r0 = resource.getrusage(resource.RUSAGE_CHILDREN)
             t0 = time.perf_counter()
             subprocess.run(
-                [NDSCD, "batch", "--plant", "aircraft", "--duration", "300", "--out", f"{d}/b.csv"],
+                [NDSCD, "batch", "--plant", "aircraft", "--duration", "300", *out],
                 check=True,
                 stdout=subprocess.DEVNULL,
             )
             wall = time.perf_counter() - t0
-        best = wall if best is None else min(best, wall)
+            r1 = resource.getrusage(resource.RUSAGE_CHILDREN)
+            cpu = (r1.ru_utime + r1.ru_stime) - (r0.ru_utime + r0.ru_stime)
+        if best is None or wall < best[0]:
+            best = (wall, cpu)
+    wall, cpu = best
+    h = physics_step_s()
     return {
+        "csv": write_csv,
         "sim_s": 300.0,
-        "wall_s": best,
-        "sim_s_per_wall_s": 300.0 / best,
-        "physics_steps_per_s": 300.0 * 1000.0 / best,
+        "wall_s": wall,
+        "cpu_s": cpu,
+        "physics_step_s": h,
+        "sim_s_per_wall_s": 300.0 / wall,
+        "sim_s_per_cpu_s": 300.0 / cpu if cpu > 0 else math.inf,
+        "physics_steps_per_s": 300.0 / h / wall,
     }
+
+
+def report_batch_vs_jsbsim(b, nocsv, j, ok):
+    """Section 2's lines and targets: per simulated second (the figure that counts) and per
+    step, ours with and without the CSV, beside JSBSim c172p in the same run."""
+    ratio_sim = b["sim_s_per_wall_s"] / j["sim_s_per_wall_s"]
+    ratio_cpu = b["sim_s_per_cpu_s"] / j["sim_s_per_cpu_s"]
+    ratio_steps = b["physics_steps_per_s"] / j["steps_per_s"]
+    ok["batch sim-s/wall-s >= 3x JSBSim c172p"] = ratio_sim >= 3
+    ok["batch steps/s ratio >= 5"] = ratio_steps >= 5
+    h_ms = b["physics_step_s"] * 1e3
+    say(
+        f"   ndscd batch : {b['sim_s_per_wall_s']:8.0f} sim s/wall s, "
+        f"{b['sim_s_per_cpu_s']:8.0f} sim s/CPU s, {b['physics_steps_per_s']:10.0f} physics "
+        f"steps/s at {h_ms:g} ms ({b['wall_s']:.3f} s wall, {b['cpu_s']:.3f} s CPU)"
+    )
+    say(
+        f"   without CSV : {nocsv['sim_s_per_wall_s']:8.0f} sim s/wall s, "
+        f"{nocsv['sim_s_per_cpu_s']:8.0f} sim s/CPU s ({nocsv['wall_s']:.3f} s wall, "
+        f"{nocsv['cpu_s']:.3f} s CPU): the CSV's share "
+        f"{100.0 * (1.0 - nocsv['cpu_s'] / b['cpu_s']):.0f} % of the CPU"
+    )
+    say(
+        f"   JSBSim c172p: {j['sim_s_per_wall_s']:8.0f} sim s/wall s, "
+        f"{j['sim_s_per_cpu_s']:8.0f} sim s/CPU s, {j['steps_per_s']:10.0f} "
+        f"steps/s at dt={j['dt_s']:.6f} s (jsbsim {j['jsbsim_version']}, best of 3)"
+    )
+    say(
+        f"   ratio of sim s/wall s: {ratio_sim:.2f} (target >= 3); of sim s/CPU s: "
+        f"{ratio_cpu:.2f}; of steps/s: {ratio_steps:.2f} (target >= 5)"
+    )
+    return {"sim_s_per_wall_s": ratio_sim, "sim_s_per_cpu_s": ratio_cpu, "steps": ratio_steps}
 
 
 def bench_jsbsim(python, seconds):
@@ -274,7 +326,7 @@ def bench_realtime(tmp, seconds, flood, prefix=(), trigger="state", rt_priority=
     return res
 
 
-def bench_sweep(tmp):
+def bench_sweep(tmp, config="configs/sweeps/bench10.toml"):
     r0 = resource.getrusage(resource.RUSAGE_CHILDREN)
     t0 = time.perf_counter()
     subprocess.run(
@@ -282,9 +334,9 @@ def bench_sweep(tmp):
             NDSCD,
             "sweep",
             "--config",
-            "configs/sweeps/bench10.toml",
+            config,
             "--out",
-            f"{tmp}/sweep",
+            f"{tmp}/sweep-{os.path.basename(config)}",
             "--jobs",
             "2",
         ],
@@ -297,6 +349,18 @@ def bench_sweep(tmp):
     # On a loaded machine the two jobs wait for the CPU; cpu / 2 is the wall time two free
     # cores would take (the runs are independent and CPU-bound).
     return {"wall_s": wall, "cpu_s": cpu, "wall_on_2_free_cores_s": cpu / 2.0}
+
+
+def bench_sweep100(tmp, ok):
+    """Section 6b: a hundred 300 s helix runs (configs/sweeps/bench100.toml) on 2 cores."""
+    say("\n6b. sweep of a hundred 300 s helix runs (configs/sweeps/bench100.toml, --jobs 2)")
+    sw = bench_sweep(tmp, "configs/sweeps/bench100.toml")
+    ok["sweep of a hundred <= 10 s"] = sw["wall_s"] <= 10.0
+    say(
+        f"   wall {sw['wall_s']:.2f} s (target <= 10 s); CPU {sw['cpu_s']:.2f} s, i.e. "
+        f"{sw['wall_on_2_free_cores_s']:.2f} s on 2 free cores"
+    )
+    return sw
 
 
 def fmt3(xs):
@@ -323,20 +387,14 @@ def main():
     for name, ns in med.items():
         say(f"   {name:45s} {ns:10.1f} ns")
 
-    say("\n2. batch: aircraft helix 300 s (1 kHz physics, 250 Hz control, CSV 50 Hz), best of 3")
+    say(
+        "\n2. batch: aircraft helix 300 s (250 Hz control, CSV 50 Hz), best of 3, vs JSBSim "
+        "c172p flying alone"
+    )
     b = bench_batch(3)
+    b_nocsv = bench_batch(3, write_csv=False)
     j = bench_jsbsim(args.jsbsim_python, 300.0)
-    ratio = b["physics_steps_per_s"] / j["steps_per_s"]
-    ok["batch steps/s ratio >= 5"] = ratio >= 5
-    say(
-        f"   ndscd batch : {b['sim_s_per_wall_s']:8.0f} sim s/wall s, "
-        f"{b['physics_steps_per_s']:10.0f} physics steps/s ({b['wall_s']:.3f} s wall)"
-    )
-    say(
-        f"   JSBSim c172p: {j['sim_s_per_wall_s']:8.0f} sim s/wall s, {j['steps_per_s']:10.0f} "
-        f"steps/s at dt={j['dt_s']:.6f} s (jsbsim {j['jsbsim_version']}, best of 3)"
-    )
-    say(f"   ratio of steps/s: {ratio:.2f} (target >= 5)")
+    batch_ratios = report_batch_vs_jsbsim(b, b_nocsv, j, ok)
 
     say("\n3. lockstep over UDP (ndscd up --speed 0 --duration 300 --no-gcs) vs bare ping-pong")
     # Placement matters on a VM: a wake-up on the other (halted) vCPU costs tens of us, so the
@@ -460,6 +518,8 @@ def main():
         f"{sw['wall_on_2_free_cores_s']:.2f} s on 2 free cores"
     )
 
+    sw100 = bench_sweep100(tmp, ok)
+
     with open("/proc/loadavg") as f:
         load = " ".join(f.read().split()[:3])
     say(f"\nload average at end {load}")
@@ -473,11 +533,14 @@ def main():
                     "machine": m,
                     "criterion_ns": med,
                     "batch": b,
+                    "batch_no_csv": b_nocsv,
+                    "batch_vs_jsbsim": batch_ratios,
                     "jsbsim": j,
                     "lockstep": lockstep,
                     "timers": timers,
                     "realtime": rt,
                     "sweep": sw,
+                    "sweep100": sw100,
                     "targets": ok,
                 },
                 f,

@@ -52,10 +52,11 @@ def main() -> None:
             pass
         n = round(args.seconds / dt)
         run = fdm.run
-        t0 = time.perf_counter()
+        t0, c0 = time.perf_counter(), time.process_time()
         for _ in range(n):
             run()
         wall = time.perf_counter() - t0
+        cpu = time.process_time() - c0
         rate = n / wall
         if best is None or rate > best["steps_per_s"]:
             best = {
@@ -64,6 +65,8 @@ def main() -> None:
                 "dt_s": dt,
                 "steps": n,
                 "wall_s": wall,
+                "cpu_s": cpu,
+                "sim_s_per_cpu_s": n * dt / cpu,
                 "steps_per_s": rate,
                 "us_per_step": 1e6 / rate,
                 "sim_s_per_wall_s": n * dt / wall,
