@@ -1,6 +1,6 @@
 //! `ndscd batch --plant aircraft`: the 6-DOF simulator and the daemon's pilot (the autopilot
 //! core flying the scenario's trajectory in OFFBOARD, armed, or with `--mission` the mission in
-//! AUTO.MISSION, and the flight cascade) in one process, no sockets. Physics at the simulator's 1 kHz step (the simulator is stepped by the
+//! AUTO.MISSION, and the flight cascade) in one process, no sockets. Physics at the scenario's step (default 4 ms, `--physics-step`; the simulator is stepped by the
 //! control period), control at `--rate`, CSV at 50 Hz, and a one-line summary.
 
 use std::fs::File;
@@ -478,7 +478,7 @@ pub fn run_cli(args: &super::BatchArgs, scenario: &Scenario) -> anyhow::Result<(
         .clone()
         .unwrap_or_else(|| PathBuf::from(format!("batch_aircraft_{}.csv", args.controller)));
     let file = File::create(&out).with_context(|| format!("creating {}", out.display()))?;
-    let mut csv = csv_writer(BufWriter::new(file))?;
+    let mut csv = csv_writer(BufWriter::with_capacity(1 << 16, file))?;
     let wall = std::time::Instant::now();
     let s = simulate(&scenario, airframe, &run, Some(&mut csv))?;
     csv.finish()?;
