@@ -1,5 +1,6 @@
 //! One RK4 step of the full model (aero, propulsion, gravity, rigid body, actuators, ISA
-//! density, Dryden turbulence on) at the default 1 ms physics step, Cessna 182 in the helix's
+//! density, Dryden turbulence on) of 1 ms (a step costs the same at any length; the default is
+//! 4 ms), Cessna 182 in the helix's
 //! turning climb. Target: under 1 us.
 use std::path::PathBuf;
 

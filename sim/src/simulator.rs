@@ -26,8 +26,10 @@ use crate::trim::{self, TrimRequest, TrimResult};
 use crate::wind::Dryden;
 use crate::{ActuatorCommand, Airframe, Scenario, SimState};
 
-/// Default physics step [s] (1 kHz).
-pub const DEFAULT_STEP_S: f64 = 1e-3;
+/// Default physics step [s] (250 Hz, the daemon's control period): the step study
+/// (docs/SIMULATOR.md, "Choosing the physics step") finds it within 0.3 mm and 0.003 deg of a
+/// 0.1 ms reference on the helix, and the ground sub-stepped at [`DEFAULT_GROUND_STEP_S`].
+pub const DEFAULT_STEP_S: f64 = 4e-3;
 
 /// Default largest step near the ground [s] (`[physics] ground_step_s`).
 pub const DEFAULT_GROUND_STEP_S: f64 = 1e-3;
