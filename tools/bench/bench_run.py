@@ -148,7 +148,8 @@ def report_batch_vs_jsbsim(b, nocsv, j, ok):
     ratio_cpu = b["sim_s_per_cpu_s"] / j["sim_s_per_cpu_s"]
     ratio_steps = b["physics_steps_per_s"] / j["steps_per_s"]
     ok["batch sim-s/wall-s >= 3x JSBSim c172p"] = ratio_sim >= 3
-    ok["batch steps/s ratio >= 5"] = ratio_steps >= 5
+    # Steps/s is printed beside it but is no target any more: a longer physics step lowers it
+    # while the run gets faster (it was ">= 5" at the 1 ms step).
     h_ms = b["physics_step_s"] * 1e3
     say(
         f"   ndscd batch : {b['sim_s_per_wall_s']:8.0f} sim s/wall s, "
@@ -168,7 +169,7 @@ def report_batch_vs_jsbsim(b, nocsv, j, ok):
     )
     say(
         f"   ratio of sim s/wall s: {ratio_sim:.2f} (target >= 3); of sim s/CPU s: "
-        f"{ratio_cpu:.2f}; of steps/s: {ratio_steps:.2f} (target >= 5)"
+        f"{ratio_cpu:.2f}; of steps/s: {ratio_steps:.2f} (no target: steps differ in length)"
     )
     return {"sim_s_per_wall_s": ratio_sim, "sim_s_per_cpu_s": ratio_cpu, "steps": ratio_steps}
 
