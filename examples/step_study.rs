@@ -64,9 +64,11 @@ fn fly(case: &Case, step_s: f64, ground_step_s: Option<f64>) -> anyhow::Result<T
         duration_s: case.duration_s,
         nominal_airframe: None,
         mission: match case.mission {
-            Some(p) => Some(ndscd::batch::load_mission(Path::new(p))?),
+            Some(p) => Some(ndscd::batch::load_plan(Path::new(p))?.0),
             None => None,
         },
+        plan_geo: Default::default(),
+        params: Vec::new(),
     };
     let mut bytes = Vec::new();
     let wall = std::time::Instant::now();

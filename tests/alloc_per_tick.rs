@@ -60,7 +60,9 @@ fn allocations(scenario: &str, mission: Option<&str>, duration_s: f64) -> u64 {
         rate_hz: 250.0,
         duration_s,
         nominal_airframe: None,
-        mission: mission.map(|m| ndscd::batch::load_mission(&root().join(m)).unwrap()),
+        mission: mission.map(|m| ndscd::batch::load_plan(&root().join(m)).unwrap().0),
+        plan_geo: Default::default(),
+        params: Vec::new(),
     };
     let before = ALLOCS.with(Cell::get);
     let mut csv = csv_writer(std::io::sink()).unwrap();
