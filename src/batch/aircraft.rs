@@ -1,6 +1,6 @@
 //! `ndscd batch --plant aircraft`: the 6-DOF simulator and the daemon's pilot (the autopilot
 //! core flying the scenario's trajectory in OFFBOARD, armed, or with `--mission` the mission in
-//! AUTO.MISSION, and the flight cascade) in one process, no sockets. Physics at the simulator's 1 kHz step (the simulator is stepped by the
+//! AUTO.MISSION, and the flight cascade) in one process, no sockets. Physics at the scenario's step (default 4 ms, `--physics-step`; the simulator is stepped by the
 //! control period), control at `--rate`, CSV at 50 Hz, and a one-line summary.
 
 use std::fs::File;
@@ -22,7 +22,7 @@ use crate::vehicle::mission::MissionItem;
 use crate::vehicle::params::{ParamStore, ParamValue};
 use crate::vehicle::{Event, Observation, Pilot};
 
-use super::csv::{BaseRow, CsvWriter};
+use super::csv::{BaseRow, Cell, CsvWriter};
 use crate::metrics::{AircraftMetrics, RunwayBox, TouchdownMetrics, TouchdownOutcome};
 pub use crate::metrics::{AircraftSummary, CAPTURE_BAND_M, STEADY_FROM_S};
 use crate::record::{NoSink, TickRecord, TickSink};
@@ -365,11 +365,7 @@ fn log_row<W: Write>(
         vel_ref_ned_mps: r.vel_ned_mps,
         u_n_ned_mps2: inn.u_n_mps2,
     };
-    let (seq, reached) = (
-        progress.mission_seq.to_string(),
-        progress.reached.to_string(),
-    );
-    w.row_with_text(
+    w.row_with_cells(
         &base,
         &[
             phi,
@@ -395,12 +391,13 @@ fn log_row<W: Write>(
             inn.att_error_rad.norm(),
         ],
         &[
-            progress.mode,
-            &seq,
-            &reached,
-            if s.on_ground { "1" } else { "0" },
-            progress.landed_state,
-            &format!("{}", cmd.brake),
+            Cell::Text(progress.mode),
+            // Item numbers print as integers either way (-1, 3), as the numbers do.
+            Cell::Num(progress.mission_seq as f64),
+            Cell::Num(progress.reached as f64),
+            Cell::Text(if s.on_ground { "1" } else { "0" }),
+            Cell::Text(progress.landed_state),
+            Cell::Num(cmd.brake),
         ],
     )?;
     Ok(())
@@ -490,14 +487,28 @@ pub fn run_cli(args: &super::BatchArgs, scenario: &Scenario) -> anyhow::Result<(
         plan_geo,
         params: super::parse_params(&args.params)?,
     };
+    let mut scenario = scenario.clone();
+    if let Some(h) = args.physics_step {
+        scenario.physics.step_s = h;
+        scenario
+            .validate_physics()
+            .context("--physics-step (seconds)")?;
+    }
+    if args.no_csv {
+        let wall = std::time::Instant::now();
+        let s = simulate::<std::io::Sink>(&scenario, airframe, &run, None)?;
+        let wall_s = wall.elapsed().as_secs_f64();
+        println!("{}", summary_line(&run, &s, wall_s, Path::new("none")));
+        return Ok(());
+    }
     let out = args
         .out
         .clone()
         .unwrap_or_else(|| PathBuf::from(format!("batch_aircraft_{}.csv", args.controller)));
     let file = File::create(&out).with_context(|| format!("creating {}", out.display()))?;
-    let mut csv = csv_writer(BufWriter::new(file))?;
+    let mut csv = csv_writer(BufWriter::with_capacity(1 << 16, file))?;
     let wall = std::time::Instant::now();
-    let s = simulate(scenario, airframe, &run, Some(&mut csv))?;
+    let s = simulate(&scenario, airframe, &run, Some(&mut csv))?;
     csv.finish()?;
     let wall_s = wall.elapsed().as_secs_f64();
     println!("{}", summary_line(&run, &s, wall_s, &out));

@@ -98,9 +98,35 @@ pub enum StoreError {
 #[derive(Clone, Debug)]
 pub struct ParamStore {
     values: Vec<ParamValue>,
+    /// `values[i].as_f64()`, kept in step with `values` (the autopilot reads its parameters
+    /// every tick; the REAL32 decimal conversion formats and parses a string).
+    decoded: Vec<f64>,
+    /// The settings the autopilot reads every tick, built from the values after every change
+    /// (None in a scratch store: built on each read).
+    pub(super) derived: Option<Derived>,
     defaults: Vec<ParamValue>,
     index: HashMap<&'static str, usize>,
     generation: u64,
+}
+
+/// The per-tick settings, derived from the values.
+#[derive(Clone, Copy, Debug)]
+pub(super) struct Derived {
+    pub(super) land_detector: crate::vehicle::land_detector::LandDetectorParams,
+    pub(super) disarm: crate::vehicle::arming::DisarmParams,
+    pub(super) failsafe: super::flight::FailsafeParams,
+    pub(super) safety: super::safety::SafetyParams,
+}
+
+impl Derived {
+    fn of(s: &ParamStore) -> Self {
+        Self {
+            land_detector: s.compute_land_detector(),
+            disarm: s.compute_disarm(),
+            failsafe: s.compute_failsafe(),
+            safety: s.compute_safety(),
+        }
+    }
 }
 
 impl PartialEq for ParamStore {
@@ -147,7 +173,9 @@ impl ParamStore {
     /// Every parameter at its default ([`defaults`]).
     pub fn new() -> Self {
         let defaults = defaults();
-        Self {
+        let mut s = Self {
+            decoded: decode(&defaults),
+            derived: None,
             values: defaults.clone(),
             defaults,
             index: PARAMS
@@ -156,7 +184,9 @@ impl ParamStore {
                 .map(|(i, d)| (d.name, i))
                 .collect(),
             generation: 0,
-        }
+        };
+        s.derived = Some(Derived::of(&s));
+        s
     }
 
     /// The default of the parameter at `index`.
@@ -198,9 +228,9 @@ impl ParamStore {
     /// Value of `name` as f64 (see [`ParamValue::as_f64`]). Panics on a name that is not
     /// declared: only for names of this module's own mappings, which the tests cover.
     pub(crate) fn f(&self, name: &str) -> f64 {
-        self.get(name)
+        self.index_of(name)
+            .and_then(|i| self.decoded.get(i).copied())
             .unwrap_or_else(|| panic!("parameter {name} is not declared"))
-            .as_f64()
     }
 
     /// Value of the INT32 `name`. Panics like [`f`](Self::f).
@@ -232,6 +262,8 @@ impl ParamStore {
         })?;
         if self.values[index] != v {
             self.values[index] = v;
+            self.decoded[index] = v.as_f64();
+            self.derived = Some(Derived::of(self));
             self.generation += 1;
         }
         Ok(v)
@@ -261,7 +293,9 @@ impl ParamStore {
         }
         if check_cross(&candidate, self).is_ok() {
             if candidate != self.values {
+                self.decoded = decode(&candidate);
                 self.values = candidate;
+                self.derived = Some(Derived::of(self));
                 self.generation += 1;
             }
             return errors;
@@ -292,6 +326,10 @@ impl ParamStore {
             .filter(|(_, (v, def))| v != def)
             .map(|(d, (v, _))| (d, *v))
     }
+}
+
+fn decode(values: &[ParamValue]) -> Vec<f64> {
+    values.iter().map(|v| v.as_f64()).collect()
 }
 
 fn value_text(v: f64) -> String {
@@ -368,6 +406,8 @@ pub fn check_single(d: &'static ParamDecl, value: ParamValue) -> Result<ParamVal
 /// The rules across parameters, on a candidate value vector: `Err(rule)`.
 fn check_cross(candidate: &[ParamValue], like: &ParamStore) -> Result<(), String> {
     let s = ParamStore {
+        decoded: decode(candidate),
+        derived: None,
         values: candidate.to_vec(),
         defaults: Vec::new(),
         index: like.index.clone(),
