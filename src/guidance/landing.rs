@@ -26,7 +26,7 @@
 //!    `w_td` = FW_LND_FL_SINK. Touchdown at `s_td = s_f + l ln((h_f + h_c) / h_c)`, past `L`
 //!    (PX4 too aims the glide slope at the land point and flares beyond it). `H''` steps from
 //!    0 to `tan(gamma)^2 / (h_f + h_c)` at `s_f` (1.6 m/s^2 of vertical acceleration at the
-//!    defaults: 5 deg, 6 m, 0.4 m/s, 38 m/s): a step in the position loop's feed-forward, not in `p_d` or `p_d'`;
+//!    defaults: 5 deg, 6 m, 0.4 m/s, 42 m/s): a step in the position loop's feed-forward, not in `p_d` or `p_d'`;
 //! 3. past `s_td` the exponential goes on below the ground towards `-h_c`: the position loop
 //!    tracks with a lag, and a profile flattening out at 0 would let the aircraft float
 //!    (measured: 600 m long); aimed below the ground, the aircraft meets it still sinking at
@@ -47,7 +47,7 @@
 
 use nalgebra::{Vector2, Vector3};
 
-use super::path::{Leader, LeaderLimits, OrbitProgress, PathTarget, PosVel};
+use super::path::{AirData, Leader, LeaderLimits, OrbitProgress, PathTarget, PosVel};
 use super::Reference;
 
 /// The aircraft has touched down when its height above resting on the gear is below this [m]
@@ -59,6 +59,15 @@ pub const GROUNDED_HEIGHT_M: f64 = 1.0;
 pub const GROUNDED_SINK_MPS: f64 = 0.05;
 /// The roll-out is over below this ground speed [m/s].
 pub const STOPPED_MPS: f64 = 0.5;
+/// On the loiter-down before a landing and on the final the leader stays within this far of
+/// the aircraft along track [m] ([`Leader::hold_along`]): the approach flies an airspeed, and
+/// an aircraft that overran its leader (it cannot shed speed while it descends at idle) is not
+/// asked to fly slower than the approach speed to fall back (measured before: a draw 117 m
+/// ahead of its leader slowed to 35 m/s in the loiter's bank and stalled).
+pub const APPROACH_ALONG_HOLD_M: f64 = 20.0;
+/// ... and its speed within this of the aircraft's ground speed [m/s] (the speed error the
+/// position loop sees: enough to accelerate out of an underspeed, too little to saturate it).
+pub const APPROACH_SPEED_HOLD_MPS: f64 = 5.0;
 /// Largest `r = w_td / (V tan(gamma))` of the flare (a glide slope already gentler than the
 /// touchdown sink needs almost no flare) [-].
 const FLARE_R_MAX: f64 = 0.9;
@@ -83,14 +92,14 @@ pub struct LandingParams {
 
 impl Default for LandingParams {
     /// PX4's FW_LND_ANG (5 deg) and MIS_LND_ABRT_ALT (30 m); ndscd's FW_LND_FLALT (6 m),
-    /// FW_LND_FL_SINK (0.4 m/s) and FW_LND_AIRSPD (38 m/s) for the Cessna 182 (the parameter
+    /// FW_LND_FL_SINK (0.4 m/s) and FW_LND_AIRSPD (42 m/s) for the Cessna 182 (the parameter
     /// registry's defaults, src/vehicle/params/decl.rs).
     fn default() -> Self {
         Self {
             glide_slope_rad: 5f64.to_radians(),
             flare_alt_m: 6.0,
             flare_sink_mps: 0.4,
-            approach_speed_mps: 38.0,
+            approach_speed_mps: 42.0,
             abort_alt_m: 30.0,
             gear_height_m: 0.0,
         }
@@ -265,6 +274,8 @@ pub struct Landing {
     limits: LeaderLimits,
     leader: Leader,
     phase: LandPhase,
+    /// What the vehicle measures of the air.
+    air: AirData,
 }
 
 impl Landing {
@@ -289,6 +300,21 @@ impl Landing {
             limits,
             leader,
             phase: LandPhase::Final,
+            air: AirData::default(),
+        }
+    }
+
+    /// What the vehicle measures of the air: the final flies the approach speed as an
+    /// airspeed.
+    pub fn set_air_data(&mut self, air: AirData) {
+        self.air = air;
+    }
+
+    /// Holds the leader on the aircraft (an airspeed-flown final), when the airspeed is known.
+    fn hold_leader(&mut self, vehicle: &PosVel) {
+        if self.air.airspeed_mps > 0.0 {
+            self.leader
+                .hold_on(vehicle, APPROACH_ALONG_HOLD_M, APPROACH_SPEED_HOLD_MPS);
         }
     }
 
@@ -333,7 +359,7 @@ impl Landing {
             _ => {}
         }
         let r = match self.phase {
-            LandPhase::Final => self.final_reference(t_s),
+            LandPhase::Final => self.final_reference(t_s, vehicle),
             LandPhase::Flare => self.flare_reference(t_s, vehicle),
             _ => self.on_centre_line(vehicle),
         };
@@ -347,7 +373,7 @@ impl Landing {
 
     /// The leader on the approach line, its height replaced by the profile at its along-track
     /// position.
-    fn final_reference(&mut self, t_s: f64) -> Reference {
+    fn final_reference(&mut self, t_s: f64, vehicle: &PosVel) -> Reference {
         let a = self.approach;
         let target = super::path::PathTarget::Line {
             from_ne_m: a.point_at(-1000.0),
@@ -355,13 +381,12 @@ impl Landing {
         };
         let (s, _) = a.along_cross(&self.leader.pos_ne_m);
         let alt_cmd = self.ground_ref_up() + self.profile.at(s)[0];
-        self.leader.advance(
-            t_s,
-            &target,
-            self.params.approach_speed_mps,
-            alt_cmd,
-            &self.limits,
-        );
+        let speed = self
+            .air
+            .speed_cmd_mps(self.params.approach_speed_mps, vehicle);
+        self.leader
+            .advance(t_s, &target, speed, alt_cmd, &self.limits);
+        self.hold_leader(vehicle);
         let mut r = self.leader.reference();
         let c = a.course;
         let along = |v: &Vector3<f64>| v.x * c.x + v.y * c.y;
@@ -388,13 +413,12 @@ impl Landing {
             from_ne_m: a.point_at(-1000.0),
             to_ne_m: a.land_ne_m,
         };
-        self.leader.advance(
-            t_s,
-            &target,
-            self.params.approach_speed_mps,
-            self.leader.alt_m,
-            &self.limits,
-        );
+        let speed = self
+            .air
+            .speed_cmd_mps(self.params.approach_speed_mps, vehicle);
+        self.leader
+            .advance(t_s, &target, speed, self.leader.alt_m, &self.limits);
+        self.hold_leader(vehicle);
         let l = self.leader.reference();
         let right = Vector3::new(-a.course.y, a.course.x, 0.0);
         let (_, e) = a.along_cross(&l.pos_ned_m.xy());
@@ -564,6 +588,8 @@ pub struct AutoLand {
     limits: LeaderLimits,
     /// Altitude acceptance of the loiter-down [m] (NAV_FW_ALT_RAD).
     alt_acc_m: f64,
+    /// What the vehicle measures of the air.
+    air: AirData,
 }
 
 impl AutoLand {
@@ -601,6 +627,7 @@ impl AutoLand {
             params,
             limits,
             alt_acc_m,
+            air: AirData::default(),
         }
     }
 
@@ -633,6 +660,16 @@ impl AutoLand {
             params,
             limits,
             alt_acc_m: 0.0,
+            air: AirData::default(),
+        }
+    }
+
+    /// What the vehicle measures of the air: the loiter-down and the final fly the approach
+    /// speed as an airspeed.
+    pub fn set_air_data(&mut self, air: AirData) {
+        self.air = air;
+        if let AutoStage::Land(l) = &mut self.stage {
+            l.set_air_data(air);
         }
     }
 
@@ -669,15 +706,19 @@ impl AutoLand {
                     self.params,
                     self.limits,
                 );
+                let mut landing = landing;
+                landing.set_air_data(self.air);
                 self.stage = AutoStage::Land(landing);
             } else {
-                self.leader.advance(
-                    t_s,
-                    &orbit,
-                    self.params.approach_speed_mps,
-                    alt_up_m,
-                    &self.limits,
-                );
+                let speed = self
+                    .air
+                    .speed_cmd_mps(self.params.approach_speed_mps, vehicle);
+                self.leader
+                    .advance(t_s, &orbit, speed, alt_up_m, &self.limits);
+                if self.air.airspeed_mps > 0.0 {
+                    self.leader
+                        .hold_on(vehicle, APPROACH_ALONG_HOLD_M, APPROACH_SPEED_HOLD_MPS);
+                }
                 progress.update(&self.leader, &orbit);
                 self.stage = AutoStage::LoiterDown {
                     orbit,

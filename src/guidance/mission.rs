@@ -38,7 +38,8 @@ use std::f64::consts::PI;
 use nalgebra::Vector2;
 
 use super::landing::{Approach, LandPhase, Landing, LandingParams, LandingStatus, RunwayGeometry};
-use super::path::{Leader, LeaderLimits, OrbitProgress, PathTarget, PosVel};
+use super::landing::{APPROACH_ALONG_HOLD_M, APPROACH_SPEED_HOLD_MPS};
+use super::path::{AirData, Leader, LeaderLimits, OrbitProgress, PathTarget, PosVel};
 use super::rtl::rtl_orbit;
 use super::Reference;
 use crate::vehicle::mission::{ItemKind, MissionItem};
@@ -197,6 +198,11 @@ pub struct MissionGuidance {
     complete: bool,
     pending: Vec<MissionEvent>,
     land_status: Option<LandingStatus>,
+    /// What the vehicle measures of the air ([`Self::set_air_data`]).
+    air: AirData,
+    /// Flying a loiter-down before a LAND: the approach airspeed (not ground speed) and the
+    /// leader held along track at the aircraft ([`APPROACH_ALONG_HOLD_M`]).
+    approach_config: bool,
 }
 
 impl MissionGuidance {
@@ -231,6 +237,8 @@ impl MissionGuidance {
             complete: false,
             pending: Vec::new(),
             land_status: None,
+            air: AirData::default(),
+            approach_config: false,
         };
         g.enter(start_seq);
         g
@@ -251,6 +259,12 @@ impl MissionGuidance {
         self.speed_cmd_mps
     }
 
+    /// What the vehicle measures of the air: the loiter-down before a landing and the final
+    /// fly the approach speed as an airspeed.
+    pub fn set_air_data(&mut self, air: AirData) {
+        self.air = air;
+    }
+
     /// Jumps to item `seq` (MISSION_SET_CURRENT while flying); the next leg starts where the
     /// reference is.
     pub fn set_current(&mut self, seq: u16) {
@@ -264,6 +278,7 @@ impl MissionGuidance {
         self.check_progress(vehicle);
         if let Phase::Land { seq, landing } = &mut self.phase {
             let seq = *seq;
+            landing.set_air_data(self.air);
             let (r, st) = landing.step(t_s, vehicle);
             self.land_status = Some(st);
             self.leader = Leader::from_reference(&r, t_s, &self.params.limits);
@@ -276,8 +291,17 @@ impl MissionGuidance {
         }
         self.land_status = None;
         let (target, alt) = self.target();
+        let speed = if self.approach_config {
+            self.air.speed_cmd_mps(self.speed_cmd_mps, vehicle)
+        } else {
+            self.speed_cmd_mps
+        };
         self.leader
-            .advance(t_s, &target, self.speed_cmd_mps, alt, &self.params.limits);
+            .advance(t_s, &target, speed, alt, &self.params.limits);
+        if self.approach_config && self.air.airspeed_mps > 0.0 {
+            self.leader
+                .hold_on(vehicle, APPROACH_ALONG_HOLD_M, APPROACH_SPEED_HOLD_MPS);
+        }
         if let Phase::Orbit {
             orbit, progress, ..
         } = &mut self.phase
@@ -552,6 +576,7 @@ impl MissionGuidance {
 
     fn start_nav(&mut self, seq: u16, item: &MissionItem) {
         self.current = seq;
+        self.approach_config = false;
         self.pending.push(MissionEvent::CurrentChanged(seq));
         let speed = self.speed_cmd_mps.max(self.leader.speed_mps);
         let orbit =
@@ -646,9 +671,12 @@ impl MissionGuidance {
                 // FW_LND_EARLYCFG = 1), the approach speed and its (tighter) circle, so the
                 // final starts at the approach speed: on a 5 deg glide at idle the aircraft
                 // cannot shed 15 m/s.
+                // The circle is sized for the fastest ground speed flown on it once at the
+                // approach speed, the wind behind.
                 let speed = if self.next_nav_is_land(seq) {
                     self.speed_cmd_mps = self.approach_speed_mps();
-                    self.speed_cmd_mps
+                    self.approach_config = true;
+                    self.speed_cmd_mps + self.air.wind_ne_mps.norm()
                 } else {
                     speed
                 };

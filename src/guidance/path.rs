@@ -318,6 +318,34 @@ impl Leader {
         self.alt_m += self.alt_rate_mps * dt;
     }
 
+    /// Keeps the leader on the vehicle `v` for a flight by airspeed (a landing's loiter-down
+    /// and final): within `max_along_m` [m] of it along the leader's course (when the vehicle
+    /// is further ahead or behind, the leader moves along its tangent by the excess) and its
+    /// speed within `max_speed_diff_mps` [m/s] of the vehicle's horizontal ground speed. The
+    /// position loop then never sees a large along-track error or speed error: it is not asked
+    /// to fall back onto a leader it overran (flying slower than the approach speed), nor to
+    /// follow a leader that slows faster than the aircraft can at idle in a descent (the
+    /// deceleration demand then saturates the loop and leaves nothing for the turn).
+    pub fn hold_on(&mut self, v: &PosVel, max_along_m: f64, max_speed_diff_mps: f64) {
+        let t = self.tangent();
+        let d = (v.pos_ned_m.xy() - self.pos_ne_m).dot(&t);
+        let max = max_along_m.max(0.0);
+        if d > max {
+            self.pos_ne_m += t * (d - max);
+        } else if d < -max {
+            self.pos_ne_m += t * (d + max);
+        }
+        let gs = v.vel_ned_mps.xy().norm();
+        let dv = max_speed_diff_mps.max(0.0);
+        let lo = (gs - dv).max(0.0);
+        let clamped = self.speed_mps.clamp(lo, gs + dv);
+        if clamped != self.speed_mps {
+            self.speed_mps = clamped;
+            self.speed_rate_mps2 = 0.0;
+            self.speed_jerk_mps3 = 0.0;
+        }
+    }
+
     /// The reference: the leader's position and its first three derivatives, NED.
     pub fn reference(&self) -> Reference {
         let (s, c) = self.course_rad.sin_cos();
@@ -335,6 +363,31 @@ impl Leader {
             vel_ned_mps: Vector3::new(v * c, v * s, -self.alt_rate_mps),
             acc_ned_mps2: Vector3::new(acc.x, acc.y, -self.alt_acc_mps2),
             jerk_ned_mps3: Vector3::new(jerk.x, jerk.y, -self.alt_jerk_mps3),
+        }
+    }
+}
+
+/// What the vehicle measures of the air, for the sources that fly an airspeed (a landing's
+/// loiter-down and final).
+#[derive(Clone, Copy, Debug, PartialEq, Default)]
+pub struct AirData {
+    /// True airspeed [m/s]; 0 when not measured (then speeds are flown as ground speeds).
+    pub airspeed_mps: f64,
+    /// Horizontal wind, north-east [m/s] (low-passed).
+    pub wind_ne_mps: Vector2<f64>,
+}
+
+impl AirData {
+    /// The leader's speed command that flies the airspeed `target_mps` [m/s] with the vehicle
+    /// `v`: its horizontal ground speed plus the airspeed error, so the leader (its speed held
+    /// near the vehicle's by [`Leader::hold_on`]) runs ahead of a slow aircraft and behind a
+    /// fast one whatever the wind; the leader's bounded speed rate filters the gusts. Without an
+    /// airspeed, `target_mps` itself (a ground speed).
+    pub fn speed_cmd_mps(&self, target_mps: f64, v: &PosVel) -> f64 {
+        if self.airspeed_mps > 0.0 && self.airspeed_mps.is_finite() {
+            (v.vel_ned_mps.xy().norm() + target_mps - self.airspeed_mps).max(0.0)
+        } else {
+            target_mps
         }
     }
 }
@@ -452,6 +505,70 @@ mod tests {
         let rel = l.pos_ne_m - Vector2::new(500.0, 300.0);
         let want = rel.y.atan2(rel.x) - FRAC_PI_2;
         assert!(wrap_pi(l.course_rad - want).abs() < 0.05);
+    }
+
+    /// An aircraft that cannot slow down (50 m/s at idle in a descent) following a leader told
+    /// to fly 38 m/s: without the hold the aircraft is soon 100 m and more ahead of it; with it
+    /// the leader is at most the hold's distance and speed away from the aircraft, whichever
+    /// way the aircraft deviates.
+    #[test]
+    fn hold_on_bounds_the_along_track_and_speed_errors() {
+        let mut l = start(50.0, 0.0);
+        let line = PathTarget::Line {
+            from_ne_m: Vector2::new(0.0, 0.0),
+            to_ne_m: Vector2::new(10_000.0, 0.0),
+        };
+        let mut v = PosVel {
+            pos_ned_m: Vector3::new(0.0, 0.0, -100.0),
+            vel_ned_mps: Vector3::new(50.0, 0.0, 0.0),
+        };
+        let dt = 0.01;
+        for k in 1..=3000 {
+            let t = k as f64 * dt;
+            // 30 s: 10 s at 50 m/s, then 10 s crawling at 30 m/s, then 10 s at 50 again.
+            let speed = if (10.0..20.0).contains(&t) {
+                30.0
+            } else {
+                50.0
+            };
+            v.vel_ned_mps.x = speed;
+            v.pos_ned_m.x += speed * dt;
+            l.advance(t, &line, 38.0, 100.0, &lim());
+            l.hold_on(&v, 5.0, 3.0);
+            let along = v.pos_ned_m.x - l.pos_ne_m.x;
+            assert!(along.abs() <= 5.0 + 1e-9, "{t}: {along} m");
+            assert!(
+                (l.speed_mps - speed).abs() <= 3.0 + 1e-9,
+                "{t}: {}",
+                l.speed_mps
+            );
+            // What the reference reports is the held state.
+            let r = l.reference();
+            assert!((r.pos_ned_m.x - l.pos_ne_m.x).abs() < 1e-9);
+        }
+    }
+
+    #[test]
+    fn the_approach_speed_command_flies_the_airspeed_whatever_the_wind() {
+        let v = |gs: f64| PosVel {
+            pos_ned_m: Vector3::zeros(),
+            vel_ned_mps: Vector3::new(gs, 0.0, 0.0),
+        };
+        // 8 m/s of tailwind: 46 m/s over the ground at 38 m/s through the air; asked for
+        // 42 m/s of airspeed, the leader is to fly 4 m/s faster over the ground.
+        let tail = AirData {
+            airspeed_mps: 38.0,
+            wind_ne_mps: Vector2::new(8.0, 0.0),
+        };
+        assert!((tail.speed_cmd_mps(42.0, &v(46.0)) - 50.0).abs() < 1e-12);
+        // A fast aircraft is slowed: 50 m/s of airspeed, asked 42.
+        let fast = AirData {
+            airspeed_mps: 50.0,
+            ..AirData::default()
+        };
+        assert!((fast.speed_cmd_mps(42.0, &v(50.0)) - 42.0).abs() < 1e-12);
+        // No air data: the target is a ground speed, as every other source flies.
+        assert_eq!(AirData::default().speed_cmd_mps(42.0, &v(30.0)), 42.0);
     }
 
     #[test]

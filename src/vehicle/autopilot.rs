@@ -374,6 +374,7 @@ impl Autopilot {
         self.pv = obs.pv;
         self.heading_rad = obs.heading_rad;
         self.navigator.observe_airspeed(obs.airspeed_mps);
+        self.navigator.observe_wind(now_s, obs.wind_ne_mps);
         let mut events: Vec<Event> = self
             .state_fs
             .observe(now_s, obs, &mut self.commander.health)
@@ -1050,6 +1051,7 @@ mod tests {
             crashed: false,
             airspeed_mps: pv.vel_ned_mps.norm(),
             heading_rad: pv.vel_ned_mps.y.atan2(pv.vel_ned_mps.x),
+            wind_ne_mps: nalgebra::Vector2::zeros(),
         }
     }
 

@@ -49,6 +49,9 @@ pub struct Observation {
     pub airspeed_mps: f64,
     /// Heading of the body x axis [rad] from north towards east (a takeoff's course at rest).
     pub heading_rad: f64,
+    /// Horizontal wind from the air data, north-east [m/s]: the ground velocity less the
+    /// velocity through the air (airspeed, alpha, beta and attitude); meaningless on the ground.
+    pub wind_ne_mps: nalgebra::Vector2<f64>,
 }
 
 impl From<&crate::flight::StateSample> for Observation {
@@ -65,6 +68,7 @@ impl From<&crate::flight::StateSample> for Observation {
             crashed: s.crashed,
             airspeed_mps: v.airspeed_mps,
             heading_rad: crate::flight::mapping::heading_of(&v.q_nb),
+            wind_ne_mps: (v.vel_ned_mps - v.air_velocity_ned_mps()).xy(),
         }
     }
 }

@@ -14,7 +14,7 @@ use nalgebra::Vector3;
 
 use crate::guidance::landing::{AutoLand, LandPhase, LandingParams, LandingStatus, RunwayGeometry};
 use crate::guidance::mission::{MissionEvent, MissionGuidance, NavParams};
-use crate::guidance::path::{Leader, LeaderLimits, PathTarget, PosVel};
+use crate::guidance::path::{AirData, Leader, LeaderLimits, PathTarget, PosVel};
 use crate::guidance::rtl::Rtl;
 use crate::guidance::runway::{GroundRoll, GroundThrottle};
 use crate::guidance::runway_takeoff::{RunwayTakeoff, RunwayTakeoffParams, RunwayTakeoffPhase};
@@ -49,6 +49,13 @@ pub const SETPOINT_FRESH_S: f64 = 2.0;
 /// The landing's roll-out brake [0, 1]: full, as the parked aircraft's (the wheels' friction
 /// bounds what it does).
 pub const ROLLOUT_BRAKE: f64 = 1.0;
+
+/// Time constant of the wind estimate's low-pass [s] (our choice: several periods of the
+/// light-turbulence gusts at low altitude, a fraction of a loiter-down circle).
+pub const WIND_FILTER_S: f64 = 5.0;
+
+/// The wind is measured only above this airspeed [m/s] (in flight).
+pub const WIND_MIN_AIRSPEED_MPS: f64 = 15.0;
 
 /// NAV_FW_ALT_RAD: altitude acceptance of a fixed-wing climb [m] (PX4's default, 10 m).
 pub const ALT_ACCEPTANCE_M: f64 = 10.0;
@@ -179,6 +186,10 @@ pub struct Navigator {
     gear_height_m: f64,
     /// The last airspeed observed [m/s] (the runway takeoff's rotation).
     airspeed_mps: f64,
+    /// The horizontal wind measured from the air data, low-passed ([`WIND_FILTER_S`]),
+    /// north-east [m/s], and the time of its last update [s].
+    wind_ne_mps: Vector2<f64>,
+    wind_t_s: Option<f64>,
 }
 
 impl Navigator {
@@ -195,12 +206,39 @@ impl Navigator {
             land_status: None,
             gear_height_m: 0.0,
             airspeed_mps: 0.0,
+            wind_ne_mps: Vector2::zeros(),
+            wind_t_s: None,
         }
     }
 
     /// This tick's airspeed [m/s].
     pub fn observe_airspeed(&mut self, airspeed_mps: f64) {
         self.airspeed_mps = airspeed_mps;
+    }
+
+    /// This tick's horizontal wind measured at `now_s` [s] (ground velocity less air velocity,
+    /// north-east [m/s]), taken only in flight (above [`WIND_MIN_AIRSPEED_MPS`]: on the ground
+    /// alpha and beta mean nothing) and low-passed over [`WIND_FILTER_S`] (turbulence is not
+    /// wind to fly a circuit by).
+    pub fn observe_wind(&mut self, now_s: f64, wind_ne_mps: Vector2<f64>) {
+        if !(wind_ne_mps.iter().all(|w| w.is_finite()) && self.airspeed_mps > WIND_MIN_AIRSPEED_MPS)
+        {
+            return;
+        }
+        match self.wind_t_s {
+            None => self.wind_ne_mps = wind_ne_mps,
+            Some(t0) => {
+                let dt = (now_s - t0).max(0.0);
+                let k = 1.0 - (-dt / WIND_FILTER_S).exp();
+                self.wind_ne_mps += (wind_ne_mps - self.wind_ne_mps) * k;
+            }
+        }
+        self.wind_t_s = Some(now_s);
+    }
+
+    /// The horizontal wind estimate, north-east [m/s].
+    pub fn wind_ne_mps(&self) -> Vector2<f64> {
+        self.wind_ne_mps
     }
 
     /// On the ground: fly nothing (the reference is the aircraft).
@@ -297,7 +335,8 @@ impl Navigator {
                 rw,
                 ground_up,
                 crate::guidance::mission::LOITER_RADIUS_MARGIN
-                    * p.limits.turn_radius_m(lp.approach_speed_mps),
+                    * p.limits
+                        .turn_radius_m(lp.approach_speed_mps + self.wind_ne_mps.norm()),
                 p.alt_acc_rad_m,
                 lp,
                 p.limits,
@@ -648,6 +687,10 @@ impl Navigator {
         };
         let mut land = None;
         let mut land_approach = None;
+        let air = AirData {
+            airspeed_mps: self.airspeed_mps,
+            wind_ne_mps: self.wind_ne_mps,
+        };
         let r = match &mut self.source {
             Source::Builtin => self.builtin.sample(t_s),
             Source::Path {
@@ -659,6 +702,7 @@ impl Navigator {
                 leader.reference()
             }
             Source::Mission(m) => {
+                m.set_air_data(air);
                 let (r, ev) = m.step(t_s, pv);
                 notes.mission = ev;
                 land = m.land_status();
@@ -666,6 +710,7 @@ impl Navigator {
                 r
             }
             Source::Land(g) => {
+                g.set_air_data(air);
                 let (r, st) = g.step(t_s, pv);
                 land = st;
                 land_approach = Some(*g.approach());

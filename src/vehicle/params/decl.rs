@@ -386,13 +386,13 @@ pub static PARAMS: &[ParamDecl] = &[
         "Glide slope of the final approach, aimed at the touchdown point (PX4's default and range).")
         .src("PX4 src/modules/fw_pos_control/fw_path_navigation_params.c (FW_LND_ANG)"),
     real("FW_LND_FLALT", Guidance, "m", 0.5, 30.0, Fixed(6.0),
-        "Height above the ground where the flare starts (PX4's meaning). Default: 6 m for the Cessna 182 at 38 m/s (PX4's 0.5 m is a small UAV's): the exponential flare then asks for at most 1.6 m/s^2 of vertical acceleration (docs/MISSIONS.md).")
+        "Height above the ground where the flare starts (PX4's meaning). Default: 6 m for the Cessna 182 (PX4's 0.5 m is a small UAV's): at 42 m/s the exponential flare then asks for at most 2.0 m/s^2 of vertical acceleration (docs/MISSIONS.md).")
         .src("PX4 src/modules/fw_pos_control/fw_path_navigation_params.c (FW_LND_FLALT)"),
     real("FW_LND_FL_SINK", Guidance, "m/s", 0.05, 2.0, Fixed(0.4),
         "Sink rate at touchdown the flare's height profile is shaped for (PX4's name; ndscd's default).")
         .src("PX4 src/modules/fw_pos_control/fw_path_navigation_params.c (FW_LND_FL_SINK)"),
-    real("FW_LND_AIRSPD", Guidance, "m/s", -1.0, 100.0, Fixed(38.0),
-        "Approach airspeed of the landing; <= 0: FW_AIRSPD_MIN (PX4's meaning; PX4's default is -1). Default: 38 m/s = 74 KIAS, inside the Cessna 182 POH's 70-80 KIAS flaps-up normal approach: at FW_AIRSPD_MIN (1.25 x stall) the flare's speed loss left the wing at 14 deg of angle of attack at touchdown (measured, docs/MISSIONS.md).")
+    real("FW_LND_AIRSPD", Guidance, "m/s", -1.0, 100.0, Fixed(42.0),
+        "Approach airspeed of the landing, flown as an airspeed on the loiter-down and the final; <= 0: FW_AIRSPD_MIN (PX4's meaning; PX4's default is -1). Default: 42 m/s = 82 KIAS, 1.5 x the Cessna 182's clean stall speed (54 KIAS = 27.8 m/s, POH) and 1.23 x the stall speed of the heaviest, least lifting airframe of the landing Monte Carlo (+20 % mass, -20 % lift coefficients: 34.1 m/s), so that airframe touches down at about 10 deg of angle of attack, below the 11 deg pitch at which the tail strikes (docs/RUNWAY.md); at 38 m/s such draws stalled in the loiter-down's bank and struck the tail in the flare (measured, docs/RUNWAY.md).")
         .src("PX4 src/modules/fw_pos_control/fw_path_navigation_params.c (FW_LND_AIRSPD)"),
     real("MIS_LND_ABRT_ALT", Guidance, "m", 5.0, 1000.0, Fixed(30.0),
         "Go-around (MAV_CMD_DO_GO_AROUND, an aborted landing): climb out along the approach course to this height above the ground, then loiter (PX4's meaning and default).")
