@@ -111,7 +111,6 @@ pub fn nav_params(store: &ParamStore) -> NavParams {
             abort_alt_m: g.abort_alt_m,
             ..LandingParams::default()
         },
-        rtl_mission_landing: g.rtl_mission_landing,
         runway: None,
     }
 }
@@ -171,6 +170,19 @@ pub struct NavNotes {
     pub ground: Option<GroundRoll>,
 }
 
+/// What AUTO.RTL flies, as the autopilot chose it from RTL_TYPE.
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub enum RtlRoute {
+    /// Straight home: the runway's landing pattern when the vehicle knows a runway (AUTO.LAND's
+    /// own), else the loiter over home.
+    Home,
+    /// Straight to the rally point the RTL frame's home was moved to, and the loiter over it.
+    Rally,
+    /// The mission from item `seq` on: its DO_LAND_START (straight to the landing pattern) or
+    /// the current item (the mission path to the landing).
+    Mission(u16),
+}
+
 /// The navigator.
 #[derive(Clone, Debug)]
 pub struct Navigator {
@@ -190,6 +202,8 @@ pub struct Navigator {
     /// north-east [m/s], and the time of its last update [s].
     wind_ne_mps: Vector2<f64>,
     wind_t_s: Option<f64>,
+    /// The route AUTO.RTL flies when entered.
+    rtl_route: RtlRoute,
 }
 
 impl Navigator {
@@ -208,7 +222,13 @@ impl Navigator {
             airspeed_mps: 0.0,
             wind_ne_mps: Vector2::zeros(),
             wind_t_s: None,
+            rtl_route: RtlRoute::Home,
         }
+    }
+
+    /// The route the next AUTO.RTL entry flies (the autopilot chooses it from RTL_TYPE).
+    pub fn set_rtl_route(&mut self, route: RtlRoute) {
+        self.rtl_route = route;
     }
 
     /// This tick's airspeed [m/s].
@@ -496,12 +516,14 @@ impl Navigator {
                 _ => Source::Builtin,
             },
             FlightMode::Loiter => self.loiter_here(pv, now_s, p),
-            FlightMode::Rtl => match land_start_seq(mission) {
-                // RTL_TYPE 2 or 3: the mission's landing.
-                Some(seq) if p.rtl_mission_landing => Source::Mission(MissionGuidance::new(
-                    mission, seq, *frame, *p, &start, now_s,
-                )),
-                _ if self.runway.is_some() => self.land_source(&start, now_s, p, frame),
+            FlightMode::Rtl => match self.rtl_route {
+                // The mission's landing (RTL_TYPE 1, 3) or the mission path to it (2).
+                RtlRoute::Mission(seq) if (seq as usize) < mission.len() => Source::Mission(
+                    MissionGuidance::new(mission, seq, *frame, *p, &start, now_s),
+                ),
+                RtlRoute::Home if self.runway.is_some() => {
+                    self.land_source(&start, now_s, p, frame)
+                }
                 _ => Source::Rtl(Rtl::new(&start, now_s, frame, *p)),
             },
             FlightMode::Land => self.land_source(&start, now_s, p, frame),
