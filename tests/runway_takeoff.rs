@@ -3,7 +3,7 @@
 //! centre line to 80 m, then two waypoints). The aircraft starts at rest on the runway; the
 //! batch arms it on the mission, which starts the runway takeoff. Judged on the simulator's
 //! truth in the CSV: the ground roll stays within 3 m of the centre line, the rotation starts
-//! at the rotation airspeed (RWTO_ROT_AIRSPD unset: 0.9 x FW_AIRSPD_MIN = 31.5 m/s), the aircraft
+//! at the rotation airspeed (RWTO_ROT_AIRSPD unset: 0.9 x FW_TKO_AIRSPD = 36 m/s), the aircraft
 //! climbs to the takeoff altitude and the mission goes on; the landed state goes ON_GROUND ->
 //! TAKEOFF -> IN_AIR.
 
@@ -17,8 +17,8 @@ use common::{ndscd, root, run_ok, scratch};
 /// The runway's centre line is north = 0 (configs/scenarios/airfield.toml: threshold at the
 /// origin, heading 090).
 const CENTRE_LINE_N_M: f64 = 0.0;
-/// 0.9 x FW_AIRSPD_MIN (35 m/s), PX4's rule for an unset RWTO_ROT_AIRSPD.
-const ROTATION_MPS: f64 = 31.5;
+/// 0.9 x FW_TKO_AIRSPD (40 m/s), PX4's rule for an unset RWTO_ROT_AIRSPD.
+const ROTATION_MPS: f64 = 36.0;
 /// The plan's takeoff altitude above home [m].
 const TAKEOFF_ALT_M: f64 = 80.0;
 
@@ -155,4 +155,129 @@ fn batch_runway_takeoff_rolls_on_the_centre_line_rotates_and_climbs() {
     );
     assert_eq!(c.s(last, "mode"), "AUTO.MISSION");
     assert_eq!(states, ["ON_GROUND", "TAKEOFF", "IN_AIR"], "{states:?}");
+}
+
+/// Half the airfield's runway width less the takeoff's abort margin (30 m wide: 10 m), the
+/// abort bound `guidance::runway_takeoff::abort_cross_track_m` gives: a roll within it is on the
+/// paved surface with 5 m to spare for the main wheels (1.09 m either side of the centre
+/// line, configs/airframes/cessna182.toml) and does not abort.
+const ABORT_BOUND_M: f64 = 10.0;
+/// The landing mission's takeoff altitude (configs/missions/runway_landing.waypoints: 60 m)
+/// less FW_CLMBOUT_DIFF (10 m): the climb-out's clearance altitude.
+const CLEARANCE_M: f64 = 50.0;
+
+/// The Monte Carlo's hardest crosswinds: draws 33, 146, 178 and 199 of the landings sweep
+/// (configs/sweeps/landings.toml, seed 2000: crosswinds of 7.6 m/s from the left, 7.1 from the
+/// right, 7.9 from the left, 8.0 from the right; masses x 1.15, 1.19, 0.96, 0.85; every
+/// aerodynamic coefficient x U(0.8, 1.2); light turbulence), flown by `ndscd sweep --only`:
+/// each rolls within the abort bound of the centre line on its wheels, lifts off and climbs
+/// to the clearance altitude without a crash.
+#[test]
+fn crosswinds_to_8_mps_on_perturbed_airframes_hold_the_runway_and_climb_out() {
+    let dir = scratch("runway_takeoff_mc_crosswind");
+    let cfg = dir.join("sweep.toml");
+    let abs = |p: &str| format!("{:?}", root().join(p).display().to_string());
+    std::fs::write(
+        &cfg,
+        format!(
+            "name = \"crosswind_takeoffs\"\nplant = \"aircraft\"\nscenarios = [{}]\n\
+             mission = {}\ngains = {{ ndsc = {} }}\ncontrollers = [\"ndsc\"]\n\
+             turbulence = [\"light\"]\nduration_s = 45.0\nlog_rate_hz = 0.0\n\
+             steady_from_s = 45.0\n\n[monte_carlo]\nsamples = 200\nseed = 2000\nmass = 0.2\n\
+             inertia = 0.2\naero = 0.2\nwind_max_mps = 0.0\ncrosswind_max_mps = 8.0\n\
+             crosswind_course_deg = 90.0\n",
+            abs("configs/scenarios/airfield.toml"),
+            abs("configs/missions/runway_landing.waypoints"),
+            abs("configs/gains/ndsc_a.toml"),
+        ),
+    )
+    .unwrap();
+    let out = dir.join("out");
+    let ids = ["c0033", "c0146", "c0178", "c0199"];
+    run_ok(
+        ndscd()
+            .arg("sweep")
+            .arg("--config")
+            .arg(&cfg)
+            .args(["--only", &ids.join(","), "--log-rate", "10", "--out"])
+            .arg(&out),
+    );
+    let summary = Csv::read(&out.join("summary.csv"));
+    for k in 0..summary.rows.len() {
+        let cross = summary.f(k, "wind_n").abs();
+        assert!(
+            cross > 7.0,
+            "draw {}: crosswind {cross} m/s",
+            summary.s(k, "case")
+        );
+    }
+    for id in ids {
+        let c = Csv::read(&out.join(format!("runs/{id}.csv")));
+        let mut lifted = false;
+        let mut worst = 0.0f64;
+        let mut max_alt = f64::NEG_INFINITY;
+        for k in 0..c.rows.len() {
+            assert_eq!(
+                c.s(k, "crashed"),
+                "0",
+                "{id} crashed at t = {}",
+                c.f(k, "t")
+            );
+            if c.s(k, "on_ground") != "1" && c.f(k, "pe") > 20.0 {
+                lifted = true;
+            }
+            if !lifted {
+                worst = worst.max((c.f(k, "pn") - CENTRE_LINE_N_M).abs());
+            }
+            max_alt = max_alt.max(-c.f(k, "pd"));
+        }
+        println!(
+            "{id}: within {worst:.2} m of the centre line on the wheels, up to {max_alt:.0} m"
+        );
+        assert!(lifted, "{id}: never lifted off");
+        assert!(worst < ABORT_BOUND_M, "{id}: {worst} m off the centre line");
+        assert!(max_alt >= CLEARANCE_M, "{id}: climbed to {max_alt} m only");
+    }
+}
+
+/// A takeoff that cannot hold the runway is aborted, not flown: starting 12 m right of the
+/// centre line (beyond the abort bound) the aircraft never accelerates (idle, full brake),
+/// stays on the runway and ends disarmed in AUTO.LOITER (HOLD), on the ground.
+#[test]
+fn a_takeoff_beyond_the_abort_bound_stops_on_the_runway_disarmed() {
+    let dir = scratch("runway_takeoff_abort");
+    let text = std::fs::read_to_string(root().join("configs/scenarios/airfield.toml")).unwrap();
+    let airframe = root().join("configs/airframes/cessna182.toml");
+    let text = text
+        .replace(
+            "airframe = \"../airframes/cessna182.toml\"",
+            &format!("airframe = {:?}", airframe.display().to_string()),
+        )
+        .replace(
+            "pos_ned_m = [0.0, 10.0, 0.0]",
+            "pos_ned_m = [-12.0, 10.0, 0.0]",
+        );
+    assert!(text.contains("[-12.0, 10.0, 0.0]"));
+    let scenario = dir.join("offset.toml");
+    std::fs::write(&scenario, text).unwrap();
+    let c = batch(&dir, &scenario, "20");
+    let start_up = -c.f(0, "pd");
+    for k in 0..c.rows.len() {
+        let t = c.f(k, "t");
+        assert_eq!(c.s(k, "crashed"), "0", "crashed at t = {t}");
+        assert_eq!(c.s(k, "on_ground"), "1", "left the ground at t = {t}");
+        assert!(-c.f(k, "pd") < start_up + 0.5, "climbed at t = {t}");
+        let moved = ((c.f(k, "pn") + 12.0).powi(2) + (c.f(k, "pe") - 10.0).powi(2)).sqrt();
+        assert!(moved < 1.0, "rolled {moved} m by t = {t}");
+        assert!(
+            c.f(k, "thr") < 0.05,
+            "throttle {} at t = {t}",
+            c.f(k, "thr")
+        );
+    }
+    let last = c.rows.len() - 1;
+    assert_eq!(c.s(last, "mode"), "AUTO.LOITER");
+    assert_eq!(c.s(last, "landed_state"), "ON_GROUND");
+    // Still on the paved 30 m: 12 m right of the centre line.
+    assert!(c.f(last, "pn").abs() < 15.0);
 }

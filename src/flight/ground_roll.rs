@@ -22,6 +22,34 @@
 //! rest. The correction is bounded ([`GroundRollGains::max_correction_rad`]) so a large offset
 //! is joined at a moderate angle instead of a sharp swerve.
 //!
+//! **Crosswind** (what a pilot does on a crosswind roll: rudder against the weathervane,
+//! aileron into the wind): the heading law above is a pure P on the heading error, and with
+//! the nose wheel unloaded at rotation the weathervane moment `C_n_beta beta` of a crosswind
+//! leaves a steady heading error that grows with the sideslip (measured: 4 deg and 12 m of
+//! drift in a 6 m/s crosswind on a perturbed airframe). Three terms cancel it:
+//!
+//! ```text
+//! yaw  += -k_beta_yaw  n(theta) w(V_a) beta  +  k_i integral(e_psi dt)   weathervane, integral
+//! roll +=  k_beta_roll w(V_a) beta                                          upwind aileron
+//! ```
+//!
+//! `w(V_a)` ramps from 0 to 1 between [`GroundRollGains::beta_from_mps`] and
+//! [`GroundRollGains::beta_full_mps`] of airspeed (at a walking pace the sideslip of a
+//! crosswind is large and means nothing to the aerodynamics), `beta` is bounded by
+//! [`GroundRollGains::beta_max_rad`]. `n(theta)` ramps from 0 to 1 as the pitch attitude rises
+//! from [`GroundRollGains::nose_up_from_rad`] by [`GroundRollGains::nose_up_span_rad`]: the
+//! weathervane feed-forward is the rudder's alone, so it is whole only once the rotation has
+//! lifted the nose wheel (the yaw channel also steers the nose wheel, which on the roll holds
+//! the heading with far less deflection than the rudder needs; measured: with the
+//! feed-forward on the whole roll the integral wound to its bound against it before the
+//! rotation, and keyed to the rotation's pitch setpoint it steered the still loaded nose wheel
+//! downwind for the second the nose takes to rise). The feed-forward gains are the nominal
+//! airframe's moment balances (`C_n_beta / (C_n_delta_r delta_r,max)`, `C_l_beta /
+//! (C_l_delta_a delta_a,max)`); the integral (only while rolling faster than
+//! [`GroundRollGains::integrate_from_mps`], bounded) takes up what they miss on a perturbed
+//! airframe. It lives in [`GroundRollController`], the law's only state, reset whenever a
+//! ground roll starts.
+//!
 //! **Attitude on the wheels** (the cascade's attitude loop needs the position loop's setpoint,
 //! which does not exist here): wings level by a PD on roll angle and rate, and the pitch
 //! attitude `GroundRoll::pitch_rad` (RWTO_PSP on the takeoff roll, raised to the takeoff pitch at
@@ -58,6 +86,25 @@ pub struct GroundRollGains {
     pub k_pitch_rate_s: f64,
     /// Ground-speed hold gain [1/(m/s)] (throttle per speed error).
     pub k_speed_per_mps: f64,
+    /// Heading-error integral gain `k_i` [1/(rad s)].
+    pub k_heading_i_per_rad_s: f64,
+    /// Largest yaw command of the integral [-].
+    pub heading_i_max: f64,
+    /// The integral runs above this ground speed along the line [m/s].
+    pub integrate_from_mps: f64,
+    /// Weathervane feed-forward `k_beta_yaw` [1/rad] (yaw command per rad of sideslip).
+    pub k_beta_yaw_per_rad: f64,
+    /// Upwind aileron `k_beta_roll` [1/rad] (roll command per rad of sideslip).
+    pub k_beta_roll_per_rad: f64,
+    /// The sideslip terms start at this airspeed [m/s] and are whole at the next [m/s].
+    pub beta_from_mps: f64,
+    pub beta_full_mps: f64,
+    /// Largest sideslip the terms use [rad].
+    pub beta_max_rad: f64,
+    /// The weathervane feed-forward starts at this pitch attitude [rad] and is whole this much
+    /// above it [rad].
+    pub nose_up_from_rad: f64,
+    pub nose_up_span_rad: f64,
 }
 
 impl Default for GroundRollGains {
@@ -75,7 +122,75 @@ impl Default for GroundRollGains {
             k_pitch_per_rad: 3.0,
             k_pitch_rate_s: 1.0,
             k_speed_per_mps: 0.2,
+            // A 2 s integral time on the heading loop: k_psi / 2.
+            k_heading_i_per_rad_s: 0.5 / 20f64.to_radians(),
+            heading_i_max: 0.5,
+            integrate_from_mps: 5.0,
+            // configs/airframes/cessna182.toml: C_n_beta 0.0587, C_n_delta_r -0.0645 per rad,
+            // rudder travel 0.4189 rad: 0.0587 / (0.0645 x 0.4189) = 2.17 per rad of sideslip.
+            k_beta_yaw_per_rad: 2.17,
+            // C_l_beta -0.0923, C_l_delta_a 0.229 per rad, aileron travel 0.2618 rad:
+            // 0.0923 / (0.229 x 0.2618) = 1.54 per rad of sideslip.
+            k_beta_roll_per_rad: 1.54,
+            beta_from_mps: 10.0,
+            beta_full_mps: 20.0,
+            beta_max_rad: 20f64.to_radians(),
+            // The Cessna 182 model rests on its three wheels at 2.5 deg of pitch (batch CSV at
+            // t = 0, configs/scenarios/airfield.toml); from 3 deg the nose wheel is unloading,
+            // at 7 deg it is clear.
+            nose_up_from_rad: 3f64.to_radians(),
+            nose_up_span_rad: 4f64.to_radians(),
         }
+    }
+}
+
+/// The ground-roll law with its state (the heading-error integral).
+#[derive(Clone, Debug, Default, PartialEq)]
+pub struct GroundRollController {
+    gains: GroundRollGains,
+    /// The integral's yaw command [-].
+    integral: f64,
+}
+
+impl GroundRollController {
+    /// A controller with `gains` and no integral.
+    pub fn new(gains: GroundRollGains) -> Self {
+        Self {
+            gains,
+            integral: 0.0,
+        }
+    }
+
+    /// Forgets the integral (a new ground roll).
+    pub fn reset(&mut self) {
+        self.integral = 0.0;
+    }
+
+    /// The integral's yaw command [-].
+    pub fn integral(&self) -> f64 {
+        self.integral
+    }
+
+    /// One step of `dt_s` [s] on `s` flying `g`: the law with the integral as it stands, then
+    /// the integral advanced (conditional integration: not while the yaw command is
+    /// saturated in the error's direction).
+    pub fn step(
+        &mut self,
+        s: &VehicleState,
+        g: &GroundRoll,
+        dt_s: f64,
+    ) -> (ActuatorSetpoint, GroundRollInternals) {
+        let k = self.gains;
+        let (cmd, inn) = ground_roll_with(s, g, &k, self.integral);
+        if dt_s.is_finite() && dt_s > 0.0 && inn.speed_mps > k.integrate_from_mps {
+            let saturated = cmd.yaw.abs() >= 1.0 && cmd.yaw * inn.heading_error_rad > 0.0;
+            if !saturated && inn.heading_error_rad.is_finite() {
+                self.integral = (self.integral
+                    + k.k_heading_i_per_rad_s * inn.heading_error_rad * dt_s)
+                    .clamp(-k.heading_i_max, k.heading_i_max);
+            }
+        }
+        (cmd, inn)
     }
 }
 
@@ -98,11 +213,31 @@ fn roll_pitch(s: &VehicleState) -> (f64, f64) {
     (roll, pitch)
 }
 
-/// One step of the ground-roll controller on `s` flying `g`.
+/// One step of the ground-roll law on `s` flying `g` without an integral (the stateless
+/// part; [`GroundRollController`] adds the integral).
 pub fn ground_roll(
     s: &VehicleState,
     g: &GroundRoll,
     k: &GroundRollGains,
+) -> (ActuatorSetpoint, GroundRollInternals) {
+    ground_roll_with(s, g, k, 0.0)
+}
+
+/// The sideslip terms' weight at airspeed `v_a_mps` [m/s] (module doc: `w(V_a)`).
+fn beta_weight(k: &GroundRollGains, v_a_mps: f64) -> f64 {
+    if !v_a_mps.is_finite() {
+        return 0.0;
+    }
+    let span = (k.beta_full_mps - k.beta_from_mps).max(1e-6);
+    ((v_a_mps - k.beta_from_mps) / span).clamp(0.0, 1.0)
+}
+
+/// The law with the integral's yaw command `integral`.
+fn ground_roll_with(
+    s: &VehicleState,
+    g: &GroundRoll,
+    k: &GroundRollGains,
+    integral: f64,
 ) -> (ActuatorSetpoint, GroundRollInternals) {
     let p_ne = s.pos_ned_m.xy();
     let e = g.cross_track_m(&p_ne);
@@ -124,10 +259,23 @@ pub fn ground_roll(
         GroundThrottle::Fixed(t) => t,
         GroundThrottle::Speed(v_t) => k.k_speed_per_mps * (v_t - v),
     };
+    let beta = if s.beta_rad.is_finite() {
+        s.beta_rad.clamp(-k.beta_max_rad, k.beta_max_rad) * beta_weight(k, s.airspeed_mps)
+    } else {
+        0.0
+    };
+    let nose_up = if theta.is_finite() {
+        ((theta - k.nose_up_from_rad) / k.nose_up_span_rad.max(1e-6)).clamp(0.0, 1.0)
+    } else {
+        0.0
+    };
     let cmd = ActuatorSetpoint {
-        roll: -k.k_roll_per_rad * phi - k.k_roll_rate_s * p,
+        roll: -k.k_roll_per_rad * phi - k.k_roll_rate_s * p + k.k_beta_roll_per_rad * beta,
         pitch: k.k_pitch_per_rad * (g.pitch_rad - theta) - k.k_pitch_rate_s * q,
-        yaw: k.k_heading_per_rad * e_psi - k.k_yaw_rate_s * r,
+        yaw: k.k_heading_per_rad * e_psi
+            - k.k_yaw_rate_s * r
+            - k.k_beta_yaw_per_rad * nose_up * beta
+            + integral,
         throttle,
         brake: g.brake,
     }
@@ -258,5 +406,61 @@ mod tests {
         // Faster than the target: idle.
         let (c, _) = ground_roll(&at(0.0, 0.0, 90.0, 15.0), &g, &GroundRollGains::default());
         assert_eq!(c.throttle, 0.0);
+    }
+
+    /// A crosswind from the left (negative sideslip): rudder to the right against the
+    /// weathervane, aileron to the left into the wind, both only with airspeed.
+    #[test]
+    fn a_crosswind_gets_right_rudder_and_upwind_aileron_with_airspeed() {
+        let k = GroundRollGains::default();
+        let g = east_roll();
+        let mut s = at(0.0, 100.0, 90.0, 30.0);
+        s.beta_rad = -0.1;
+        // On the roll (level, nose wheel down): aileron only.
+        let (c, _) = ground_roll(&s, &g, &k);
+        assert!(c.yaw.abs() < 1e-9, "{c:?}");
+        assert!((c.roll + k.k_beta_roll_per_rad * 0.1).abs() < 1e-9, "{c:?}");
+        // Nose up 8 deg (the nose wheel clear; setpoint there): the rudder too.
+        let psi = 90f64.to_radians();
+        s.q_nb = UnitQuaternion::from_euler_angles(0.0, 8f64.to_radians(), psi);
+        let mut rot = g;
+        rot.pitch_rad = 8f64.to_radians();
+        let (c, _) = ground_roll(&s, &rot, &k);
+        assert!((c.yaw - k.k_beta_yaw_per_rad * 0.1).abs() < 1e-6, "{c:?}");
+        // At a walking pace the sideslip of the same wind is large and ignored.
+        let mut s = at(0.0, 100.0, 90.0, 3.0);
+        s.beta_rad = -1.2;
+        let (c, _) = ground_roll(&s, &g, &k);
+        assert!(c.yaw.abs() < 1e-9 && c.roll.abs() < 1e-9, "{c:?}");
+    }
+
+    /// A steady heading error builds the integral until it is gone; none while standing; the
+    /// reset forgets it.
+    #[test]
+    fn the_integral_takes_up_a_steady_heading_error_and_resets() {
+        let mut ctl = GroundRollController::new(GroundRollGains::default());
+        let g = east_roll();
+        // Standing 5 deg askew: no integral.
+        for _ in 0..100 {
+            ctl.step(&at(0.0, 100.0, 85.0, 1.0), &g, 0.01);
+        }
+        assert_eq!(ctl.integral(), 0.0);
+        // Rolling 5 deg left of the course for 1 s: it grows towards nose right.
+        let (c0, _) = ctl.step(&at(0.0, 100.0, 85.0, 20.0), &g, 0.01);
+        for _ in 0..100 {
+            ctl.step(&at(0.0, 100.0, 85.0, 20.0), &g, 0.01);
+        }
+        let (c1, _) = ctl.step(&at(0.0, 100.0, 85.0, 20.0), &g, 0.01);
+        let k = GroundRollGains::default();
+        let expect = k.k_heading_i_per_rad_s * 5f64.to_radians() * 1.02;
+        assert!((ctl.integral() - expect).abs() < 1e-3, "{}", ctl.integral());
+        assert!(c1.yaw > c0.yaw);
+        // Bounded.
+        for _ in 0..100_000 {
+            ctl.step(&at(0.0, 100.0, 89.0, 20.0), &g, 0.01);
+        }
+        assert!((ctl.integral() - k.heading_i_max).abs() < 1e-9);
+        ctl.reset();
+        assert_eq!(ctl.integral(), 0.0);
     }
 }

@@ -81,6 +81,9 @@ pub enum Override {
     FailsafeTrim,
     /// Landing from the flare on: the laws' output with the throttle at 0.
     ThrottleCut,
+    /// The runway takeoff's climb-out: the laws' output with the takeoff throttle
+    /// (RWTO_MAX_THR), PX4's climb-out.
+    TakeoffThrottle,
     /// Armed and landed, nothing flown on the wheels: neutral surfaces, zero throttle, the
     /// brake set.
     Parked,
@@ -374,6 +377,7 @@ impl Autopilot {
         self.pv = obs.pv;
         self.heading_rad = obs.heading_rad;
         self.navigator.observe_airspeed(obs.airspeed_mps);
+        self.navigator.observe_heading(obs.heading_rad);
         let mut events: Vec<Event> = self
             .state_fs
             .observe(now_s, obs, &mut self.commander.health)
@@ -381,10 +385,21 @@ impl Autopilot {
             .map(|(s, t)| Event::Text(s, t))
             .collect();
         if obs.finite {
-            let m = Motion {
-                speed_xy_mps: obs.pv.vel_ned_mps.xy().norm(),
-                vel_down_mps: obs.pv.vel_ned_mps.z,
-                airspeed_mps: obs.airspeed_mps,
+            // PX4's fixed-wing detector judges the motion only while armed: disarmed, its
+            // conditions count as met (FixedwingLandDetector::_get_landed_state), so a parked
+            // aircraft in a crosswind above LNDFW_AIRSPD_MAX stays landed and can take off.
+            let m = if self.commander.armed {
+                Motion {
+                    speed_xy_mps: obs.pv.vel_ned_mps.xy().norm(),
+                    vel_down_mps: obs.pv.vel_ned_mps.z,
+                    airspeed_mps: obs.airspeed_mps,
+                }
+            } else {
+                Motion {
+                    speed_xy_mps: 0.0,
+                    vel_down_mps: 0.0,
+                    airspeed_mps: 0.0,
+                }
             };
             match self
                 .detector
@@ -471,16 +486,18 @@ impl Autopilot {
         };
         self.check_takeoff_alt(up)?;
         let (from, course) = self.takeoff_line(toward);
-        self.navigator.runway_takeoff(
-            now_s,
-            &self.pv,
-            from,
-            course,
-            up,
-            then,
-            &self.nav,
-            self.params.runway_takeoff(),
-        );
+        let mut rp = self.params.runway_takeoff();
+        // On the runway's centre line the abort bound is the runway's.
+        if let Some(r) = self
+            .runway
+            .as_ref()
+            .filter(|r| r.threshold_ne_m() == from && r.course_rad() == course)
+        {
+            rp.abort_cross_track_m =
+                crate::guidance::runway_takeoff::abort_cross_track_m(r.width_m());
+        }
+        self.navigator
+            .runway_takeoff(now_s, &self.pv, from, course, up, then, &self.nav, rp);
         self.pending_takeoff_up_m = None;
         Ok(vec![info(format!(
             "Takeoff: runway takeoff on course {:.0} deg to {:.0} m",
@@ -973,16 +990,48 @@ impl Autopilot {
             events.push(Event::ModeChanged(FlightMode::Loiter));
         }
         let mut climbout = false;
+        let mut abort_stopped = false;
         if let Some(ph) = notes.takeoff_phase {
-            events.push(info(match ph {
-                RunwayTakeoffPhase::ThrottleRamp => "Takeoff: throttle ramp",
-                RunwayTakeoffPhase::ClampedToRunway => "Takeoff: ground roll at takeoff throttle",
-                RunwayTakeoffPhase::Rotation => "Takeoff: rotation airspeed reached, rotating",
-                RunwayTakeoffPhase::Climbout => "Takeoff: airborne, climbout",
-                RunwayTakeoffPhase::Done => "Takeoff: climbout done, navigating",
-            }));
+            let text = match ph {
+                RunwayTakeoffPhase::ThrottleRamp => "Takeoff: throttle ramp".to_string(),
+                RunwayTakeoffPhase::ClampedToRunway => {
+                    "Takeoff: ground roll at takeoff throttle".to_string()
+                }
+                RunwayTakeoffPhase::Rotation => {
+                    "Takeoff: rotation airspeed reached, rotating".to_string()
+                }
+                RunwayTakeoffPhase::Climbout => "Takeoff: airborne, climbout".to_string(),
+                RunwayTakeoffPhase::Done => "Takeoff: climbout done, navigating".to_string(),
+                RunwayTakeoffPhase::Aborted => format!(
+                    "Takeoff aborted: {}, braking",
+                    notes
+                        .takeoff_abort
+                        .map_or_else(|| "off the runway".to_string(), |r| r.to_string())
+                ),
+                RunwayTakeoffPhase::AbortStopped => {
+                    abort_stopped = true;
+                    "Takeoff aborted: stopped on the runway, disarmed".to_string()
+                }
+            };
+            let severity = match ph {
+                RunwayTakeoffPhase::Aborted | RunwayTakeoffPhase::AbortStopped => {
+                    Severity::Critical
+                }
+                _ => Severity::Info,
+            };
+            events.push(Event::Text(severity, text));
             // The cascade takes over from the ground-roll controller: it starts fresh.
             climbout = ph == RunwayTakeoffPhase::Climbout;
+        }
+        if abort_stopped {
+            // Disarmed-safe: parked, disarmed, in HOLD (a new arming does not restart the roll).
+            self.commander.armed = false;
+            events.push(Event::ArmedChanged(false));
+            self.navigator.park();
+            if self.commander.mode != FlightMode::Loiter {
+                self.commander.mode = FlightMode::Loiter;
+                events.push(Event::ModeChanged(FlightMode::Loiter));
+            }
         }
         // The automatic disarms (after a landing; no takeoff after the arming).
         let landed = self.detector.landed();
@@ -1007,6 +1056,8 @@ impl Autopilot {
             Override::FailsafeTrim
         } else if notes.land.is_some_and(|s| s.throttle_cut) && notes.ground.is_none() {
             Override::ThrottleCut
+        } else if notes.takeoff_throttle && notes.ground.is_none() {
+            Override::TakeoffThrottle
         } else if parked {
             Override::Parked
         } else {
@@ -1663,8 +1714,9 @@ mod tests {
     }
 
     /// A crude aircraft for the autopilot alone: on the wheels it accelerates with the
-    /// throttle (3 m/s^2 at full) along the runway and rises 2 m/s once rotated past 33 m/s;
-    /// in the air it is exactly where the reference is.
+    /// throttle (3 m/s^2 at full) along the runway, slows with the brake (3 m/s^2 at full) and
+    /// rises 2 m/s once rotated past 33 m/s; in the air it is exactly where the reference is,
+    /// accelerating 1 m/s^2 along the runway at the takeoff throttle.
     struct Crude {
         pv: PosVel,
         up_since_rotation: bool,
@@ -1695,17 +1747,22 @@ mod tests {
                         crate::guidance::runway::GroundThrottle::Fixed(t) => t,
                         crate::guidance::runway::GroundThrottle::Speed(_) => 0.0,
                     };
-                    self.pv.vel_ned_mps.y += 3.0 * thr * dt;
+                    self.pv.vel_ned_mps.y =
+                        (self.pv.vel_ned_mps.y + 3.0 * (thr - g.brake) * dt).max(0.0);
                     if g.pitch_rad > 0.05 && self.pv.vel_ned_mps.y > 33.0 {
                         self.up_since_rotation = true;
                     }
                     self.pv.vel_ned_mps.z = if self.up_since_rotation { -2.0 } else { 0.0 };
                     self.pv.pos_ned_m += self.pv.vel_ned_mps * dt;
                 }
-                (None, Override::None) => {
+                (None, Override::None | Override::TakeoffThrottle) => {
+                    let mut v = s.reference.vel_ned_mps;
+                    if s.output == Override::TakeoffThrottle {
+                        v.y += 1.0 * dt;
+                    }
                     self.pv = PosVel {
                         pos_ned_m: s.reference.pos_ned_m,
-                        vel_ned_mps: s.reference.vel_ned_mps,
+                        vel_ned_mps: v,
                     }
                 }
                 _ => self.pv.vel_ned_mps = Vector3::zeros(),
@@ -1880,6 +1937,105 @@ mod tests {
             .unwrap_err()
             .temporary());
         assert_eq!(format!("{a:?}"), before);
+    }
+
+    /// A roll that leaves the heading bound (here the heading is fed askew at 20 m/s) aborts:
+    /// idle and full brake on the centre line, a CRITICAL text, stopped on the runway,
+    /// disarmed, HOLD; arming again parks (no second roll); off the line by more than the
+    /// runway's bound (30 m wide: 10 m) at the start aborts at once.
+    #[test]
+    fn a_takeoff_that_cannot_hold_the_runway_aborts_stops_and_disarms() {
+        let mut a = grounded();
+        let mut c = Crude::at_rest();
+        a.observe(0.0, &c.obs(0.0));
+        a.apply(
+            VehicleCommand::Takeoff {
+                alt_above_home_m: Some(60.0),
+            },
+            0.0,
+        )
+        .unwrap();
+        a.apply(VehicleCommand::Arm, 0.0).unwrap();
+        let (mut t, dt) = (0.0, 0.01);
+        let mut ev = Vec::new();
+        let mut braked_at = None;
+        while t < 60.0 && a.armed() {
+            t += dt;
+            let mut o = c.obs(t);
+            if c.pv.vel_ned_mps.y > 20.0 || braked_at.is_some() {
+                o.heading_rad = 110f64.to_radians();
+            }
+            ev.extend(a.observe(t, &o));
+            let s = a.step(t);
+            if let Some(g) = &s.ground_roll {
+                if g.brake > 0.0 && braked_at.is_none() {
+                    braked_at = Some(c.pv.vel_ned_mps.y);
+                    assert_eq!(
+                        g.throttle,
+                        crate::guidance::runway::GroundThrottle::Speed(0.0)
+                    );
+                    assert_eq!(g.course_rad, runway().course_rad());
+                }
+            }
+            assert!(c.pv.pos_ned_m.z > -1.0 - 1e-9, "never airborne");
+            c.advance(&s, dt);
+            ev.extend(s.events);
+        }
+        let v_abort = braked_at.expect("aborted");
+        assert!((20.0..21.0).contains(&v_abort), "{v_abort}");
+        let said = texts(&ev);
+        assert!(
+            said.iter()
+                .any(|x| x == "Takeoff aborted: heading 20 deg off, braking"),
+            "{said:?}"
+        );
+        assert!(ev.contains(&Event::Text(
+            Severity::Critical,
+            "Takeoff aborted: stopped on the runway, disarmed".into()
+        )));
+        assert!(!a.armed());
+        assert_eq!(a.mode(), FlightMode::Loiter);
+        assert!(c.pv.vel_ned_mps.norm() < 0.5);
+        assert!(
+            runway().contains(&c.pv.pos_ned_m.xy()),
+            "{}",
+            c.pv.pos_ned_m
+        );
+        // Disarmed, the detector says landed after LNDFW_TRIG_TIME; armed again: parked.
+        for k in 1..=300 {
+            let tk = t + k as f64 * dt;
+            a.observe(tk, &c.obs(tk));
+            a.step(tk);
+        }
+        assert_eq!(a.landed_state(), LandedState::OnGround);
+        t += 3.0;
+        a.apply(VehicleCommand::Arm, t).unwrap();
+        let s = a.step(t + dt);
+        assert_eq!(s.output, Override::Parked);
+        assert!(s.ground_roll.is_none());
+
+        // 12 m right of the centre line at the start: aborted on the first step.
+        let mut a = grounded();
+        let mut c = Crude::at_rest();
+        c.pv.pos_ned_m.x = -12.0;
+        a.observe(0.0, &c.obs(0.0));
+        a.apply(
+            VehicleCommand::Takeoff {
+                alt_above_home_m: Some(60.0),
+            },
+            0.0,
+        )
+        .unwrap();
+        a.apply(VehicleCommand::Arm, 0.0).unwrap();
+        a.observe(0.01, &c.obs(0.01));
+        let s = a.step(0.01);
+        assert!(
+            texts(&s.events)
+                .iter()
+                .any(|x| x == "Takeoff aborted: 12.0 m off the centre line, braking"),
+            "{:?}",
+            s.events
+        );
     }
 
     #[test]

@@ -17,7 +17,9 @@ use crate::guidance::mission::{MissionEvent, MissionGuidance, NavParams};
 use crate::guidance::path::{Leader, LeaderLimits, PathTarget, PosVel};
 use crate::guidance::rtl::Rtl;
 use crate::guidance::runway::{GroundRoll, GroundThrottle};
-use crate::guidance::runway_takeoff::{RunwayTakeoff, RunwayTakeoffParams, RunwayTakeoffPhase};
+use crate::guidance::runway_takeoff::{
+    AbortReason, RunwayTakeoff, RunwayTakeoffParams, RunwayTakeoffPhase,
+};
 use crate::guidance::takeoff::Takeoff;
 use crate::guidance::{Reference, ReferenceGenerator, TrajectoryReference};
 use crate::vehicle::commander::Refusal;
@@ -162,6 +164,10 @@ pub struct NavNotes {
     pub takeoff_phase: Option<RunwayTakeoffPhase>,
     /// On the wheels: the ground roll to fly instead of the reference.
     pub ground: Option<GroundRoll>,
+    /// The runway takeoff's climb-out: fly it at the takeoff throttle.
+    pub takeoff_throttle: bool,
+    /// Why the runway takeoff was aborted (with `takeoff_phase` = Aborted).
+    pub takeoff_abort: Option<AbortReason>,
 }
 
 /// The navigator.
@@ -179,6 +185,8 @@ pub struct Navigator {
     gear_height_m: f64,
     /// The last airspeed observed [m/s] (the runway takeoff's rotation).
     airspeed_mps: f64,
+    /// The last heading observed [rad] (the runway takeoff's abort).
+    heading_rad: f64,
 }
 
 impl Navigator {
@@ -195,12 +203,18 @@ impl Navigator {
             land_status: None,
             gear_height_m: 0.0,
             airspeed_mps: 0.0,
+            heading_rad: f64::NAN,
         }
     }
 
     /// This tick's airspeed [m/s].
     pub fn observe_airspeed(&mut self, airspeed_mps: f64) {
         self.airspeed_mps = airspeed_mps;
+    }
+
+    /// This tick's heading [rad].
+    pub fn observe_heading(&mut self, heading_rad: f64) {
+        self.heading_rad = heading_rad;
     }
 
     /// On the ground: fly nothing (the reference is the aircraft).
@@ -684,9 +698,13 @@ impl Navigator {
                 ..Reference::default()
             },
             Source::RunwayTakeoff { takeoff, .. } => {
-                let s = takeoff.step(t_s, pv, self.airspeed_mps);
+                let s = takeoff.step(t_s, pv, self.airspeed_mps, self.heading_rad);
                 notes.takeoff_phase = s.entered;
                 notes.ground = s.ground;
+                notes.takeoff_throttle = s.takeoff_throttle;
+                if s.entered == Some(RunwayTakeoffPhase::Aborted) {
+                    notes.takeoff_abort = takeoff.abort_reason();
+                }
                 s.reference
             }
         };

@@ -15,7 +15,7 @@ use anyhow::Context;
 use ndsc_sim::Airframe;
 
 use crate::airframe_model::NominalAirframe;
-use crate::flight::ground_roll::{ground_roll, GroundRollGains};
+use crate::flight::ground_roll::{GroundRollController, GroundRollGains};
 use crate::flight::{ActuatorSetpoint, Cascade, CascadeConfig, CascadeInternals, VehicleState};
 use crate::guidance::Reference;
 use crate::protocol::Severity;
@@ -89,6 +89,8 @@ pub struct Pilot {
     eta: (f64, f64),
     /// When the last Assumption-1 warning of the position / attitude loop was raised [s].
     last_assumption1_warning_s: [Option<f64>; 2],
+    /// The ground-roll law (its integral), reset whenever nothing is flown on the wheels.
+    ground: GroundRollController,
 }
 
 impl Pilot {
@@ -119,6 +121,7 @@ impl Pilot {
             airframe,
             eta: (config.position.eta, config.attitude.eta),
             last_assumption1_warning_s: [None; 2],
+            ground: GroundRollController::new(GroundRollGains::default()),
         }
     }
 
@@ -196,6 +199,16 @@ impl Pilot {
                 throttle: 0.0,
                 ..cmd
             },
+            // PX4's climb-out: the takeoff throttle (RWTO_MAX_THR).
+            Override::TakeoffThrottle => ActuatorSetpoint {
+                throttle: self
+                    .autopilot
+                    .params()
+                    .get("RWTO_MAX_THR")
+                    .map_or(1.0, |v| v.as_f64()),
+                ..cmd
+            }
+            .sanitized(),
             Override::Neutral => ActuatorSetpoint::default(), // neutral surfaces, zero throttle
             Override::Parked => ActuatorSetpoint {
                 brake: 1.0,
@@ -203,8 +216,11 @@ impl Pilot {
             },
         };
         let cmd = match (&step.ground_roll, step.output) {
-            (Some(g), Override::None) => ground_roll(vs, g, &GroundRollGains::default()).0,
-            _ => cmd,
+            (Some(g), Override::None) => self.ground.step(vs, g, dt_s).0,
+            _ => {
+                self.ground.reset();
+                cmd
+            }
         };
         PilotStep {
             cmd,

@@ -482,13 +482,13 @@ pub static PARAMS: &[ParamDecl] = &[
         "Pitch setpoint of the ground roll, before the rotation airspeed (PX4's default: 0 deg, nose wheel on the runway).")
         .src(PX4_RWTO),
     real("RWTO_ROT_AIRSPD", Takeoff, "m/s", -1.0, 100.0, Fixed(-1.0),
-        "Rotation airspeed: the ground roll rotates above it. <= 0: 0.9 x the takeoff airspeed (PX4's rule), 31.5 m/s with the defaults, 1.13 x the Cessna 182's clean stall speed (the POH's 50 KIAS rotation is flown with 0-20 deg of flap; the model has no flaps, and its clean stall speed, 54 KIAS = 27.8 m/s, is above it). Capped at the takeoff airspeed.")
+        "Rotation airspeed: the ground roll rotates above it. <= 0: 0.9 x the takeoff airspeed (PX4's rule), 36 m/s with the defaults, 1.29 x the Cessna 182's clean stall speed (the POH's 50 KIAS rotation is flown with 0-20 deg of flap; the model has no flaps, and its clean stall speed, 54 KIAS = 27.8 m/s, is above it; in a strong crosswind the POH accelerates to a speed slightly higher than normal). Capped at the takeoff airspeed.")
         .src(PX4_RWTO),
     real("RWTO_ROT_TIME", Takeoff, "s", 0.1, 10.0, Fixed(1.0),
         "Time over which the rotation ramps the pitch setpoint from RWTO_PSP to FW_TKO_PITCH_MIN (PX4's default).")
         .src(PX4_RWTO),
-    real("FW_TKO_AIRSPD", Takeoff, "m/s", -1.0, 100.0, Fixed(-1.0),
-        "Takeoff airspeed: the climb-out's commanded airspeed. <= 0: FW_AIRSPD_MIN (PX4's rule), 35 m/s by default.")
+    real("FW_TKO_AIRSPD", Takeoff, "m/s", -1.0, 100.0, Fixed(40.0),
+        "Takeoff airspeed: the climb-out climbs at FW_T_CLMB_MAX at or above it, not at all at or below FW_AIRSPD_MIN, linearly between. <= 0: FW_AIRSPD_MIN (PX4's rule). Default (ours; PX4's is -1): 40 m/s, the best flaps-up rate-of-climb speed of the Cessna 182 (89 MPH, 1975 Owner's Manual, section 2, Take-off); at FW_AIRSPD_MIN a draw 20 % heavier with 20 % less lift climbs 3 % above its stall speed.")
         .src(PX4_FW_POS),
     real("FW_TKO_PITCH_MIN", Takeoff, "deg", 0.0, 30.0, Fixed(10.0),
         "Pitch setpoint the rotation ramps to; held until the aircraft is clear of the runway, then the cascade flies the climb-out (PX4's default, 10 deg).")

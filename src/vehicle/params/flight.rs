@@ -210,6 +210,8 @@ impl ParamStore {
             takeoff_pitch_rad: self.f("FW_TKO_PITCH_MIN").to_radians(),
             rotation_time_s: self.f("RWTO_ROT_TIME"),
             climbout_diff_m: self.f("FW_CLMBOUT_DIFF"),
+            airspeed_min_mps: self.f("FW_AIRSPD_MIN"),
+            ..Default::default()
         }
     }
 
@@ -425,10 +427,14 @@ mod tests {
     fn runway_takeoff_speeds_follow_px4s_rules() {
         let mut s = ParamStore::new();
         let p = s.runway_takeoff();
-        assert_eq!(p.takeoff_airspeed_mps, 35.0);
-        assert!((p.rotation_airspeed_mps - 31.5).abs() < 1e-9);
+        assert_eq!(p.takeoff_airspeed_mps, 40.0);
+        assert!((p.rotation_airspeed_mps - 36.0).abs() < 1e-9);
+        assert_eq!(p.airspeed_min_mps, 35.0);
         assert_eq!(p.ramp_time_s, 2.0);
         assert!((p.takeoff_pitch_rad - 10f64.to_radians()).abs() < 1e-9);
+        s.set("FW_TKO_AIRSPD", ParamValue::Real32(-1.0)).unwrap();
+        assert_eq!(s.runway_takeoff().takeoff_airspeed_mps, 35.0);
+        assert!((s.runway_takeoff().rotation_airspeed_mps - 31.5).abs() < 1e-9);
         s.set("FW_TKO_AIRSPD", ParamValue::Real32(40.0)).unwrap();
         assert!((s.runway_takeoff().rotation_airspeed_mps - 36.0).abs() < 1e-9);
         s.set("RWTO_ROT_AIRSPD", ParamValue::Real32(45.0)).unwrap();
