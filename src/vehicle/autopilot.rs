@@ -385,21 +385,10 @@ impl Autopilot {
             .map(|(s, t)| Event::Text(s, t))
             .collect();
         if obs.finite {
-            // PX4's fixed-wing detector judges the motion only while armed: disarmed, its
-            // conditions count as met (FixedwingLandDetector::_get_landed_state), so a parked
-            // aircraft in a crosswind above LNDFW_AIRSPD_MAX stays landed and can take off.
-            let m = if self.commander.armed {
-                Motion {
-                    speed_xy_mps: obs.pv.vel_ned_mps.xy().norm(),
-                    vel_down_mps: obs.pv.vel_ned_mps.z,
-                    airspeed_mps: obs.airspeed_mps,
-                }
-            } else {
-                Motion {
-                    speed_xy_mps: 0.0,
-                    vel_down_mps: 0.0,
-                    airspeed_mps: 0.0,
-                }
+            let m = Motion {
+                speed_xy_mps: obs.pv.vel_ned_mps.xy().norm(),
+                vel_down_mps: obs.pv.vel_ned_mps.z,
+                airspeed_mps: obs.airspeed_mps,
             };
             match self
                 .detector
