@@ -17,7 +17,9 @@ use crate::guidance::mission::{MissionEvent, MissionGuidance, NavParams};
 use crate::guidance::path::{AirData, Leader, LeaderLimits, PathTarget, PosVel};
 use crate::guidance::rtl::Rtl;
 use crate::guidance::runway::{GroundRoll, GroundThrottle};
-use crate::guidance::runway_takeoff::{RunwayTakeoff, RunwayTakeoffParams, RunwayTakeoffPhase};
+use crate::guidance::runway_takeoff::{
+    AbortReason, RunwayTakeoff, RunwayTakeoffParams, RunwayTakeoffPhase,
+};
 use crate::guidance::takeoff::Takeoff;
 use crate::guidance::{Reference, ReferenceGenerator, TrajectoryReference};
 use crate::vehicle::commander::Refusal;
@@ -168,6 +170,10 @@ pub struct NavNotes {
     pub takeoff_phase: Option<RunwayTakeoffPhase>,
     /// On the wheels: the ground roll to fly instead of the reference.
     pub ground: Option<GroundRoll>,
+    /// The runway takeoff's climb-out: fly it at the takeoff throttle.
+    pub takeoff_throttle: bool,
+    /// Why the runway takeoff was aborted (with `takeoff_phase` = Aborted).
+    pub takeoff_abort: Option<AbortReason>,
 }
 
 /// What AUTO.RTL flies, as the autopilot chose it from RTL_TYPE.
@@ -202,6 +208,8 @@ pub struct Navigator {
     /// north-east [m/s], and the time of its last update [s].
     wind_ne_mps: Vector2<f64>,
     wind_t_s: Option<f64>,
+    /// The last heading observed [rad] (the runway takeoff's abort).
+    heading_rad: f64,
     /// The route AUTO.RTL flies when entered.
     rtl_route: RtlRoute,
 }
@@ -222,6 +230,7 @@ impl Navigator {
             airspeed_mps: 0.0,
             wind_ne_mps: Vector2::zeros(),
             wind_t_s: None,
+            heading_rad: f64::NAN,
             rtl_route: RtlRoute::Home,
         }
     }
@@ -259,6 +268,11 @@ impl Navigator {
     /// The horizontal wind estimate, north-east [m/s].
     pub fn wind_ne_mps(&self) -> Vector2<f64> {
         self.wind_ne_mps
+    }
+
+    /// This tick's heading [rad].
+    pub fn observe_heading(&mut self, heading_rad: f64) {
+        self.heading_rad = heading_rad;
     }
 
     /// On the ground: fly nothing (the reference is the aircraft).
@@ -751,9 +765,13 @@ impl Navigator {
                 ..Reference::default()
             },
             Source::RunwayTakeoff { takeoff, .. } => {
-                let s = takeoff.step(t_s, pv, self.airspeed_mps);
+                let s = takeoff.step(t_s, pv, self.airspeed_mps, self.heading_rad);
                 notes.takeoff_phase = s.entered;
                 notes.ground = s.ground;
+                notes.takeoff_throttle = s.takeoff_throttle;
+                if s.entered == Some(RunwayTakeoffPhase::Aborted) {
+                    notes.takeoff_abort = takeoff.abort_reason();
+                }
                 s.reference
             }
         };
