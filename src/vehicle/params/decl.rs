@@ -391,13 +391,13 @@ pub static PARAMS: &[ParamDecl] = &[
         "Glide slope of the final approach, aimed at the touchdown point (PX4's default and range).")
         .src("PX4 src/modules/fw_pos_control/fw_path_navigation_params.c (FW_LND_ANG)"),
     real("FW_LND_FLALT", Guidance, "m", 0.5, 30.0, Fixed(6.0),
-        "Height above the ground where the flare starts (PX4's meaning). Default: 6 m for the Cessna 182 at 38 m/s (PX4's 0.5 m is a small UAV's): the exponential flare then asks for at most 1.6 m/s^2 of vertical acceleration (docs/MISSIONS.md).")
+        "Height above the ground where the flare starts (PX4's meaning). Default: 6 m for the Cessna 182 (PX4's 0.5 m is a small UAV's): at 42 m/s the exponential flare then asks for at most 2.0 m/s^2 of vertical acceleration (docs/MISSIONS.md).")
         .src("PX4 src/modules/fw_pos_control/fw_path_navigation_params.c (FW_LND_FLALT)"),
     real("FW_LND_FL_SINK", Guidance, "m/s", 0.05, 2.0, Fixed(0.4),
         "Sink rate at touchdown the flare's height profile is shaped for (PX4's name; ndscd's default).")
         .src("PX4 src/modules/fw_pos_control/fw_path_navigation_params.c (FW_LND_FL_SINK)"),
-    real("FW_LND_AIRSPD", Guidance, "m/s", -1.0, 100.0, Fixed(38.0),
-        "Approach airspeed of the landing; <= 0: FW_AIRSPD_MIN (PX4's meaning; PX4's default is -1). Default: 38 m/s = 74 KIAS, inside the Cessna 182 POH's 70-80 KIAS flaps-up normal approach: at FW_AIRSPD_MIN (1.25 x stall) the flare's speed loss left the wing at 14 deg of angle of attack at touchdown (measured, docs/MISSIONS.md).")
+    real("FW_LND_AIRSPD", Guidance, "m/s", -1.0, 100.0, Fixed(42.0),
+        "Approach airspeed of the landing, flown as an airspeed on the loiter-down and the final; <= 0: FW_AIRSPD_MIN (PX4's meaning; PX4's default is -1). Default: 42 m/s = 82 KIAS, 1.5 x the Cessna 182's clean stall speed (54 KIAS = 27.8 m/s, POH) and 1.23 x the stall speed of the heaviest, least lifting airframe of the landing Monte Carlo (+20 % mass, -20 % lift coefficients: 34.1 m/s), so that airframe touches down at about 10 deg of angle of attack, below the 11 deg pitch at which the tail strikes (docs/RUNWAY.md); at 38 m/s such draws stalled in the loiter-down's bank and struck the tail in the flare (measured, docs/RUNWAY.md).")
         .src("PX4 src/modules/fw_pos_control/fw_path_navigation_params.c (FW_LND_AIRSPD)"),
     real("MIS_LND_ABRT_ALT", Guidance, "m", 5.0, 1000.0, Fixed(30.0),
         "Go-around (MAV_CMD_DO_GO_AROUND, an aborted landing): climb out along the approach course to this height above the ground, then loiter (PX4's meaning and default).")
@@ -487,13 +487,13 @@ pub static PARAMS: &[ParamDecl] = &[
         "Pitch setpoint of the ground roll, before the rotation airspeed (PX4's default: 0 deg, nose wheel on the runway).")
         .src(PX4_RWTO),
     real("RWTO_ROT_AIRSPD", Takeoff, "m/s", -1.0, 100.0, Fixed(-1.0),
-        "Rotation airspeed: the ground roll rotates above it. <= 0: 0.9 x the takeoff airspeed (PX4's rule), 31.5 m/s with the defaults, 1.13 x the Cessna 182's clean stall speed (the POH's 50 KIAS rotation is flown with 0-20 deg of flap; the model has no flaps, and its clean stall speed, 54 KIAS = 27.8 m/s, is above it). Capped at the takeoff airspeed.")
+        "Rotation airspeed: the ground roll rotates above it. <= 0: 0.9 x the takeoff airspeed (PX4's rule), 36 m/s with the defaults, 1.29 x the Cessna 182's clean stall speed (the POH's 50 KIAS rotation is flown with 0-20 deg of flap; the model has no flaps, and its clean stall speed, 54 KIAS = 27.8 m/s, is above it; in a strong crosswind the POH accelerates to a speed slightly higher than normal). Capped at the takeoff airspeed.")
         .src(PX4_RWTO),
     real("RWTO_ROT_TIME", Takeoff, "s", 0.1, 10.0, Fixed(1.0),
         "Time over which the rotation ramps the pitch setpoint from RWTO_PSP to FW_TKO_PITCH_MIN (PX4's default).")
         .src(PX4_RWTO),
-    real("FW_TKO_AIRSPD", Takeoff, "m/s", -1.0, 100.0, Fixed(-1.0),
-        "Takeoff airspeed: the climb-out's commanded airspeed. <= 0: FW_AIRSPD_MIN (PX4's rule), 35 m/s by default.")
+    real("FW_TKO_AIRSPD", Takeoff, "m/s", -1.0, 100.0, Fixed(40.0),
+        "Takeoff airspeed: the climb-out climbs at FW_T_CLMB_MAX at or above it, not at all at or below FW_AIRSPD_MIN, linearly between. <= 0: FW_AIRSPD_MIN (PX4's rule). Default (ours; PX4's is -1): 40 m/s, the best flaps-up rate-of-climb speed of the Cessna 182 (89 MPH, 1975 Owner's Manual, section 2, Take-off); at FW_AIRSPD_MIN a draw 20 % heavier with 20 % less lift climbs 3 % above its stall speed.")
         .src(PX4_FW_POS),
     real("FW_TKO_PITCH_MIN", Takeoff, "deg", 0.0, 30.0, Fixed(10.0),
         "Pitch setpoint the rotation ramps to; held until the aircraft is clear of the runway, then the cascade flies the climb-out (PX4's default, 10 deg).")
