@@ -322,7 +322,8 @@ fn along_across(origin: [f64; 2], course_rad: f64, ne: [f64; 2]) -> (f64, f64) {
 /// One landing's touchdown figures.
 #[derive(Clone, Copy, Debug, PartialEq)]
 pub struct TouchdownFigures {
-    /// Time of the first main-wheel contact after being airborne [s].
+    /// Time of the first wheel contact after being airborne [s] (the nose wheel's, if it
+    /// touched before the mains: see `nose_first`).
     pub t_s: f64,
     /// The CG's mean sink rate over its last [`TOUCHDOWN_SINK_HEIGHT_M`] before touchdown
     /// [m/s] (NaN if the history does not reach that high).
@@ -337,6 +338,11 @@ pub struct TouchdownFigures {
     pub rollout_m: Option<f64>,
     /// Stopped, and on the runway's rectangle.
     pub stopped_on_runway: bool,
+    /// The first contact was the nose wheel's, no main wheel touching: a poor landing (the
+    /// flare's pitch too low) that is counted and reported, not hidden. Before this flag
+    /// such a landing left no touchdown at all, because the nose wheel's contact ended the
+    /// airborne period that the mains' contact needed.
+    pub nose_first: bool,
 }
 
 /// What the touchdown figures of a run are.
@@ -402,7 +408,7 @@ impl TouchdownMetrics {
         let airborne_long = self
             .airborne_since
             .is_some_and(|t0| t_s - t0 >= TOUCHDOWN_AIRBORNE_MIN_S - 1e-9);
-        if mains_on_ground && airborne_long {
+        if on_ground && airborne_long {
             let (along_m, cross_m) = along_across(self.land_ne_m, self.runway.course_rad, ne);
             let f = TouchdownFigures {
                 t_s,
@@ -411,6 +417,7 @@ impl TouchdownMetrics {
                 cross_m,
                 rollout_m: None,
                 stopped_on_runway: false,
+                nose_first: !mains_on_ground,
             };
             self.touchdown = Some((f, ne));
             return;
@@ -1264,6 +1271,57 @@ mod tests {
             f.rollout_m
         );
         assert!(f.stopped_on_runway);
+    }
+
+    #[test]
+    fn a_nose_wheel_first_landing_is_a_touchdown_flagged_nose_first() {
+        // Airborne 5 s, then the nose wheel alone for 0.5 s, then all wheels, braking to a
+        // stop: one touchdown at the nose wheel's contact, flagged, with its roll-out.
+        let mut td = TouchdownMetrics::new(runway(), [0.0, 100.0]);
+        let (mut t, mut e, mut v) = (0.0, 100.0, 30.0);
+        let dt = 0.01;
+        while v > 0.0 {
+            let (on, mains) = match t {
+                t if t < 5.0 => (false, false),
+                t if t < 5.5 => (true, false),
+                _ => (true, true),
+            };
+            let z = if on { -1.4 } else { -1.4 - (5.0 - t) };
+            td.on_sample(
+                t,
+                &Vector3::new(0.0, e, z),
+                &Vector3::new(0.0, v, 0.0),
+                on,
+                mains,
+                false,
+            );
+            e += v * dt;
+            if mains {
+                v -= 3.0 * dt;
+            }
+            t += dt;
+        }
+        td.on_sample(
+            t,
+            &Vector3::new(0.0, e, -1.4),
+            &Vector3::zeros(),
+            true,
+            true,
+            false,
+        );
+        let TouchdownOutcome::Touchdown(f) = td.finish() else {
+            panic!("a nose-wheel-first landing left no touchdown");
+        };
+        assert!(f.nose_first);
+        assert!((f.t_s - 5.0).abs() < 0.011, "{}", f.t_s);
+        assert!(f.rollout_m.is_some() && f.stopped_on_runway);
+        // The synthetic main-wheel landing is not flagged.
+        let mut td = TouchdownMetrics::new(runway(), [0.0, 100.0]);
+        land(&mut td, true);
+        let TouchdownOutcome::Touchdown(f) = td.finish() else {
+            panic!("no touchdown");
+        };
+        assert!(!f.nose_first);
     }
 
     #[test]

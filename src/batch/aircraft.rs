@@ -326,14 +326,15 @@ pub fn touchdown_text(t: &TouchdownOutcome) -> String {
         TouchdownOutcome::None => "; touchdown none".into(),
         TouchdownOutcome::Touchdown(f) => format!(
             "; touchdown t={:.2} s sink={:.2} m/s along={:.1} m cross={:.1} m rollout={} \
-             stopped_on_runway={}",
+             stopped_on_runway={}{}",
             f.t_s,
             f.sink_mps,
             f.along_m,
             f.cross_m,
             f.rollout_m
                 .map_or_else(|| "none".to_string(), |d| format!("{d:.1} m")),
-            f.stopped_on_runway
+            f.stopped_on_runway,
+            if f.nose_first { " nose_first" } else { "" }
         ),
     }
 }

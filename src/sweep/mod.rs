@@ -68,12 +68,13 @@ pub struct SweepArgs {
 }
 
 /// The columns of summary.csv.
-/// Six of the last seven are the touchdown figures of a landing (`nan`, and `-` for
-/// `stopped_on_runway`, without a touchdown; see [`crate::metrics::TouchdownFigures`]); the
-/// last, `landed`, is the verdict of a runway scenario (where the helix's `success` means
-/// nothing): 1 when the run did not crash, touched down and stopped on the runway, else 0; `-`
-/// on a scenario without a runway.
-pub const SUMMARY_COLUMNS: [&str; 67] = [
+/// Six of the last eight are the touchdown figures of a landing (`nan`, and `-` for
+/// `stopped_on_runway`, without a touchdown; see [`crate::metrics::TouchdownFigures`]); then
+/// `landed`, the verdict of a runway scenario (where the helix's `success` means nothing): 1
+/// when the run did not crash, touched down and stopped on the runway, else 0; `-` on a
+/// scenario without a runway; the last, `td_nose_first`, 1 when the first contact was the nose
+/// wheel's (`-` without a touchdown).
+pub const SUMMARY_COLUMNS: [&str; 68] = [
     "case",
     "plant",
     "scenario",
@@ -141,6 +142,7 @@ pub const SUMMARY_COLUMNS: [&str; 67] = [
     "rollout_m",
     "stopped_on_runway",
     "landed",
+    "td_nose_first",
 ];
 
 /// The outcome of one case: the parameters actually flown and the figures.
@@ -250,6 +252,7 @@ pub struct SummaryRow {
     pub rollout_m: OptNum,
     pub stopped_on_runway: String,
     pub landed: String,
+    pub td_nose_first: String,
 }
 
 /// A number written with `Display` (`1`, not `1.0`; `NaN` as `NaN`).
@@ -391,6 +394,7 @@ impl CaseResult {
                     u8::from(!f.crashed && t.stopped_on_runway).to_string()
                 }
             },
+            td_nose_first: td.map_or_else(|| "-".into(), |f| u8::from(f.nose_first).to_string()),
         }
     }
 }
@@ -871,6 +875,7 @@ mod tests {
                 cross_m: 0.2,
                 rollout_m: Some(250.0),
                 stopped_on_runway: stopped,
+                nose_first: false,
             })
         };
         r.touchdown = td(true);
@@ -882,7 +887,10 @@ mod tests {
         r.figures.crashed = true;
         assert_eq!(landed(&r), "0");
         assert_eq!(r.row(&cfg).crashed, 1);
-        assert_eq!(SUMMARY_COLUMNS.last(), Some(&"landed"));
+        assert_eq!(SUMMARY_COLUMNS[SUMMARY_COLUMNS.len() - 2], "landed");
+        assert_eq!(r.row(&cfg).td_nose_first, "0");
+        r.touchdown = TouchdownOutcome::None;
+        assert_eq!(r.row(&cfg).td_nose_first, "-");
     }
 
     #[test]

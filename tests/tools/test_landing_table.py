@@ -68,13 +68,13 @@ def test_each_run_is_counted_where_the_definitions_put_it(tmp_path):
     assert n.flying == 2
     assert sorted(n.sink_mps) == [0.48, 0.70, 1.10]
     assert n.markdown() == (
-        "| NDSC (`sat`) | light | 10 | 3 (30.0 %) | 2 (1) / 1 / 1 | 2 | 0.70 / 1.10 | "
+        "| NDSC (`sat`) | light | 10 | 3 (30.0 %; 0) | 2 (1) / 1 / 1 | 2 | 0.70 / 1.10 | "
         "122 (80..200) | 2.5 |"
     )
     d = cells[1]
     assert (d.runs, d.landed, d.crashed_hard, d.crashed_later) == (2, 1, 0, 1)
     assert d.markdown() == (
-        "| DSC | moderate | 2 | 1 (50.0 %) | 0 (0) / 0 / 1 | 0 | 2.00 / 2.00 | -11 (-11..-11) | "
+        "| DSC | moderate | 2 | 1 (50.0 %; 0) | 0 (0) / 0 / 1 | 0 | 2.00 / 2.00 | -11 (-11..-11) | "
         "4.0 |"
     )
 
@@ -111,4 +111,14 @@ def test_numbers_read_as_the_sweep_writes_them():
 def test_main_prints_the_table(tmp_path, capsys):
     lt.main([write(tmp_path / "summary.csv", ROWS)])
     out = capsys.readouterr().out
-    assert out.splitlines()[2].startswith("| NDSC (`sat`) | light | 10 | 3 (30.0 %)")
+    assert out.splitlines()[2].startswith("| NDSC (`sat`) | light | 10 | 3 (30.0 %; 0)")
+
+
+def test_nose_wheel_first_landings_are_counted_among_the_landed(tmp_path):
+    # c1 touched nose wheel first and stopped on the runway: landed, and counted as such;
+    # c3 (nose first too) ran off the runway: not landed, so not in the count.
+    nose = ["0", "1", "0", "1", "-", "-", "-", "0", "0", "-", "0", "0"]
+    rows = lt.read_summary(write(tmp_path / "s.csv", ROWS, ("td_nose_first", nose)))
+    n = lt.cells(rows)[0]
+    assert (n.landed, n.landed_nose_first) == (3, 1)
+    assert n.markdown().startswith("| NDSC (`sat`) | light | 10 | 3 (30.0 %; 1) |")

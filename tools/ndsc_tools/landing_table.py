@@ -11,7 +11,9 @@ split into those without a touchdown (and of them, those that ended before 60 s 
 time: the take-off roll or the climb-out), those whose touchdown sank faster than the gear's
 3.18 m/s, and the rest. "Flying" are the runs without a crash and without a touchdown. The
 dispersions (sink rate in the last metre, along-track distance from NAV_LAND, cross-track
-offset) are over the landed runs only: a crash's touchdown figures are the wreck's.
+offset) are over the landed runs only: a crash's touchdown figures are the wreck's. The landed
+column also counts the landings whose first contact was the nose wheel's (`td_nose_first` 1):
+not crashed and stopped on the runway, but a poor landing, said rather than hidden.
 """
 
 from __future__ import annotations
@@ -31,7 +33,8 @@ EARLY_S = 60.0
 LAWS = ("ndsc", "dsc", "bsc")
 TURBULENCE = ("light", "moderate")
 HEADER = (
-    "| law | turbulence | runs | landed and stopped on the runway | crashed: no touchdown "
+    "| law | turbulence | runs | landed and stopped on the runway (of which nose wheel first) "
+    "| crashed: no touchdown "
     "(of which before 60 s) / touchdown sink > 3.18 m/s / later | flying at 520 s, no touchdown "
     "| sink, last metre, landed runs: median / max [m/s] | along from NAV_LAND: median "
     "(min..max) [m] | across, max abs [m] |"
@@ -68,6 +71,7 @@ class Cell:
     turbulence: str
     runs: int
     landed: int
+    landed_nose_first: int
     crashed_no_touchdown: int
     crashed_no_touchdown_early: int
     crashed_hard: int
@@ -94,7 +98,8 @@ class Cell:
         )
         cross = f"{max(abs(x) for x in self.cross_m):.1f}" if self.cross_m else "-"
         return (
-            f"| {name} | {self.turbulence} | {self.runs} | {self.landed} ({share:.1f} %) | "
+            f"| {name} | {self.turbulence} | {self.runs} | {self.landed} ({share:.1f} %; "
+            f"{self.landed_nose_first}) | "
             f"{self.crashed_no_touchdown} ({self.crashed_no_touchdown_early}) / "
             f"{self.crashed_hard} / {self.crashed_later} | {self.flying} | {sink} | {along} | "
             f"{cross} |"
@@ -129,6 +134,7 @@ def cell(rows: Sequence[dict[str, str]], law: str, turbulence: str) -> Cell:
         turbulence=turbulence,
         runs=len(c),
         landed=len(ok),
+        landed_nose_first=sum(flag(r.get("td_nose_first", "-")) for r in ok),
         crashed_no_touchdown=len(no_td),
         crashed_no_touchdown_early=len(early),
         crashed_hard=len(hard),
