@@ -457,6 +457,7 @@ impl Autopilot {
         self.pv = obs.pv;
         self.heading_rad = obs.heading_rad;
         self.navigator.observe_airspeed(obs.airspeed_mps);
+        self.navigator.observe_wind(now_s, obs.wind_ne_mps);
         self.navigator.observe_heading(obs.heading_rad);
         let mut events: Vec<Event> = self
             .state_fs
@@ -1171,6 +1172,7 @@ mod tests {
             crashed: false,
             airspeed_mps: pv.vel_ned_mps.norm(),
             heading_rad: pv.vel_ned_mps.y.atan2(pv.vel_ned_mps.x),
+            wind_ne_mps: nalgebra::Vector2::zeros(),
         }
     }
 
