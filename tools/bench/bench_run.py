@@ -101,24 +101,77 @@ def stop_line(text):
     return m.group(0) if m else ""
 
 
-def bench_batch(repeats):
+def physics_step_s():
+    """The simulator's default RK4 step [s], as sim/src/simulator.rs declares it."""
+    with open("sim/src/simulator.rs") as f:
+        m = re.search(r"pub const DEFAULT_STEP_S: f64 = ([0-9.eE+-]+);", f.read())
+    return float(m.group(1))
+
+
+def bench_batch(repeats, write_csv=True):
+    """`ndscd batch` on the helix, 300 s, best of `repeats`: wall and CPU time of the process
+    (getrusage of the child: the figure a loaded machine disturbs least)."""
     best = None
     for _ in range(repeats):
         with tempfile.TemporaryDirectory() as d:
+            out = ["--out", f"{d}/b.csv"] if write_csv else ["--no-csv"]
+            r0 = resource.getrusage(resource.RUSAGE_CHILDREN)
             t0 = time.perf_counter()
             subprocess.run(
-                [NDSCD, "batch", "--plant", "aircraft", "--duration", "300", "--out", f"{d}/b.csv"],
+                [NDSCD, "batch", "--plant", "aircraft", "--duration", "300", *out],
                 check=True,
                 stdout=subprocess.DEVNULL,
             )
             wall = time.perf_counter() - t0
-        best = wall if best is None else min(best, wall)
+            r1 = resource.getrusage(resource.RUSAGE_CHILDREN)
+            cpu = (r1.ru_utime + r1.ru_stime) - (r0.ru_utime + r0.ru_stime)
+        if best is None or wall < best[0]:
+            best = (wall, cpu)
+    wall, cpu = best
+    h = physics_step_s()
     return {
+        "csv": write_csv,
         "sim_s": 300.0,
-        "wall_s": best,
-        "sim_s_per_wall_s": 300.0 / best,
-        "physics_steps_per_s": 300.0 * 1000.0 / best,
+        "wall_s": wall,
+        "cpu_s": cpu,
+        "physics_step_s": h,
+        "sim_s_per_wall_s": 300.0 / wall,
+        "sim_s_per_cpu_s": 300.0 / cpu if cpu > 0 else math.inf,
+        "physics_steps_per_s": 300.0 / h / wall,
     }
+
+
+def report_batch_vs_jsbsim(b, nocsv, j, ok):
+    """Section 2's lines and targets: per simulated second (the figure that counts) and per
+    step, ours with and without the CSV, beside JSBSim c172p in the same run."""
+    ratio_sim = b["sim_s_per_wall_s"] / j["sim_s_per_wall_s"]
+    ratio_cpu = b["sim_s_per_cpu_s"] / j["sim_s_per_cpu_s"]
+    ratio_steps = b["physics_steps_per_s"] / j["steps_per_s"]
+    ok["batch sim-s/wall-s >= 3x JSBSim c172p"] = ratio_sim >= 3
+    # Steps/s is printed beside it but is no target any more: a longer physics step lowers it
+    # while the run gets faster (it was ">= 5" at the 1 ms step).
+    h_ms = b["physics_step_s"] * 1e3
+    say(
+        f"   ndscd batch : {b['sim_s_per_wall_s']:8.0f} sim s/wall s, "
+        f"{b['sim_s_per_cpu_s']:8.0f} sim s/CPU s, {b['physics_steps_per_s']:10.0f} physics "
+        f"steps/s at {h_ms:g} ms ({b['wall_s']:.3f} s wall, {b['cpu_s']:.3f} s CPU)"
+    )
+    say(
+        f"   without CSV : {nocsv['sim_s_per_wall_s']:8.0f} sim s/wall s, "
+        f"{nocsv['sim_s_per_cpu_s']:8.0f} sim s/CPU s ({nocsv['wall_s']:.3f} s wall, "
+        f"{nocsv['cpu_s']:.3f} s CPU): the CSV's share "
+        f"{100.0 * (1.0 - nocsv['cpu_s'] / b['cpu_s']):.0f} % of the CPU"
+    )
+    say(
+        f"   JSBSim c172p: {j['sim_s_per_wall_s']:8.0f} sim s/wall s, "
+        f"{j['sim_s_per_cpu_s']:8.0f} sim s/CPU s, {j['steps_per_s']:10.0f} "
+        f"steps/s at dt={j['dt_s']:.6f} s (jsbsim {j['jsbsim_version']}, best of 3)"
+    )
+    say(
+        f"   ratio of sim s/wall s: {ratio_sim:.2f} (target >= 3); of sim s/CPU s: "
+        f"{ratio_cpu:.2f}; of steps/s: {ratio_steps:.2f} (no target: steps differ in length)"
+    )
+    return {"sim_s_per_wall_s": ratio_sim, "sim_s_per_cpu_s": ratio_cpu, "steps": ratio_steps}
 
 
 def bench_jsbsim(python, seconds):
@@ -131,11 +184,11 @@ def bench_jsbsim(python, seconds):
     return json.loads(r.stdout.strip().splitlines()[-1])
 
 
-def bench_lockstep(logs, prefix=()):
+def bench_lockstep(logs, prefix=(), ndscd=None):
     r = subprocess.run(
         [
             *prefix,
-            NDSCD,
+            ndscd or NDSCD,
             "up",
             "--speed",
             "0",
@@ -274,7 +327,163 @@ def bench_realtime(tmp, seconds, flood, prefix=(), trigger="state", rt_priority=
     return res
 
 
-def bench_sweep(tmp):
+def flood_cpu_run(tmp, flood_s, ndscd, idle_s=5.0, burst_ms=1.0):
+    """One run of the daemon's CPU with the ground link idle, then flooded: `ndscd up` in real
+    time (the configuration of `bench_realtime`), 1 s to start, `idle_s` without traffic, then
+    `tools/bench/flood.py` at 10 000 datagrams/s for `flood_s`; the daemon's utime+stime over
+    each window (the flood's window starts 0.5 s after the flooder, as Python takes that long to
+    start). Returns the two CPU shares [% of a core] and the daemon's gcs link line."""
+    cfg = realtime_config(tmp, "state", 0)
+    logs = tempfile.mkdtemp(dir=tmp, prefix="flood")
+    port = free_port()
+    total = 1.0 + idle_s + 0.5 + flood_s + 1.0
+    cmd = [
+        ndscd,
+        "up",
+        "--config",
+        cfg,
+        "--duration",
+        str(total),
+        "--quiet",
+        "--log-dir",
+        logs,
+        "--state-dir",
+        f"{logs}/state",
+        "--gcs-bind",
+        f"127.0.0.1:{port}",
+        "--api-bind",
+        "127.0.0.1:0",
+    ]
+    p = subprocess.Popen(cmd, stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True)
+    try:
+        t_start = time.monotonic()
+
+        def at(t, what):
+            time.sleep(max(0.0, t_start + t - time.monotonic()))
+            s = proc_sample(p.pid)
+            if s is None:
+                raise SystemExit(f"flood run: the daemon is gone before {what}")
+            return time.monotonic(), s[1]
+
+        i0 = at(1.0, "the idle window")
+        i1 = at(1.0 + idle_s, "the flood")
+        flooder = subprocess.Popen(
+            [
+                sys.executable,
+                "tools/bench/flood.py",
+                "--target",
+                f"127.0.0.1:{port}",
+                "--rate",
+                "10000",
+                "--seconds",
+                str(flood_s + 0.5),
+                "--burst-ms",
+                str(burst_ms),
+            ],
+            stdout=subprocess.PIPE,
+            text=True,
+        )
+        f0 = at(1.0 + idle_s + 0.5, "the flood window")
+        f1 = at(1.0 + idle_s + 0.5 + flood_s, "the end of the flood")
+        fo, _ = flooder.communicate(timeout=30)
+        out, err = p.communicate(timeout=60)
+    finally:
+        if p.poll() is None:
+            p.kill()
+            p.wait()
+    if p.returncode != 0:
+        raise SystemExit(f"flood run failed: {err[-2000:]}")
+    gcs = re.search(r"^gcs link: .*?(?= \| api link|$)", out, re.MULTILINE)
+    return {
+        "idle_cpu_pct": 100.0 * (i1[1] - i0[1]) / (i1[0] - i0[0]),
+        "flood_cpu_pct": 100.0 * (f1[1] - f0[1]) / (f1[0] - f0[0]),
+        "flood": json.loads(fo.strip().splitlines()[-1]),
+        "gcs_line": gcs.group(0) if gcs else "",
+    }
+
+
+def spread(xs):
+    """median, min, max."""
+    xs = sorted(xs)
+    n = len(xs)
+    med = xs[n // 2] if n % 2 else 0.5 * (xs[n // 2 - 1] + xs[n // 2])
+    return med, xs[0], xs[-1]
+
+
+def only_flood(tmp, repeats, flood_s, binaries, burst_ms=1.0):
+    """`--only flood`: `repeats` rounds of `flood_cpu_run`, the binaries alternated in each
+    round; per binary every run and the median with the spread."""
+    say(
+        f"flood: daemon CPU, 5 s idle then {flood_s:.0f} s at 10 000 datagrams/s, "
+        f"bursts every {burst_ms:g} ms, {repeats} rounds, load average at start {' '.join(machine()['loadavg'])}"
+    )
+    res = {b: [] for b in binaries}
+    for k in range(repeats):
+        for b in binaries:
+            r = flood_cpu_run(tmp, flood_s, b, burst_ms=burst_ms)
+            res[b].append(r)
+            say(
+                f"   round {k + 1} {b}: idle {r['idle_cpu_pct']:.2f} %, flooded "
+                f"{r['flood_cpu_pct']:.2f} %; {r['gcs_line']}"
+            )
+    for b, rs in res.items():
+        fm, flo, fhi = spread([r["flood_cpu_pct"] for r in rs])
+        im, ilo, ihi = spread([r["idle_cpu_pct"] for r in rs])
+        say(
+            f"   {b}: flooded median {fm:.2f} % ({flo:.2f} to {fhi:.2f}), idle median "
+            f"{im:.2f} % ({ilo:.2f} to {ihi:.2f})"
+        )
+    return res
+
+
+def child_cpu_s():
+    """utime+stime of the waited-for children so far [s]."""
+    r = resource.getrusage(resource.RUSAGE_CHILDREN)
+    return r.ru_utime + r.ru_stime
+
+
+def only_lockstep(tmp, repeats, binaries):
+    """`--only lockstep`: `repeats` rounds of the lockstep run and the ping-pong, both on CPU 0
+    and where the scheduler puts them, the binaries alternated; the ratio and the CPU time
+    (both processes, user + system) per control period and per round trip, with medians."""
+    say(
+        f"lockstep vs ping-pong, {repeats} rounds, load average at start "
+        f"{' '.join(machine()['loadavg'])}"
+    )
+    placements = [("cpu0", ("taskset", "-c", "0")), ("scheduler", ())]
+    res = {(b, pl): [] for b in binaries for pl, _ in placements}
+    for k in range(repeats):
+        for pl, prefix in placements:
+            c0 = child_cpu_s()
+            pp = bench_pingpong(3.0, 320, 93, prefix)
+            pp_cpu_us = (child_cpu_s() - c0) / (pp["round_trips_per_s"] * 3.0) * 1e6
+            for b in binaries:
+                c0 = child_cpu_s()
+                ls = bench_lockstep(f"{tmp}/lockstep", prefix, b)
+                n = ls["ticks_per_s"] * ls["wall_s"]
+                ls_cpu_us = (child_cpu_s() - c0) / n * 1e6
+                r = ls["ticks_per_s"] / pp["round_trips_per_s"]
+                res[(b, pl)].append(
+                    {"ratio": r, "period_cpu_us": ls_cpu_us, "rtt_cpu_us": pp_cpu_us}
+                )
+                say(
+                    f"   round {k + 1} {pl:9s} {b}: {ls['ticks_per_s']:.0f} periods/s "
+                    f"({ls_cpu_us:.2f} us CPU each), ping-pong {pp['round_trips_per_s']:.0f}/s "
+                    f"({pp_cpu_us:.2f} us CPU each), ratio {r:.3f}"
+                )
+    for (b, pl), rs in res.items():
+        m, lo, hi = spread([r["ratio"] for r in rs])
+        cm, clo, chi = spread([r["period_cpu_us"] for r in rs])
+        pm, plo, phi = spread([r["rtt_cpu_us"] for r in rs])
+        say(
+            f"   {pl:9s} {b}: ratio median {m:.3f} ({lo:.3f} to {hi:.3f}); CPU per period "
+            f"{cm:.2f} us ({clo:.2f} to {chi:.2f}), per round trip {pm:.2f} us ({plo:.2f} to "
+            f"{phi:.2f})"
+        )
+    return res
+
+
+def bench_sweep(tmp, config="configs/sweeps/bench10.toml"):
     r0 = resource.getrusage(resource.RUSAGE_CHILDREN)
     t0 = time.perf_counter()
     subprocess.run(
@@ -282,9 +491,9 @@ def bench_sweep(tmp):
             NDSCD,
             "sweep",
             "--config",
-            "configs/sweeps/bench10.toml",
+            config,
             "--out",
-            f"{tmp}/sweep",
+            f"{tmp}/sweep-{os.path.basename(config)}",
             "--jobs",
             "2",
         ],
@@ -299,17 +508,56 @@ def bench_sweep(tmp):
     return {"wall_s": wall, "cpu_s": cpu, "wall_on_2_free_cores_s": cpu / 2.0}
 
 
+def bench_sweep100(tmp, ok):
+    """Section 6b: a hundred 300 s helix runs (configs/sweeps/bench100.toml) on 2 cores."""
+    say("\n6b. sweep of a hundred 300 s helix runs (configs/sweeps/bench100.toml, --jobs 2)")
+    sw = bench_sweep(tmp, "configs/sweeps/bench100.toml")
+    ok["sweep of a hundred <= 10 s"] = sw["wall_s"] <= 10.0
+    say(
+        f"   wall {sw['wall_s']:.2f} s (target <= 10 s); CPU {sw['cpu_s']:.2f} s, i.e. "
+        f"{sw['wall_on_2_free_cores_s']:.2f} s on 2 free cores"
+    )
+    return sw
+
+
 def fmt3(xs):
     return " / ".join("nan" if math.isnan(x) else f"{x:.0f}" for x in xs)
 
 
 def main():
     ap = argparse.ArgumentParser()
-    ap.add_argument("--jsbsim-python", required=True)
+    ap.add_argument("--jsbsim-python", help="python of the JSBSim venv (the full run)")
     ap.add_argument("--realtime-s", type=float, default=60.0)
     ap.add_argument("--json", default=None, help="also write all results here")
+    ap.add_argument(
+        "--only",
+        choices=("flood", "lockstep"),
+        help="only the ground-link flood's CPU, or only lockstep vs ping-pong, repeated",
+    )
+    ap.add_argument("--repeats", type=int, default=3, help="rounds of --only")
+    ap.add_argument("--flood-s", type=float, default=15.0, help="flood window of --only flood [s]")
+    ap.add_argument("--burst-ms", type=float, default=1.0, help="the flood's burst period [ms]")
+    ap.add_argument(
+        "--ndscd",
+        action="append",
+        help="ndscd binaries for --only, alternated in each round (default target/release/ndscd)",
+    )
     args = ap.parse_args()
     tmp = tempfile.mkdtemp(prefix="ndscd-bench-")
+    if args.only:
+        binaries = args.ndscd or [NDSCD]
+        if args.only == "flood":
+            res = only_flood(tmp, args.repeats, args.flood_s, binaries, args.burst_ms)
+        else:
+            res = {
+                f"{b} {pl}": v for (b, pl), v in only_lockstep(tmp, args.repeats, binaries).items()
+            }
+        if args.json:
+            with open(args.json, "w") as f:
+                json.dump(res, f, indent=1)
+        return
+    if not args.jsbsim_python:
+        ap.error("--jsbsim-python is needed for the full run")
     ok = {}
 
     m = machine()
@@ -323,20 +571,14 @@ def main():
     for name, ns in med.items():
         say(f"   {name:45s} {ns:10.1f} ns")
 
-    say("\n2. batch: aircraft helix 300 s (1 kHz physics, 250 Hz control, CSV 50 Hz), best of 3")
+    say(
+        "\n2. batch: aircraft helix 300 s (250 Hz control, CSV 50 Hz), best of 3, vs JSBSim "
+        "c172p flying alone"
+    )
     b = bench_batch(3)
+    b_nocsv = bench_batch(3, write_csv=False)
     j = bench_jsbsim(args.jsbsim_python, 300.0)
-    ratio = b["physics_steps_per_s"] / j["steps_per_s"]
-    ok["batch steps/s ratio >= 5"] = ratio >= 5
-    say(
-        f"   ndscd batch : {b['sim_s_per_wall_s']:8.0f} sim s/wall s, "
-        f"{b['physics_steps_per_s']:10.0f} physics steps/s ({b['wall_s']:.3f} s wall)"
-    )
-    say(
-        f"   JSBSim c172p: {j['sim_s_per_wall_s']:8.0f} sim s/wall s, {j['steps_per_s']:10.0f} "
-        f"steps/s at dt={j['dt_s']:.6f} s (jsbsim {j['jsbsim_version']}, best of 3)"
-    )
-    say(f"   ratio of steps/s: {ratio:.2f} (target >= 5)")
+    batch_ratios = report_batch_vs_jsbsim(b, b_nocsv, j, ok)
 
     say("\n3. lockstep over UDP (ndscd up --speed 0 --duration 300 --no-gcs) vs bare ping-pong")
     # Placement matters on a VM: a wake-up on the other (halted) vCPU costs tens of us, so the
@@ -460,6 +702,8 @@ def main():
         f"{sw['wall_on_2_free_cores_s']:.2f} s on 2 free cores"
     )
 
+    sw100 = bench_sweep100(tmp, ok)
+
     with open("/proc/loadavg") as f:
         load = " ".join(f.read().split()[:3])
     say(f"\nload average at end {load}")
@@ -473,11 +717,14 @@ def main():
                     "machine": m,
                     "criterion_ns": med,
                     "batch": b,
+                    "batch_no_csv": b_nocsv,
+                    "batch_vs_jsbsim": batch_ratios,
                     "jsbsim": j,
                     "lockstep": lockstep,
                     "timers": timers,
                     "realtime": rt,
                     "sweep": sw,
+                    "sweep100": sw100,
                     "targets": ok,
                 },
                 f,
