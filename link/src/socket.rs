@@ -291,6 +291,29 @@ impl MavSocket {
         }
         first_err.map_or(Ok(()), Err)
     }
+
+    /// Sends a datagram of `frames` frames the caller encoded (with encoders of its own, e.g.
+    /// one per system id of a fleet) to `to`, or to every known peer when `to` is None.
+    /// Counted like every send.
+    pub fn send_encoded(
+        &mut self,
+        dgram: &[u8],
+        frames: usize,
+        to: Option<SocketAddr>,
+    ) -> io::Result<()> {
+        let Some(to) = to else {
+            let mut first_err = None;
+            for &to in &self.rx.peers.addrs {
+                let sent = self.sock.send_to(dgram, to);
+                if let Err(e) = count_sent(&mut self.rx.stats, sent, frames) {
+                    first_err.get_or_insert(e);
+                }
+            }
+            return first_err.map_or(Ok(()), Err);
+        };
+        let sent = self.sock.send_to(dgram, to);
+        count_sent(&mut self.rx.stats, sent, frames)
+    }
 }
 
 /// The socket's descriptor, for waiting on it with a precise deadline ([`crate::rt`]).

@@ -32,6 +32,7 @@ pub mod aero;
 pub mod airframe;
 pub mod atmosphere;
 pub mod diag;
+pub mod fleet;
 pub mod ground;
 pub mod integrator;
 pub mod model;

@@ -2,7 +2,9 @@
 //! stamp ([`SimulatedClock`]), the command echoing it so the simulator advances exactly one
 //! period per tick. A lost datagram is recovered by resending the last command after
 //! `retransmit` of wall time (the simulator's time check makes that idempotent); a repeated or
-//! older state is counted as a duplicate and ignored.
+//! older state is counted as a duplicate and ignored. A fleet ticks once every vehicle has a
+//! new state (the simulator sends them in one datagram) and answers with one datagram of all
+//! the commands; the simulator steps every aircraft once it has them all.
 
 use std::future::Future;
 use std::time::Instant;
@@ -10,25 +12,29 @@ use std::time::Instant;
 use ndsc_sim::ActuatorCommand;
 
 use super::tick_body::{Dispatch, TickAt};
-use super::{Controller, Loop, LoopParams, StopReason};
+use super::{FleetMember, Loop, LoopParams, StopReason};
 use crate::clock::{Clock, SimulatedClock};
-use crate::link::{SimEvent, SimLink};
-use crate::record::TickSink;
+use crate::link::{SimEvent, SimLink, SimSample};
 
 impl Loop {
-    /// Runs lockstep until the duration, `shutdown`, a crash or a silent simulator.
+    /// Runs lockstep until the duration, `shutdown`, a crash of every vehicle or a silent
+    /// simulator.
     pub(super) async fn lockstep<F: Future<Output = ()>>(
         &mut self,
         link: &mut SimLink,
-        ctl: &mut dyn Controller,
+        fleet: &mut [FleetMember<'_>],
         p: &LoopParams,
-        sink: &mut dyn TickSink,
         shutdown: &mut std::pin::Pin<&mut F>,
     ) -> anyhow::Result<StopReason> {
+        let n = fleet.len();
         let nominal_dt = 1.0 / p.rate_hz;
         let mut clock = SimulatedClock::default();
-        let mut last_time_us: Option<u64> = None;
-        let mut last_cmd: Option<(ActuatorCommand, u64)> = None;
+        // Per vehicle: the time stamp of the state its last tick used, and the new state
+        // waiting for the others' (a fleet ticks on a full set).
+        let mut last_time_us: Vec<Option<u64>> = vec![None; n];
+        let mut waiting: Vec<Option<SimSample>> = vec![None; n];
+        let mut samples: Vec<SimSample> = Vec::with_capacity(n);
+        let mut last_cmds: Vec<(ActuatorCommand, u64)> = Vec::with_capacity(n);
         let mut last_heard = Instant::now();
         let mut warned_period = false;
         // Deadlines rather than a fresh timeout per datagram, so a flood of garbage (or of
@@ -49,14 +55,14 @@ impl Loop {
             );
             let events = match events {
                 Err(_silence) => {
-                    match last_cmd {
-                        Some((c, t)) => {
-                            self.stats.retransmits += 1;
-                            let _ = link.send_actuators(&c, t, true).await;
-                        }
-                        None => {
-                            let _ = link.send_heartbeat().await;
-                        }
+                    if last_cmds.is_empty() {
+                        let _ = link.send_heartbeat().await;
+                    } else {
+                        self.stats.retransmits += 1;
+                        let _ = match last_cmds.as_slice() {
+                            [(c, t)] => link.send_actuators(c, *t, true).await,
+                            cmds => link.send_fleet_actuators(cmds, true).await,
+                        };
                     }
                     resend_at = tokio::time::Instant::now() + p.retransmit;
                     continue;
@@ -69,22 +75,37 @@ impl Loop {
                 }
                 Ok(Ok(ev)) => ev,
             };
-            for ev in events {
+            for (k, ev) in events {
                 let s = match ev {
                     SimEvent::Text(sev, text) => {
-                        sink.on_sim_text(sev, &text);
+                        if let Some(m) = fleet.get_mut(k) {
+                            m.sink.on_sim_text(sev, &text);
+                        }
                         continue;
                     }
                     SimEvent::State(s) => s,
                 };
-                if last_time_us.is_some_and(|t| s.time_us <= t) {
+                let (Some(last), Some(w)) = (last_time_us.get(k), waiting.get_mut(k)) else {
+                    continue;
+                };
+                if last.is_some_and(|t| s.time_us <= t) {
                     self.stats.duplicates += 1;
                     continue;
                 }
+                *w = Some(s);
+                if waiting.iter().any(Option::is_none) {
+                    continue;
+                }
+                samples.clear();
+                samples.extend(waiting.iter_mut().filter_map(Option::take));
+                let Some(first) = samples.first().copied() else {
+                    continue;
+                };
                 last_heard = Instant::now();
                 resend_at = tokio::time::Instant::now() + p.retransmit;
-                let dt = last_time_us.map_or(nominal_dt, |t| (s.time_us - t) as f64 * 1e-6);
-                if !warned_period && last_time_us.is_some() && (dt - nominal_dt).abs() > 1e-6 {
+                let prev = last_time_us.first().copied().flatten();
+                let dt = prev.map_or(nominal_dt, |t| (first.time_us - t) as f64 * 1e-6);
+                if !warned_period && prev.is_some() && (dt - nominal_dt).abs() > 1e-6 {
                     warned_period = true;
                     tracing::warn!(
                         "the simulator steps {:.6} s per command, the loop is set to {:.6} s \
@@ -94,27 +115,30 @@ impl Loop {
                         p.rate_hz
                     );
                 }
-                clock.advance_to(s.state.time_s);
+                clock.advance_to(first.state.time_s);
                 let t = clock.now_s();
                 let done = p.duration_s.is_some_and(|d| t >= d - 1e-9);
                 let at = TickAt {
                     t_s: t,
                     dt_s: dt,
-                    sample: &s,
-                    started: s.received,
+                    samples: &samples,
+                    started: first.received,
                 };
                 let dispatch = if done {
                     Dispatch::Withheld
                 } else {
-                    Dispatch::Echo(s.time_us)
+                    Dispatch::Echo
                 };
-                let cmd = self.tick(link, ctl, sink, at, dispatch).await?;
-                last_time_us = Some(s.time_us);
-                last_cmd = Some((cmd, s.time_us));
+                self.tick(link, fleet, at, dispatch).await?;
+                for (l, s) in last_time_us.iter_mut().zip(&samples) {
+                    *l = Some(s.time_us);
+                }
+                last_cmds.clear();
+                last_cmds.extend_from_slice(&self.cmds);
                 if done {
                     return Ok(StopReason::Duration);
                 }
-                if s.state.crashed {
+                if samples.iter().all(|s| s.state.crashed) {
                     return Ok(StopReason::Crashed);
                 }
             }

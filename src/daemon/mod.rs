@@ -11,7 +11,7 @@
 //!
 //! | file | what |
 //! |---|---|
-//! | `mod.rs` | [`LoopParams`], [`StopReason`], [`run_loop`] and the loop's state over one run |
+//! | `mod.rs` | [`LoopParams`], [`StopReason`], [`run_loop`], [`run_fleet`] and its [`FleetMember`]s, the loop's state over one run |
 //! | `controller.rs` | the [`Controller`] seam and its [`ControllerReport`]; [`HoldTrim`], [`CascadeController`], [`build_controller`] |
 //! | `vehicle_controller.rs` | [`VehicleController`]: the autopilot's pilot and the ground router behind the seam |
 //! | `stats.rs` | [`LoopStats`]: the loop's own measurements and their summary line |
@@ -70,6 +70,14 @@ pub enum StopReason {
     Crashed,
 }
 
+/// One vehicle of the loop: its controller and where its ticks are recorded.
+pub struct FleetMember<'a> {
+    /// The vehicle's controller.
+    pub ctl: &'a mut dyn Controller,
+    /// Its records (CSV, `.tlog` of its simulator frames, status).
+    pub sink: &'a mut dyn TickSink,
+}
+
 /// Runs the loop until `duration_s`, `shutdown` or an error (the simulator went silent).
 /// Stats are returned in both cases where the loop ran.
 pub async fn run_loop<F: Future<Output = ()>>(
@@ -79,31 +87,57 @@ pub async fn run_loop<F: Future<Output = ()>>(
     sink: &mut dyn TickSink,
     shutdown: F,
 ) -> anyhow::Result<(StopReason, LoopStats)> {
+    run_fleet(link, &mut [FleetMember { ctl, sink }], p, shutdown).await
+}
+
+/// [`run_loop`] for a fleet: one tick steps every vehicle on its own state (vehicle k is the
+/// link's system id k + 1) and sends all their commands in one datagram. One member is the
+/// single vehicle of [`run_loop`]. The loop stops at the duration, on `shutdown`, or when every
+/// vehicle crashed; its stats count fleet ticks (a period) and every vehicle's commands.
+pub async fn run_fleet<F: Future<Output = ()>>(
+    link: &mut SimLink,
+    fleet: &mut [FleetMember<'_>],
+    p: &LoopParams,
+    shutdown: F,
+) -> anyhow::Result<(StopReason, LoopStats)> {
     anyhow::ensure!(
         p.rate_hz.is_finite() && (50.0..=1000.0).contains(&p.rate_hz),
         "control rate must be in [50, 1000] Hz, got {}",
         p.rate_hz
     );
+    anyhow::ensure!(
+        fleet.len() == link.vehicles(),
+        "{} controllers for a simulator link of {} vehicles",
+        fleet.len(),
+        link.vehicles()
+    );
     tokio::pin!(shutdown);
+    let n = fleet.len();
     let mut lp = Loop {
         stats: LoopStats::default(),
         start: Instant::now(),
         last_tick_wall: None,
         last_hb: Instant::now(),
         mode: p.mode,
+        vehicle_ticks: vec![0; n],
+        cmds: Vec::with_capacity(n),
+        split: vec![Vec::new(); n],
     };
     link.send_heartbeat()
         .await
         .context("first heartbeat to the simulator")?;
     let reason = match p.mode {
-        TimeMode::Lockstep => lp.lockstep(link, ctl, p, sink, &mut shutdown).await,
-        TimeMode::Realtime => lp.realtime(link, ctl, p, sink, &mut shutdown).await,
+        TimeMode::Lockstep => lp.lockstep(link, fleet, p, &mut shutdown).await,
+        TimeMode::Realtime => lp.realtime(link, fleet, p, &mut shutdown).await,
     };
     lp.stats.wall_s = lp.start.elapsed().as_secs_f64();
     lp.stats.link = link.link_stats();
     lp.stats.assembly = link.assembly_stats();
-    sink.on_frames(lp.stats.last_t_s, link.take_captured())?;
-    sink.finish(&lp.stats)?;
+    let t = lp.stats.last_t_s;
+    lp.hand_out_frames(fleet, t, link.take_captured())?;
+    for m in fleet.iter_mut() {
+        m.sink.finish(&lp.stats)?;
+    }
     Ok((reason?, lp.stats))
 }
 
@@ -119,4 +153,10 @@ struct Loop {
     last_hb: Instant,
     /// The time mode, for the records.
     mode: TimeMode,
+    /// Each vehicle's records so far (the index of its next record).
+    vehicle_ticks: Vec<u64>,
+    /// The tick's commands, vehicle by vehicle, with the time stamp each is sent with (reused).
+    cmds: Vec<(ndsc_sim::ActuatorCommand, u64)>,
+    /// A fleet's captured frames, vehicle by vehicle (buffers reused from tick to tick).
+    split: Vec<Vec<Vec<u8>>>,
 }

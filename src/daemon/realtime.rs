@@ -3,7 +3,8 @@
 //! period of state time, with a tick on the latest state after 1.5 periods without one (PX4's
 //! controllers run on their sensor data the same way); with `"timer"` the ticks come from a
 //! timer thread sleeping to absolute deadlines ([`PreciseTicker`]) and a state waits up to a
-//! period for its tick.
+//! period for its tick. A fleet ticks every vehicle on its latest state (the simulator sends
+//! them in one datagram) once each has one, and sends all the commands in one datagram.
 
 use std::future::Future;
 use std::time::{Duration, Instant};
@@ -12,11 +13,10 @@ use anyhow::Context;
 
 use super::tick_body::{Dispatch, TickAt};
 use super::ticker::PreciseTicker;
-use super::{Controller, Loop, LoopParams, StopReason};
+use super::{FleetMember, Loop, LoopParams, StopReason};
 use crate::clock::{Clock, MonotonicClock};
 use crate::config::RealtimeTrigger;
-use crate::link::{SimEvent, SimLink};
-use crate::record::TickSink;
+use crate::link::{SimEvent, SimLink, SimSample};
 
 impl Loop {
     /// Runs in real time on the configured trigger until the duration, `shutdown`, a crash or
@@ -24,24 +24,25 @@ impl Loop {
     pub(super) async fn realtime<F: Future<Output = ()>>(
         &mut self,
         link: &mut SimLink,
-        ctl: &mut dyn Controller,
+        fleet: &mut [FleetMember<'_>],
         p: &LoopParams,
-        sink: &mut dyn TickSink,
         shutdown: &mut std::pin::Pin<&mut F>,
     ) -> anyhow::Result<StopReason> {
+        let n = fleet.len();
         let mut rt = Realtime {
             clock: MonotonicClock::start(),
-            latest: None,
-            used_time_us: None,
+            latest: vec![None; n],
+            used_time_us: vec![None; n],
             last_t: None,
+            samples: Vec::with_capacity(n),
         };
         match p.trigger {
             RealtimeTrigger::State => {
-                self.realtime_on_state(&mut rt, link, ctl, p, sink, shutdown)
+                self.realtime_on_state(&mut rt, link, fleet, p, shutdown)
                     .await
             }
             RealtimeTrigger::Timer => {
-                self.realtime_on_timer(&mut rt, link, ctl, p, sink, shutdown)
+                self.realtime_on_timer(&mut rt, link, fleet, p, shutdown)
                     .await
             }
         }
@@ -56,9 +57,8 @@ impl Loop {
         &mut self,
         rt: &mut Realtime,
         link: &mut SimLink,
-        ctl: &mut dyn Controller,
+        fleet: &mut [FleetMember<'_>],
         p: &LoopParams,
-        sink: &mut dyn TickSink,
         shutdown: &mut std::pin::Pin<&mut F>,
     ) -> anyhow::Result<StopReason> {
         let period = Duration::from_secs_f64(1.0 / p.rate_hz);
@@ -70,7 +70,7 @@ impl Loop {
             let due = tokio::select! {
                 biased;
                 _ = shutdown.as_mut() => return Ok(StopReason::Shutdown),
-                r = link.recv() => self.absorb(rt, r, sink, min_step_us).await,
+                r = link.recv() => self.absorb(rt, r, fleet, min_step_us).await,
                 _ = tokio::time::sleep_until(fallback_at) => {
                     self.stats.fallback_ticks += 1;
                     Some(Instant::now())
@@ -78,7 +78,7 @@ impl Loop {
             };
             if let Some(start) = due {
                 last_tick = tokio::time::Instant::now();
-                if let Some(reason) = self.realtime_tick(rt, link, ctl, p, sink, start).await? {
+                if let Some(reason) = self.realtime_tick(rt, link, fleet, p, start).await? {
                     return Ok(reason);
                 }
             }
@@ -91,9 +91,8 @@ impl Loop {
         &mut self,
         rt: &mut Realtime,
         link: &mut SimLink,
-        ctl: &mut dyn Controller,
+        fleet: &mut [FleetMember<'_>],
         p: &LoopParams,
-        sink: &mut dyn TickSink,
         shutdown: &mut std::pin::Pin<&mut F>,
     ) -> anyhow::Result<StopReason> {
         let period = Duration::from_secs_f64(1.0 / p.rate_hz);
@@ -104,27 +103,27 @@ impl Loop {
                 biased;
                 _ = shutdown.as_mut() => return Ok(StopReason::Shutdown),
                 _ = ticker.tick() => {
-                    if let Some(reason) = self.realtime_tick(rt, link, ctl, p, sink, Instant::now()).await? {
+                    if let Some(reason) = self.realtime_tick(rt, link, fleet, p, Instant::now()).await? {
                         return Ok(reason);
                     }
                 }
                 r = link.recv() => {
-                    self.absorb(rt, r, sink, 0).await;
+                    self.absorb(rt, r, fleet, 0).await;
                 }
             }
             self.heartbeat(link).await;
         }
     }
 
-    /// Takes in what one receive from the simulator produced: a newer state becomes the latest
-    /// (an older or repeated one is counted as a duplicate), a text goes to the sink. Returns the
-    /// arrival of a state due a tick on the state trigger: at least `min_step_us` of state time
-    /// after the one the last tick used.
+    /// Takes in what one receive from the simulator produced: a newer state becomes its
+    /// vehicle's latest (an older or repeated one is counted as a duplicate), a text goes to
+    /// the vehicle's sink. Returns the arrival of a state due a tick on the state trigger: at
+    /// least `min_step_us` of state time after the one its vehicle's last tick used.
     async fn absorb(
         &mut self,
         rt: &mut Realtime,
         received: std::io::Result<crate::link::SimEvents>,
-        sink: &mut dyn TickSink,
+        fleet: &mut [FleetMember<'_>],
         min_step_us: u64,
     ) -> Option<Instant> {
         let events = match received {
@@ -137,40 +136,47 @@ impl Loop {
             }
         };
         let mut due = None;
-        for ev in events {
+        for (k, ev) in events {
             match ev {
                 SimEvent::State(s) => {
-                    if rt.latest.is_some_and(|l| s.time_us <= l.time_us) {
+                    let (Some(latest), Some(used)) = (rt.latest.get_mut(k), rt.used_time_us.get(k))
+                    else {
+                        continue;
+                    };
+                    if latest.is_some_and(|l| s.time_us <= l.time_us) {
                         self.stats.duplicates += 1;
                         continue;
                     }
-                    if rt.used_time_us.is_none_or(|u| s.time_us >= u + min_step_us) {
+                    if used.is_none_or(|u| s.time_us >= u + min_step_us) {
                         due = Some(s.received);
                     }
-                    rt.latest = Some(s);
+                    *latest = Some(s);
                 }
-                SimEvent::Text(sev, text) => sink.on_sim_text(sev, &text),
+                SimEvent::Text(sev, text) => {
+                    if let Some(m) = fleet.get_mut(k) {
+                        m.sink.on_sim_text(sev, &text);
+                    }
+                }
             }
         }
         due
     }
 
-    /// One real-time tick on the latest state; `start` is what started it (the state's arrival
-    /// or the timer's wake-up), for the tick latency. `Some` when the loop must stop.
+    /// One real-time tick on the latest states; `start` is what started it (the state's
+    /// arrival or the timer's wake-up), for the tick latency. `Some` when the loop must stop.
     async fn realtime_tick(
         &mut self,
         rt: &mut Realtime,
         link: &mut SimLink,
-        ctl: &mut dyn Controller,
+        fleet: &mut [FleetMember<'_>],
         p: &LoopParams,
-        sink: &mut dyn TickSink,
         start: Instant,
     ) -> anyhow::Result<Option<StopReason>> {
         let t = rt.clock.now_s();
         if p.duration_s.is_some_and(|d| t >= d) {
             return Ok(Some(StopReason::Duration));
         }
-        let Some(s) = rt.latest else {
+        if rt.latest.iter().any(Option::is_none) {
             anyhow::ensure!(
                 t < p.sim_timeout.as_secs_f64(),
                 "no state from the simulator within {:.1} s",
@@ -178,39 +184,49 @@ impl Loop {
             );
             let _ = link.send_heartbeat().await;
             return Ok(None);
+        }
+        rt.samples.clear();
+        rt.samples.extend(rt.latest.iter().flatten().copied());
+        let Some(oldest) = rt.samples.iter().map(|s| s.received).min() else {
+            return Ok(None);
         };
         anyhow::ensure!(
-            s.received.elapsed() < p.sim_timeout,
+            oldest.elapsed() < p.sim_timeout,
             "the simulator was silent for {:.1} s",
-            s.received.elapsed().as_secs_f64()
+            oldest.elapsed().as_secs_f64()
         );
-        if rt.used_time_us == Some(s.time_us) {
+        if rt.samples.first().map(|s| s.time_us) == rt.used_time_us.first().copied().flatten() {
             self.stats.stale_ticks += 1;
         }
-        rt.used_time_us = Some(s.time_us);
+        for (u, s) in rt.used_time_us.iter_mut().zip(&rt.samples) {
+            *u = Some(s.time_us);
+        }
         let dt = rt.last_t.map_or(1.0 / p.rate_hz, |l| t - l);
         rt.last_t = Some(t);
         let at = TickAt {
             t_s: t,
             dt_s: dt,
-            sample: &s,
+            samples: &rt.samples,
             started: start,
         };
-        self.tick(link, ctl, sink, at, Dispatch::Stamped(&rt.clock))
+        self.tick(link, fleet, at, Dispatch::Stamped(&rt.clock))
             .await?;
-        Ok(s.state.crashed.then_some(StopReason::Crashed))
+        let all_crashed = rt.samples.iter().all(|s| s.state.crashed);
+        Ok(all_crashed.then_some(StopReason::Crashed))
     }
 }
 
 /// The real-time loop's state between ticks.
 struct Realtime {
     clock: MonotonicClock,
-    /// The newest state received.
-    latest: Option<crate::link::SimSample>,
-    /// The time stamp of the state the last tick used [us].
-    used_time_us: Option<u64>,
+    /// The newest state received, vehicle by vehicle.
+    latest: Vec<Option<SimSample>>,
+    /// The time stamp of the state each vehicle's last tick used [us].
+    used_time_us: Vec<Option<u64>>,
     /// The loop-clock time of the last tick [s].
     last_t: Option<f64>,
+    /// The tick's samples (reused).
+    samples: Vec<SimSample>,
 }
 
 /// The least state time [us] between two states that start ticks at `rate_hz`: seven eighths

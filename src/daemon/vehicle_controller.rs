@@ -181,6 +181,7 @@ impl Controller for VehicleController {
                     geo: *ap.frame(),
                     mission_current: self.router.mission_current(ap),
                     msgs: out,
+                    system_id: self.router.system_id(),
                 });
             }
         }

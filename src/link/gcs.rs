@@ -85,6 +85,8 @@ pub struct OutBatch {
     pub mission_current: MissionCurrent,
     /// The messages and their routes.
     pub msgs: Vec<(Route, Out)>,
+    /// The system id of the vehicle the batch is from (1 unless in a fleet).
+    pub system_id: u8,
 }
 
 /// Counters of both links.
@@ -208,6 +210,64 @@ impl Link {
         self.flush(&dests, &dgram, n);
     }
 
+    /// Takes in the datagram `info` received: logs its frames, drops protected ones without a
+    /// valid signature (signing on, counted in `unsigned_refused`), hand-decodes a command
+    /// outside the dialect, and gives each frame (or that command) to `each`.
+    fn receive(
+        &mut self,
+        info: ndsc_link::RecvInfo,
+        verifier: Option<&super::signing::Verifier>,
+        unsigned_refused: &mut u64,
+        mut each: impl FnMut(Decoded<'_>),
+    ) {
+        let datagram = self.sock.datagram();
+        if let Some(t) = self.tlog.as_mut() {
+            for f in &self.frames {
+                if let Some(b) = datagram.get(f.span.clone()) {
+                    t.frame(b);
+                }
+            }
+        }
+        // A command whose MAV_CMD the dialect lacks fails to parse after its CRC passed:
+        // decode it by hand so it gets its UNSUPPORTED. It starts where the decoded frames end
+        // (unless frames of unknown messages were skipped).
+        let mut extra = None;
+        if let Some(DecodeError::BadPayload { msgid }) = info.error {
+            let command_msg =
+                msgid == mav::COMMAND_LONG_DATA::ID || msgid == mav::COMMAND_INT_DATA::ID;
+            if command_msg && info.unknown == 0 {
+                let off = self.frames.last().map_or(0, |f| f.span.end);
+                let bytes = datagram.get(off..).unwrap_or_default();
+                // a command: needs the signature when signing is on
+                if verifier.is_some_and(|v| !v.verify(bytes)) {
+                    *unsigned_refused += 1;
+                } else {
+                    extra = translate::decode_unknown_command(bytes);
+                }
+            }
+        }
+        let extra_peer = extra.is_some();
+        for f in &self.frames {
+            let refused = verifier.is_some_and(|v| {
+                super::signing::protected(&f.msg)
+                    && !v.verify(datagram.get(f.span.clone()).unwrap_or_default())
+            });
+            if refused {
+                *unsigned_refused += 1;
+                continue;
+            }
+            each(Decoded::Frame(&f.header, &f.msg));
+        }
+        if let Some((from, msg)) = extra {
+            each(Decoded::Extra(from, msg));
+        }
+        self.frames.clear();
+        if extra_peer {
+            // the socket remembers senders of decoded frames; this one too
+            self.sock.note_peer(info.from);
+        }
+    }
+
     fn flush(&mut self, dests: &[SocketAddr], dgram: &[u8], frames: usize) {
         if dgram.is_empty() {
             return;
@@ -217,6 +277,42 @@ impl Link {
             let _ = self.sock.try_send_encoded(dgram, frames, *d);
         }
     }
+}
+
+/// One frame of a datagram, or a command outside the dialect decoded by hand.
+enum Decoded<'a> {
+    Frame(&'a mavlink::MavHeader, &'a mav::MavMessage),
+    Extra(Endpoint, GroundIn),
+}
+
+/// A batch's messages as frames for the GCS link (0) and the API link (1), by their routes;
+/// the newest heartbeat in it becomes `hb` (sent at `last_hb`).
+fn route_batch(batch: &OutBatch, hb: &mut HeartbeatInfo, last_hb: &mut Instant) -> [Vec<Wire>; 2] {
+    let mut per_link: [Vec<Wire>; 2] = [Vec::new(), Vec::new()];
+    for (route, o) in &batch.msgs {
+        if let Out::Heartbeat(h) = o {
+            *hb = *h;
+            *last_hb = Instant::now();
+        }
+        let w = translate::encode(
+            o,
+            batch.telemetry.as_ref(),
+            &batch.geo,
+            &batch.mission_current,
+        );
+        match route {
+            Route::All => {
+                per_link[0].extend(w.iter().cloned());
+                per_link[1].extend(w);
+            }
+            Route::Link(i) => {
+                if let Some(v) = per_link.get_mut((*i as usize).min(1)) {
+                    v.extend(w);
+                }
+            }
+        }
+    }
+    per_link
 }
 
 /// Binds both links and starts their task. A busy default port falls back to an ephemeral
@@ -287,25 +383,7 @@ async fn run(
             batch = out_rx.recv() => {
                 let Some(batch) = batch else { break };
                 geo = batch.geo;
-                let mut per_link: [Vec<Wire>; 2] = [Vec::new(), Vec::new()];
-                for (route, o) in &batch.msgs {
-                    if let Out::Heartbeat(h) = o {
-                        hb = *h;
-                        last_hb = Instant::now();
-                    }
-                    let w = translate::encode(o, batch.telemetry.as_ref(), &batch.geo, &batch.mission_current);
-                    match route {
-                        Route::All => {
-                            per_link[0].extend(w.iter().cloned());
-                            per_link[1].extend(w);
-                        }
-                        Route::Link(i) => {
-                            if let Some(v) = per_link.get_mut((*i as usize).min(1)) {
-                                v.extend(w);
-                            }
-                        }
-                    }
-                }
+                let per_link = route_batch(&batch, &mut hb, &mut last_hb);
                 for (l, w) in links.iter_mut().zip(per_link.iter()) {
                     l.send_frames(w);
                 }
@@ -339,67 +417,20 @@ async fn run(
             let id = l.id;
             match r {
                 Ok(info) => {
-                    let datagram = l.sock.datagram();
-                    if let Some(t) = l.tlog.as_mut() {
-                        for f in &l.frames {
-                            if let Some(b) = datagram.get(f.span.clone()) {
-                                t.frame(b);
-                            }
-                        }
-                    }
-                    // A command whose MAV_CMD the dialect lacks fails to parse after its CRC
-                    // passed: decode it by hand so it gets its UNSUPPORTED. It starts where the
-                    // decoded frames end (unless frames of unknown messages were skipped).
-                    let mut extra = None;
-                    if let Some(DecodeError::BadPayload { msgid }) = info.error {
-                        let command_msg = msgid == mav::COMMAND_LONG_DATA::ID
-                            || msgid == mav::COMMAND_INT_DATA::ID;
-                        if command_msg && info.unknown == 0 {
-                            let off = l.frames.last().map_or(0, |f| f.span.end);
-                            let bytes = datagram.get(off..).unwrap_or_default();
-                            // a command: needs the signature when signing is on
-                            if verifier.as_ref().is_some_and(|v| !v.verify(bytes)) {
-                                unsigned_refused += 1;
-                            } else {
-                                extra = translate::decode_unknown_command(bytes);
-                            }
-                        }
-                    }
-                    let extra_peer = extra.is_some();
-                    let decoded = l
-                        .frames
-                        .drain(..)
-                        .filter(|f| match &verifier {
-                            Some(v)
-                                if super::signing::protected(&f.msg)
-                                    && !v.verify(
-                                        datagram.get(f.span.clone()).unwrap_or_default(),
-                                    ) =>
-                            {
-                                unsigned_refused += 1;
-                                false
-                            }
-                            _ => true,
-                        })
-                        .filter_map(|f| translate::decode(&f.header, &f.msg, &geo))
-                        .chain(extra);
-                    for (from, msg) in decoded {
+                    let link = l.id;
+                    l.receive(info, verifier.as_ref(), &mut unsigned_refused, |d| {
+                        let decoded = match d {
+                            Decoded::Frame(h, m) => translate::decode(h, m, &geo),
+                            Decoded::Extra(from, msg) => Some((from, msg)),
+                        };
+                        let Some((from, msg)) = decoded else { return };
                         if msg == GroundIn::Heartbeat {
                             last_gcs_hb = Some(Instant::now());
                         }
-                        let m = Inbound {
-                            link: l.id,
-                            from,
-                            msg,
-                        };
-                        if in_tx.try_send(m).is_err() {
+                        if in_tx.try_send(Inbound { link, from, msg }).is_err() {
                             inbound_dropped += 1;
                         }
-                    }
-                    if extra_peer {
-                        // the socket remembers senders of decoded frames; this one too
-                        l.sock.note_peer(info.from);
-                    }
+                    });
                 }
                 Err(e) => {
                     // ICMP port unreachable from a remote not listening, etc.: counted by the
@@ -422,5 +453,314 @@ async fn run(
         s.inbound_dropped = inbound_dropped;
         s.wall_heartbeats = wall_heartbeats;
         s.unsigned_refused = unsigned_refused;
+    }
+}
+
+/// Addresses of a fleet's ground links: one GCS link for every vehicle, and each vehicle's own
+/// API link (vehicle k's bind and remote at index k).
+#[derive(Clone, Debug, PartialEq)]
+pub struct FleetAddrs {
+    pub gcs_bind: SocketAddr,
+    pub gcs_remote: Option<SocketAddr>,
+    pub api_binds: Vec<SocketAddr>,
+    pub api_remotes: Vec<Option<SocketAddr>>,
+    /// MAVLink 2 signing key, as [`GcsAddrs::signing_key`].
+    pub signing_key: Option<[u8; 32]>,
+}
+
+/// What the fleet's GCS task gets from vehicle k's task: the frames for the GCS link, the
+/// vehicle's frame (for decoding its positions) and its latest heartbeat.
+struct ToGcs {
+    vehicle: usize,
+    geo: Geo,
+    wires: Vec<Wire>,
+}
+
+/// Binds a fleet's ground links and starts their tasks; returns each vehicle's handle, vehicle
+/// k (system id k + 1) at index k. `first[k]`: vehicle k's heartbeat until its loop produces
+/// one, and its frame.
+///
+/// One task owns the GCS socket, shared as a PX4 SITL fleet presents itself to QGroundControl:
+/// every vehicle's frames go out from its own system id (with its own sequence numbers), and a
+/// frame from the ground goes to the vehicles it may be for (its target system, every vehicle
+/// for a broadcast 0 or an untargeted message), each of which then checks it as PX4 does
+/// (`crate::protocol::targets_us`). Each vehicle's task owns its API socket, translates its
+/// batches and hands the GCS link's frames to the GCS task. A heartbeat of a ground station on
+/// the GCS link counts for every vehicle's link-loss timing, one on an API link for its
+/// vehicle.
+pub async fn start_fleet(
+    addrs: FleetAddrs,
+    first: Vec<(HeartbeatInfo, Geo)>,
+    tlog: Option<GroundTlog>,
+) -> io::Result<Vec<GcsHandle>> {
+    let n = first.len();
+    if addrs.api_binds.len() != n || addrs.api_remotes.len() != n || n == 0 || n > 255 {
+        return Err(io::Error::new(
+            io::ErrorKind::InvalidInput,
+            "one API address per vehicle (1..255 vehicles)",
+        ));
+    }
+    let gcs = bind_or_ephemeral(addrs.gcs_bind, "GCS link").await?;
+    let gcs_addr = gcs.local_addr()?;
+    let verifier = addrs.signing_key.map(super::signing::Verifier::new);
+    let gcs_hb: Arc<Mutex<Option<Instant>>> = Arc::new(Mutex::new(None));
+    let (to_gcs_tx, to_gcs_rx) = mpsc::channel::<ToGcs>(OUTBOUND_QUEUE);
+    let mut handles = Vec::with_capacity(n);
+    let mut in_txs = Vec::with_capacity(n);
+    let mut all_stats = Vec::with_capacity(n);
+    let mut geos = Vec::with_capacity(n);
+    for (k, (hb, geo)) in first.into_iter().enumerate() {
+        let bind = addrs.api_binds.get(k).copied().unwrap_or(addrs.gcs_bind);
+        let api = bind_or_ephemeral(bind, "API link").await?;
+        let (in_tx, in_rx) = mpsc::channel(INBOUND_QUEUE);
+        let (out_tx, out_rx) = mpsc::channel(OUTBOUND_QUEUE);
+        let stats = Arc::new(Mutex::new(GcsStats::default()));
+        handles.push(GcsHandle {
+            inbound: in_rx,
+            outbound: out_tx,
+            gcs_addr,
+            api_addr: api.local_addr()?,
+            stats: stats.clone(),
+        });
+        let system_id = (k + 1) as u8;
+        let link = Link {
+            id: API,
+            sock: AsyncMavSocket::from_socket(api, system_id, OURS.component_id),
+            remote: addrs.api_remotes.get(k).copied().flatten(),
+            frames: Vec::new(),
+            tlog: None,
+        };
+        let v = FleetVehicle {
+            system_id,
+            api: link,
+            in_tx: in_tx.clone(),
+            out_rx,
+            to_gcs: to_gcs_tx.clone(),
+            stats: stats.clone(),
+            hb,
+            geo,
+            gcs_hb: gcs_hb.clone(),
+            verifier: addrs.signing_key.map(super::signing::Verifier::new),
+        };
+        tokio::spawn(v.run());
+        in_txs.push(in_tx);
+        all_stats.push(stats);
+        geos.push(geo);
+    }
+    let g = FleetGcs {
+        link: Link {
+            id: GCS,
+            sock: AsyncMavSocket::from_socket(gcs, OURS.system_id, OURS.component_id),
+            remote: addrs.gcs_remote,
+            frames: Vec::new(),
+            tlog,
+        },
+        encoders: (1..=n)
+            .map(|id| ndsc_link::Encoder::new(id as u8, OURS.component_id))
+            .collect(),
+        in_txs,
+        stats: all_stats,
+        geos,
+        gcs_hb,
+        verifier,
+        rx: to_gcs_rx,
+    };
+    tokio::spawn(g.run());
+    Ok(handles)
+}
+
+/// The fleet's GCS task: the shared GCS socket.
+struct FleetGcs {
+    link: Link,
+    /// Vehicle k's frames go out with `encoders[k]` (system id k + 1).
+    encoders: Vec<ndsc_link::Encoder>,
+    in_txs: Vec<mpsc::Sender<Inbound>>,
+    stats: Vec<Arc<Mutex<GcsStats>>>,
+    geos: Vec<Geo>,
+    gcs_hb: Arc<Mutex<Option<Instant>>>,
+    verifier: Option<super::signing::Verifier>,
+    rx: mpsc::Receiver<ToGcs>,
+}
+
+impl FleetGcs {
+    async fn run(mut self) {
+        let n = self.in_txs.len();
+        let mut unsigned_refused = 0u64;
+        let mut dropped = vec![0u64; n];
+        let mut tick = tokio::time::interval(Duration::from_millis(250));
+        tick.set_missed_tick_behavior(tokio::time::MissedTickBehavior::Skip);
+        loop {
+            let l = &mut self.link;
+            tokio::select! {
+                r = l.sock.recv_into(&mut l.frames) => {
+                    let Ok(info) = r else { continue };
+                    let (geos, in_txs, gcs_hb) = (&self.geos, &self.in_txs, &self.gcs_hb);
+                    l.receive(info, self.verifier.as_ref(), &mut unsigned_refused, |d| {
+                        // Who the frame may be for: its target system, or every vehicle.
+                        let (target, fleet_echo) = match &d {
+                            Decoded::Frame(h, m) => {
+                                use mavlink::Message;
+                                let echo = (1..=n).contains(&(h.system_id as usize))
+                                    && h.component_id == OURS.component_id;
+                                (m.target_system_id(), echo)
+                            }
+                            Decoded::Extra(_, GroundIn::Command(c)) => (Some(c.target_system), false),
+                            Decoded::Extra(..) => (None, false),
+                        };
+                        if fleet_echo {
+                            return; // a vehicle's own frame looped back
+                        }
+                        let to = match target {
+                            None | Some(0) => 0..n,
+                            Some(t) if usize::from(t) <= n => usize::from(t) - 1..usize::from(t),
+                            Some(_) => return, // another system's
+                        };
+                        for k in to {
+                            let system_id = (k + 1) as u8;
+                            let decoded = match &d {
+                                Decoded::Frame(h, m) => match geos.get(k) {
+                                    Some(geo) => translate::decode_for(system_id, h, m, geo),
+                                    None => None,
+                                },
+                                Decoded::Extra(from, msg) => Some((*from, msg.clone())),
+                            };
+                            let Some((from, msg)) = decoded else { continue };
+                            if msg == GroundIn::Heartbeat {
+                                if let Ok(mut t) = gcs_hb.lock() {
+                                    *t = Some(Instant::now());
+                                }
+                            }
+                            let full = in_txs
+                                .get(k)
+                                .is_none_or(|tx| tx.try_send(Inbound { link: GCS, from, msg }).is_err());
+                            if full {
+                                if let Some(c) = dropped.get_mut(k) {
+                                    *c += 1;
+                                }
+                            }
+                        }
+                    });
+                }
+                m = self.rx.recv() => {
+                    let Some(m) = m else { break };
+                    if let Some(g) = self.geos.get_mut(m.vehicle) {
+                        *g = m.geo;
+                    }
+                    if let Some(enc) = self.encoders.get_mut(m.vehicle) {
+                        // The vehicle's own ids and sequence, on the shared socket.
+                        std::mem::swap(enc, &mut self.link.sock.encoder);
+                        self.link.send_frames(&m.wires);
+                        std::mem::swap(enc, &mut self.link.sock.encoder);
+                    }
+                }
+                _ = tick.tick() => {
+                    if let Some(t) = self.link.tlog.as_mut() {
+                        t.flush_if_due();
+                    }
+                }
+            }
+            let gcs = self.link.sock.stats();
+            for (s, d) in self.stats.iter().zip(&dropped) {
+                if let Ok(mut s) = s.try_lock() {
+                    s.gcs = gcs;
+                    s.inbound_dropped = s.inbound_dropped.max(*d);
+                    s.unsigned_refused = s.unsigned_refused.max(unsigned_refused);
+                }
+            }
+        }
+    }
+}
+
+/// One vehicle's task of a fleet: its API socket, its batches.
+struct FleetVehicle {
+    system_id: u8,
+    api: Link,
+    in_tx: mpsc::Sender<Inbound>,
+    out_rx: mpsc::Receiver<OutBatch>,
+    to_gcs: mpsc::Sender<ToGcs>,
+    stats: Arc<Mutex<GcsStats>>,
+    hb: HeartbeatInfo,
+    geo: Geo,
+    /// When a ground station's heartbeat last came on the GCS link (shared by the fleet).
+    gcs_hb: Arc<Mutex<Option<Instant>>>,
+    verifier: Option<super::signing::Verifier>,
+}
+
+impl FleetVehicle {
+    async fn run(mut self) {
+        let k = usize::from(self.system_id) - 1;
+        let mut unsigned_refused = 0u64;
+        let mut inbound_dropped = 0u64;
+        let mut outbound_dropped = 0u64;
+        let mut wall_heartbeats = 0u64;
+        let mut last_hb = Instant::now() - Duration::from_secs(2);
+        let mut api_hb: Option<Instant> = None;
+        let mut tick = tokio::time::interval(Duration::from_millis(250));
+        tick.set_missed_tick_behavior(tokio::time::MissedTickBehavior::Skip);
+        loop {
+            let l = &mut self.api;
+            tokio::select! {
+                r = l.sock.recv_into(&mut l.frames) => {
+                    let Ok(info) = r else { continue };
+                    let (geo, in_tx, system_id) = (&self.geo, &self.in_tx, self.system_id);
+                    l.receive(info, self.verifier.as_ref(), &mut unsigned_refused, |d| {
+                        let decoded = match d {
+                            Decoded::Frame(h, m) => translate::decode_for(system_id, h, m, geo),
+                            Decoded::Extra(from, msg) => Some((from, msg)),
+                        };
+                        let Some((from, msg)) = decoded else { return };
+                        if msg == GroundIn::Heartbeat {
+                            api_hb = Some(Instant::now());
+                        }
+                        if in_tx.try_send(Inbound { link: API, from, msg }).is_err() {
+                            inbound_dropped += 1;
+                        }
+                    });
+                }
+                batch = self.out_rx.recv() => {
+                    let Some(batch) = batch else { break };
+                    self.geo = batch.geo;
+                    let [gcs, api] = route_batch(&batch, &mut self.hb, &mut last_hb);
+                    self.api.send_frames(&api);
+                    if !gcs.is_empty() {
+                        let m = ToGcs { vehicle: k, geo: self.geo, wires: gcs };
+                        if self.to_gcs.try_send(m).is_err() {
+                            outbound_dropped += 1;
+                        }
+                    }
+                }
+                _ = tick.tick() => {
+                    let gcs_hb = self.gcs_hb.lock().ok().and_then(|t| *t);
+                    let heard = match (gcs_hb, api_hb) {
+                        (Some(a), Some(b)) => Some(a.max(b)),
+                        (a, b) => a.or(b),
+                    };
+                    if let Some(t) = heard {
+                        let msg = GroundIn::LinkSilence { wall_s: t.elapsed().as_secs_f64() };
+                        let from = Endpoint { system_id: 0, component_id: 0 };
+                        if self.in_tx.try_send(Inbound { link: GCS, from, msg }).is_err() {
+                            inbound_dropped += 1;
+                        }
+                    }
+                    if last_hb.elapsed() >= Duration::from_secs(1) {
+                        last_hb = Instant::now();
+                        wall_heartbeats += 1;
+                        let w = vec![Wire::Msg(translate::heartbeat(&self.hb))];
+                        self.api.send_frames(&w);
+                        let m = ToGcs { vehicle: k, geo: self.geo, wires: w };
+                        if self.to_gcs.try_send(m).is_err() {
+                            outbound_dropped += 1;
+                        }
+                    }
+                }
+            }
+            if let Ok(mut s) = self.stats.try_lock() {
+                s.api = self.api.sock.stats();
+                s.inbound_dropped = s.inbound_dropped.max(inbound_dropped);
+                s.outbound_dropped = s.outbound_dropped.max(outbound_dropped);
+                s.wall_heartbeats = wall_heartbeats;
+                s.unsigned_refused = s.unsigned_refused.max(unsigned_refused);
+            }
+        }
     }
 }

@@ -32,7 +32,7 @@ use std::time::Instant;
 
 use mav::MavMessage;
 use nalgebra::{Quaternion, UnitQuaternion, Vector3};
-use ndsc_link::{mav, split_frames, AsyncMavSocket, FrameAt, LinkStats};
+use ndsc_link::{mav, split_frames, AsyncMavSocket, Encoder, FrameAt, LinkStats};
 use ndsc_sim::{ActuatorCommand, RigidBodyState, SimState, SurfaceDeflections};
 
 /// One state from the simulator.
@@ -57,16 +57,17 @@ pub enum SimEvent {
     Text(u8, String),
 }
 
-/// The events one datagram completed, in order: iterate to take them. The common case, one
-/// state, is kept inline, so a control period allocates nothing for it.
+/// The events one datagram completed, in order, each with the index of the vehicle it is about
+/// (0 for the only one; k for the fleet's system id k + 1): iterate to take them. The common
+/// case, one state, is kept inline, so a control period allocates nothing for it.
 #[derive(Clone, Debug, Default, PartialEq)]
 pub struct SimEvents {
-    first: Option<SimEvent>,
-    rest: Vec<SimEvent>,
+    first: Option<(usize, SimEvent)>,
+    rest: Vec<(usize, SimEvent)>,
 }
 
 impl SimEvents {
-    fn push(&mut self, e: SimEvent) {
+    fn push(&mut self, e: (usize, SimEvent)) {
         if self.first.is_none() {
             self.first = Some(e);
         } else {
@@ -86,8 +87,11 @@ impl SimEvents {
 }
 
 impl IntoIterator for SimEvents {
-    type Item = SimEvent;
-    type IntoIter = std::iter::Chain<std::option::IntoIter<SimEvent>, std::vec::IntoIter<SimEvent>>;
+    type Item = (usize, SimEvent);
+    type IntoIter = std::iter::Chain<
+        std::option::IntoIter<(usize, SimEvent)>,
+        std::vec::IntoIter<(usize, SimEvent)>,
+    >;
 
     fn into_iter(self) -> Self::IntoIter {
         self.first.into_iter().chain(self.rest)
@@ -280,14 +284,30 @@ impl Assembler {
     }
 }
 
-/// The daemon's end of the simulator link.
+/// The system id in a frame's header (MAVLink 2 or 1), for telling a fleet's frames apart.
+pub fn frame_system_id(frame: &[u8]) -> Option<u8> {
+    match frame.first()? {
+        0xFD => frame.get(5).copied(),
+        0xFE => frame.get(3).copied(),
+        _ => None,
+    }
+}
+
+/// The daemon's end of the simulator link: one vehicle, or a fleet of them over the same
+/// socket (each vehicle's frames carry its system id 1..N, both ways; one datagram per period
+/// each way carries every vehicle's).
 pub struct SimLink {
     sock: AsyncMavSocket,
     sim_addr: SocketAddr,
-    assembler: Assembler,
+    /// One per vehicle.
+    assemblers: Vec<Assembler>,
+    /// A fleet's: one per vehicle, system id k + 1 (empty with one vehicle: the socket's).
+    encoders: Vec<Encoder>,
     capture: Option<Capture>,
     /// The frames of the last datagram (reused).
     frames: Vec<FrameAt>,
+    /// A fleet's outgoing datagram (reused).
+    out: Vec<u8>,
 }
 
 impl SimLink {
@@ -301,10 +321,33 @@ impl SimLink {
         Ok(Self {
             sock: AsyncMavSocket::bind(bind, system_id, component_id).await?,
             sim_addr,
-            assembler: Assembler::default(),
+            assemblers: vec![Assembler::default()],
+            encoders: Vec::new(),
             capture: None,
             frames: Vec::new(),
+            out: Vec::new(),
         })
+    }
+
+    /// Serves a fleet of `vehicles` (1: the one vehicle, as [`SimLink::connect`] made it).
+    /// Vehicle k's frames go out from system id k + 1 (component as connected) and the
+    /// simulator's frames from system id k + 1 are vehicle k's.
+    pub fn set_vehicles(&mut self, vehicles: usize) {
+        let n = vehicles.max(1);
+        self.assemblers = vec![Assembler::default(); n];
+        let comp = self.sock.encoder.component_id;
+        self.encoders = if n == 1 {
+            Vec::new()
+        } else {
+            (1..=n)
+                .map(|k| Encoder::new(k.min(255) as u8, comp))
+                .collect()
+        };
+    }
+
+    /// How many vehicles the link serves.
+    pub fn vehicles(&self) -> usize {
+        self.assemblers.len()
     }
 
     /// Keeps a copy of every frame sent and received (for `.tlog`); drain with
@@ -329,9 +372,15 @@ impl SimLink {
         self.sock.stats()
     }
 
-    /// Translation counters.
+    /// Translation counters (summed over a fleet's vehicles).
     pub fn assembly_stats(&self) -> AssemblyStats {
-        self.assembler.stats
+        self.assemblers
+            .iter()
+            .fold(AssemblyStats::default(), |a, b| AssemblyStats {
+                samples: a.samples + b.stats.samples,
+                incomplete: a.incomplete + b.stats.incomplete,
+                non_finite: a.non_finite + b.stats.non_finite,
+            })
     }
 
     /// Waits for the next datagram and returns what it completed (possibly nothing).
@@ -344,15 +393,50 @@ impl SimLink {
             return Ok(events);
         }
         let datagram = self.sock.datagram();
+        let fleet = self.assemblers.len() > 1;
         for f in &self.frames {
             if let Some(c) = self.capture.as_mut() {
                 c.push(datagram.get(f.span.clone()).unwrap_or_default());
             }
-            if let Some(e) = self.assembler.handle(&f.msg, now) {
-                events.push(e);
+            // One vehicle: every frame is its, whatever the simulator's system id.
+            let k = if fleet {
+                (f.header.system_id as usize).wrapping_sub(1)
+            } else {
+                0
+            };
+            let Some(a) = self.assemblers.get_mut(k) else {
+                continue;
+            };
+            if let Some(e) = a.handle(&f.msg, now) {
+                events.push((k, e));
             }
         }
         Ok(events)
+    }
+
+    /// Sends a fleet's actuator commands, vehicle k's `cmds[k]` for its state stamped as given,
+    /// in one datagram (one vehicle: as [`SimLink::send_actuators`]).
+    pub async fn send_fleet_actuators(
+        &mut self,
+        cmds: &[(ActuatorCommand, u64)],
+        lockstep: bool,
+    ) -> io::Result<()> {
+        if self.encoders.is_empty() {
+            return match cmds.first() {
+                Some((c, t)) => self.send_actuators(c, *t, lockstep).await,
+                None => Ok(()),
+            };
+        }
+        self.out.clear();
+        for ((c, t), enc) in cmds.iter().zip(self.encoders.iter_mut()) {
+            let before = self.out.len();
+            enc.encode(&actuator_message(c, *t, lockstep), &mut self.out);
+            if let (Some(cap), Some(f)) = (self.capture.as_mut(), self.out.get(before..)) {
+                cap.push(f);
+            }
+        }
+        let sim = self.sim_addr;
+        self.sock.try_send_encoded(&self.out, cmds.len(), sim)
     }
 
     /// Sends the actuator command for the state stamped `time_us`, lockstep flag as given.
@@ -362,19 +446,7 @@ impl SimLink {
         time_us: u64,
         lockstep: bool,
     ) -> io::Result<()> {
-        let mut controls = [0f32; 16];
-        controls[0] = cmd.roll as f32;
-        controls[1] = cmd.pitch as f32;
-        controls[2] = cmd.yaw as f32;
-        controls[3] = cmd.throttle as f32;
-        controls[4] = cmd.brake as f32;
-        let msg = MavMessage::HIL_ACTUATOR_CONTROLS(mav::HIL_ACTUATOR_CONTROLS_DATA {
-            time_usec: time_us,
-            controls,
-            mode: mav::MavModeFlag::MAV_MODE_FLAG_SAFETY_ARMED
-                | mav::MavModeFlag::MAV_MODE_FLAG_HIL_ENABLED,
-            flags: mav::HilActuatorControlsFlags::from_bits_truncate(lockstep as u64),
-        });
+        let msg = actuator_message(cmd, time_us, lockstep);
         self.send(&[msg]).await
     }
 
@@ -399,6 +471,24 @@ impl SimLink {
         }
         Ok(())
     }
+}
+
+/// HIL_ACTUATOR_CONTROLS for `cmd` at `time_us`, lockstep flag as given (PX4's channels:
+/// roll, pitch, yaw, throttle, then the wheel brake).
+fn actuator_message(cmd: &ActuatorCommand, time_us: u64, lockstep: bool) -> MavMessage {
+    let mut controls = [0f32; 16];
+    controls[0] = cmd.roll as f32;
+    controls[1] = cmd.pitch as f32;
+    controls[2] = cmd.yaw as f32;
+    controls[3] = cmd.throttle as f32;
+    controls[4] = cmd.brake as f32;
+    MavMessage::HIL_ACTUATOR_CONTROLS(mav::HIL_ACTUATOR_CONTROLS_DATA {
+        time_usec: time_us,
+        controls,
+        mode: mav::MavModeFlag::MAV_MODE_FLAG_SAFETY_ARMED
+            | mav::MavModeFlag::MAV_MODE_FLAG_HIL_ENABLED,
+        flags: mav::HilActuatorControlsFlags::from_bits_truncate(lockstep as u64),
+    })
 }
 
 #[cfg(test)]
@@ -464,13 +554,13 @@ mod tests {
         assert!(ev.is_empty());
         assert_eq!(ev.clone().into_iter().count(), 0);
         for k in 0..3u8 {
-            ev.push(SimEvent::Text(k, format!("t{k}")));
+            ev.push((usize::from(k), SimEvent::Text(k, format!("t{k}"))));
         }
         assert_eq!(ev.len(), 3);
         assert!(!ev.is_empty());
         let got: Vec<_> = ev.into_iter().collect();
         let want: Vec<_> = (0..3u8)
-            .map(|k| SimEvent::Text(k, format!("t{k}")))
+            .map(|k| (usize::from(k), SimEvent::Text(k, format!("t{k}"))))
             .collect();
         assert_eq!(got, want);
     }

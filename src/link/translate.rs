@@ -78,14 +78,25 @@ fn name16(c: &mavlink::types::CharArray<16>) -> String {
 /// Decodes a frame from a ground link. `None`: not for the session (our own echo, telemetry
 /// of other systems, or a message we do not handle).
 pub fn decode(header: &MavHeader, msg: &MavMessage, geo: &Geo) -> Option<(Endpoint, GroundIn)> {
+    decode_for(crate::protocol::OURS.system_id, header, msg, geo)
+}
+
+/// [`decode`] for the vehicle `system_id` (a fleet's vehicle): the mission messages' target is
+/// checked against it, and its own frames looped back are dropped.
+pub fn decode_for(
+    system_id: u8,
+    header: &MavHeader,
+    msg: &MavMessage,
+    geo: &Geo,
+) -> Option<(Endpoint, GroundIn)> {
     let from = Endpoint {
         system_id: header.system_id as u8,
         component_id: header.component_id,
     };
-    if from == crate::protocol::OURS {
+    if from.system_id == system_id && from.component_id == crate::protocol::OURS.component_id {
         return None; // our own frames looped back
     }
-    let targets = |ts: u8, tc: u8| crate::protocol::targets_us(ts, tc);
+    let targets = |ts: u8, tc: u8| crate::protocol::targets_us(system_id, ts, tc);
     let m = |i: mp::Incoming| Some((from, GroundIn::Mission(i)));
     Some((
         from,

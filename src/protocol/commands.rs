@@ -46,6 +46,8 @@ pub mod id {
     pub const REQUEST_MESSAGE: u16 = C::MAV_CMD_REQUEST_MESSAGE as u16;
     pub const REQUEST_AUTOPILOT_CAPABILITIES: u16 =
         C::MAV_CMD_REQUEST_AUTOPILOT_CAPABILITIES as u16;
+    #[allow(deprecated)]
+    pub const REQUEST_PROTOCOL_VERSION: u16 = C::MAV_CMD_REQUEST_PROTOCOL_VERSION as u16;
 }
 
 /// MAVLink message ids answered on REQUEST_MESSAGE besides the streams.
@@ -134,9 +136,16 @@ impl Rejected {
 }
 
 impl CommandIn {
-    /// Whether the command is for us (PX4's target check; compid 0 accepted).
-    pub fn for_us(&self) -> bool {
-        targets_us(self.target_system, self.target_component)
+    /// Whether the command is for the vehicle `system_id` (PX4's `evaluate_target_ok`: our
+    /// system exactly, component ours or 0; REQUEST_AUTOPILOT_CAPABILITIES and
+    /// REQUEST_PROTOCOL_VERSION also broadcast, any component).
+    pub fn for_us(&self, system_id: u8) -> bool {
+        match self.command {
+            id::REQUEST_AUTOPILOT_CAPABILITIES | id::REQUEST_PROTOCOL_VERSION => {
+                self.target_system == 0 || self.target_system == system_id
+            }
+            _ => targets_us(system_id, self.target_system, self.target_component),
+        }
     }
 
     /// Latitude, longitude [deg] of params 5/6, None when unset (NaN, or 0/0 in COMMAND_INT).

@@ -39,10 +39,19 @@ pub const OURS: Endpoint = Endpoint {
     component_id: 1,
 };
 
-/// PX4's `evaluate_target_ok`: a message is for us when it targets our system (or all, 0) and
-/// our component (or all, 0). pymavlink's default target component is 0.
-pub fn targets_us(target_system: u8, target_component: u8) -> bool {
-    (target_system == 0 || target_system == OURS.system_id)
+/// PX4's addressing of commands, parameters and missions (`evaluate_target_ok` in
+/// src/modules/mavlink/mavlink_receiver.cpp, the parameter manager's and the mission manager's
+/// `CHECK_SYSID_COMPID_MISSION`): a message is for the vehicle `system_id` when it targets that
+/// system exactly and our component or all (0); a broadcast system (0) is not taken. In a
+/// fleet each vehicle checks with its own id. pymavlink's default target component is 0.
+pub fn targets_us(system_id: u8, target_system: u8, target_component: u8) -> bool {
+    target_system == system_id && (target_component == 0 || target_component == OURS.component_id)
+}
+
+/// PX4's addressing of setpoints and MAVFTP (`handle_message_set_position_target_*`,
+/// `MavlinkFTP::handle_message`): our system or every system (0), our component or all (0).
+pub fn targets_us_or_all(system_id: u8, target_system: u8, target_component: u8) -> bool {
+    (target_system == 0 || target_system == system_id)
         && (target_component == 0 || target_component == OURS.component_id)
 }
 
@@ -74,10 +83,19 @@ mod tests {
 
     #[test]
     fn addressing_follows_px4() {
-        assert!(targets_us(1, 1));
-        assert!(targets_us(0, 0));
-        assert!(targets_us(1, 0));
-        assert!(!targets_us(2, 1));
-        assert!(!targets_us(1, 190));
+        assert!(targets_us(1, 1, 1));
+        assert!(targets_us(1, 1, 0));
+        // A broadcast system is not taken by commands, parameters and missions.
+        assert!(!targets_us(1, 0, 0));
+        assert!(!targets_us(1, 2, 1));
+        assert!(!targets_us(1, 1, 190));
+        // Vehicle 3 of a fleet.
+        assert!(targets_us(3, 3, 0));
+        assert!(!targets_us(3, 1, 0));
+        // Setpoints and MAVFTP take the broadcast too.
+        assert!(targets_us_or_all(3, 0, 0));
+        assert!(targets_us_or_all(3, 3, 1));
+        assert!(!targets_us_or_all(3, 2, 0));
+        assert!(!targets_us_or_all(1, 0, 190));
     }
 }

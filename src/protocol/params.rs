@@ -5,8 +5,9 @@
 //!
 //! Behaviour, after PX4's `MavlinkParametersManager` (src/modules/mavlink/mavlink_parameters.cpp)
 //! and what QGroundControl expects:
-//! - addressing: a request is for us when [`targets_us`] (target system 1 or 0, component 1
-//!   or 0); anything else is ignored, silently;
+//! - addressing: a request is for us when [`targets_us`] (target system ours exactly, 1 unless
+//!   in a fleet; component 1 or 0); anything else, a broadcast system 0 too, is ignored,
+//!   silently, as PX4 does;
 //! - request-list starts one transfer of every value, index 0..count, paced by [`Pacing`]
 //!   (at most `per_batch` values per [`ParamProtocol::poll`], batches at least `interval_s`
 //!   apart), so a ground link is never flooded. A second request-list while streaming restarts
@@ -164,6 +165,8 @@ pub enum ParamState {
 pub struct ParamProtocol {
     state: ParamState,
     pacing: Pacing,
+    /// The system id of the vehicle served (1 unless in a fleet).
+    system_id: u8,
 }
 
 impl Default for ParamProtocol {
@@ -211,7 +214,14 @@ impl ParamProtocol {
         Self {
             state: ParamState::Idle,
             pacing,
+            system_id: super::OURS.system_id,
         }
+    }
+
+    /// The same protocol serving the vehicle `system_id` (a fleet's vehicle).
+    pub fn with_system_id(mut self, system_id: u8) -> Self {
+        self.system_id = system_id;
+        self
     }
 
     /// The transfer state.
@@ -229,7 +239,7 @@ impl ParamProtocol {
     ) -> Vec<ParamOutgoing> {
         match event {
             ParamEvent::RequestList(r) => {
-                if !targets_us(r.target_system, r.target_component) {
+                if !targets_us(self.system_id, r.target_system, r.target_component) {
                     return Vec::new();
                 }
                 self.state = ParamState::Streaming {
@@ -240,7 +250,7 @@ impl ParamProtocol {
                 self.poll(store, now_s)
             }
             ParamEvent::RequestRead(r) => {
-                if !targets_us(r.target_system, r.target_component) {
+                if !targets_us(self.system_id, r.target_system, r.target_component) {
                     return Vec::new();
                 }
                 if r.param_index >= 0 {
@@ -263,7 +273,7 @@ impl ParamProtocol {
                 }
             }
             ParamEvent::Set(s) => {
-                if !targets_us(s.target_system, s.target_component) {
+                if !targets_us(self.system_id, s.target_system, s.target_component) {
                     return Vec::new();
                 }
                 let name = clean_name(&s.param_id);

@@ -17,7 +17,7 @@ use super::identity::{HeartbeatInfo, SystemStatus};
 use super::mission::{self as mproto, MissionProtocol, MissionState};
 use super::params::{ParamEvent, ParamOutgoing, ParamProtocol, ParamValueOut};
 use super::streams::{Stream, Streams};
-use super::{targets_us, Endpoint, Severity, StatusText};
+use super::{targets_us_or_all, Endpoint, Severity, StatusText};
 use crate::guidance::mission::MissionEvent;
 use crate::vehicle::autopilot::{Autopilot, Event};
 use crate::vehicle::commander::{Refusal, VehicleCommand};
@@ -153,6 +153,8 @@ pub struct Router {
     next_heartbeat_s: Option<f64>,
     /// Loop time of the last ground-station heartbeat [s].
     pub last_gcs_heartbeat_s: Option<f64>,
+    /// The MAVLink system id of the vehicle served (1; 1..N in a fleet).
+    system_id: u8,
 }
 
 impl Default for Router {
@@ -172,7 +174,22 @@ impl Router {
             streams: Streams::default(),
             next_heartbeat_s: None,
             last_gcs_heartbeat_s: None,
+            system_id: super::OURS.system_id,
         }
+    }
+
+    /// A router for the fleet's vehicle `system_id`: the messages it takes are addressed to
+    /// that system ([`super::targets_us`]).
+    pub fn for_system(system_id: u8) -> Self {
+        let mut r = Self::new();
+        r.system_id = system_id;
+        r.param_proto = ParamProtocol::default().with_system_id(system_id);
+        r
+    }
+
+    /// The MAVLink system id of the vehicle served.
+    pub fn system_id(&self) -> u8 {
+        self.system_id
     }
 
     /// The mission protocol machine.
@@ -356,7 +373,7 @@ impl Router {
                 self.events(ap, n, now_s, &mut out);
             }
             GroundIn::Command(c) => {
-                if c.for_us() {
+                if c.for_us(self.system_id) {
                     self.command(ap, link, c, now_s, &mut out);
                 }
             }
@@ -365,7 +382,8 @@ impl Router {
                 base_mode,
                 custom_mode,
             } => {
-                if target_system == 0 || target_system == super::OURS.system_id {
+                // PX4's commander takes a SET_MODE for its own system only.
+                if target_system == self.system_id {
                     match commands::decode_set_mode(base_mode, custom_mode) {
                         Ok(m) => {
                             if let Err(e) =
@@ -414,7 +432,7 @@ impl Router {
                 target_component,
                 pos_ned_m,
             } => {
-                if targets_us(target_system, target_component) {
+                if targets_us_or_all(self.system_id, target_system, target_component) {
                     if let Some(p) = pos_ned_m {
                         if let Err(e) =
                             self.apply(ap, VehicleCommand::OffboardPosition(p), now_s, &mut out)
@@ -432,7 +450,7 @@ impl Router {
             } => {
                 // A request has target 0/0 (or us); a reply to someone else's ping is ignored.
                 if target_system == 0 && target_component == 0
-                    || target_system == super::OURS.system_id
+                    || target_system == self.system_id
                         && (target_component == 0 || target_component == super::OURS.component_id)
                 {
                     out.push((
@@ -452,7 +470,9 @@ impl Router {
                 session,
                 opcode,
             } => {
-                if targets_us(target_system, target_component) && opcode != ftp::OP_NAK {
+                if targets_us_or_all(self.system_id, target_system, target_component)
+                    && opcode != ftp::OP_NAK
+                {
                     let error = match opcode {
                         ftp::OP_LIST_DIRECTORY
                         | ftp::OP_OPEN_FILE_RO

@@ -39,6 +39,13 @@ pub struct UpArgs {
     /// and validated before anything starts.
     #[arg(long, value_name = "FILE")]
     pub mission: Option<PathBuf>,
+    /// Aircraft to fly, in one daemon and one simulator process: vehicle i has MAVLink system
+    /// id i on the shared GCS link, its own API link (remote and bind ports + i - 1; a bind
+    /// port 0 stays ephemeral for each), parameters under `<state dir>/vehicle-i/` and logs
+    /// with the suffix `-i`; placed apart by the simulator's fleet rule (docs/GROUND_TOOLS.md).
+    #[arg(long, default_value_t = 1,
+          value_parser = clap::value_parser!(u8).range(1..=ndsc_sim::fleet::MAX_VEHICLES as i64))]
+    pub vehicles: u8,
     #[command(flatten)]
     pub ground: GroundArgs,
     /// No live status line.

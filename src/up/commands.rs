@@ -10,6 +10,7 @@ use ndsc_sim::{Airframe, Scenario};
 use crate::config::{DaemonConfig, TimeMode};
 
 use super::args::{RunDaemonArgs, UpArgs};
+use super::fleet::{fly_fleet, FleetFlight};
 use super::flight::{fly, Flight};
 use super::sim_child::SimChild;
 use super::DEFAULT_CONFIG;
@@ -52,6 +53,12 @@ pub fn run(args: UpArgs) -> anyhow::Result<()> {
     );
     // Read once and checked before the simulator starts: a bad file flies nothing. A `.plan`'s
     // geofence and rally points come with its mission.
+    let vehicles = usize::from(args.vehicles);
+    anyhow::ensure!(
+        vehicles == 1 || args.mission.is_none(),
+        "--mission flies one vehicle; with --vehicles {vehicles} upload each vehicle's mission \
+         from the ground (its system id)"
+    );
     let (mission, plan_geo) = match &args.mission {
         Some(p) => {
             use crate::vehicle::mission::{plan_file, plan_geo};
@@ -95,6 +102,9 @@ pub fn run(args: UpArgs) -> anyhow::Result<()> {
         ]
         .map(String::from),
     );
+    if vehicles > 1 {
+        sim_args.extend(["--vehicles".to_string(), vehicles.to_string()]);
+    }
     let child = SimChild::spawn(&program, &sim_args, Duration::from_secs(30))?;
     // What is flown: the mission file's name when there is one, else the scenario's trajectory.
     let flown = match (&args.mission, &mission) {
@@ -109,6 +119,30 @@ pub fn run(args: UpArgs) -> anyhow::Result<()> {
         cfg.control_loop.rate_hz
     );
     let label = format!("{mode} x{}", cfg.time.speed);
+    if vehicles > 1 {
+        let banner = format!(
+            "ndscd up: simulator pid {} at {} ({mode}, speed x{}), flying {vehicles} vehicles of {} for {duration} s at {} Hz",
+            child.id(),
+            child.addr,
+            cfg.time.speed,
+            scenario.name,
+            cfg.control_loop.rate_hz
+        );
+        let result = fly_fleet(FleetFlight {
+            config: &cfg,
+            scenario: &scenario,
+            airframe,
+            sim_addr: child.addr,
+            vehicles,
+            duration_s: Some(duration),
+            log_dir: args.log_dir.clone().unwrap_or_else(|| cfg.logs.dir.clone()),
+            label,
+            quiet: args.quiet,
+            banner,
+        });
+        drop(child); // killed and reaped before we report
+        return result.map(|_| ());
+    }
     let result = fly(Flight {
         config: &cfg,
         scenario: &scenario,

@@ -3,7 +3,7 @@
 //! simulator's address.
 
 use std::net::SocketAddr;
-use std::path::PathBuf;
+use std::path::{Path, PathBuf};
 use std::time::Duration;
 
 use anyhow::Context;
@@ -191,28 +191,8 @@ pub(super) fn fly(f: Flight) -> anyhow::Result<(StopReason, LoopStats)> {
         .enable_all()
         .build()
         .context("tokio runtime")?;
-    let base = format!(
-        "{}-{}",
-        f.scenario.name,
-        crate::logs::unix_now_us() / 1_000_000
-    );
+    let stem = log_stem(cfg, &f.log_dir, &f.scenario.name, 1)?;
     let mut paths = Vec::new();
-    if cfg.logs.tlog || cfg.logs.csv || cfg.logs.gcs_tlog {
-        std::fs::create_dir_all(&f.log_dir)
-            .with_context(|| format!("creating {}", f.log_dir.display()))?;
-    }
-    // A run started in the same second as the last one (a restart) must not truncate its logs.
-    let taken = |stem: &str| {
-        ["tlog", "csv", "gcs.tlog"]
-            .iter()
-            .any(|ext| f.log_dir.join(format!("{stem}.{ext}")).exists())
-    };
-    let mut stem = base.clone();
-    let mut k = 0;
-    while taken(&stem) {
-        k += 1;
-        stem = format!("{base}-{k}");
-    }
     let gcs_tlog = (cfg.logs.gcs_tlog && cfg.gcs_link.enabled)
         .then(|| f.log_dir.join(format!("{stem}.gcs.tlog")));
     let ground = rt.block_on(ground_controller(
@@ -261,28 +241,8 @@ pub(super) fn fly(f: Flight) -> anyhow::Result<(StopReason, LoopStats)> {
     sinks
         .0
         .push(Box::new(StatusLine::new(f.label, ctl.name(), f.quiet)));
-    let params = LoopParams {
-        mode: cfg.time.mode,
-        rate_hz: cfg.control_loop.rate_hz,
-        duration_s: f.duration_s,
-        retransmit: Duration::from_millis(cfg.control_loop.retransmit_ms),
-        sim_timeout: Duration::from_secs_f64(cfg.control_loop.sim_timeout_s),
-        trigger: cfg.control_loop.realtime_trigger,
-    };
-    if cfg.control_loop.rt_priority > 0 {
-        if let Err(e) = ndsc_link::rt::set_fifo_priority(cfg.control_loop.rt_priority) {
-            tracing::warn!(
-                "SCHED_FIFO priority {} refused ({e}); running with ordinary scheduling",
-                cfg.control_loop.rt_priority
-            );
-        }
-    }
-    if cfg.time.mode == TimeMode::Realtime {
-        // 1 us of timer slack instead of 50 us: the timer trigger's deadlines are its jitter.
-        if let Err(e) = ndsc_link::rt::set_timer_slack_ns(1_000) {
-            tracing::debug!("timer slack: {e}");
-        }
-    }
+    let params = loop_params(cfg, f.duration_s);
+    realtime_setup(cfg);
     let result = rt.block_on(async {
         let mut link = SimLink::connect(
             cfg.sim_link.bind,
@@ -318,4 +278,67 @@ pub(super) fn fly(f: Flight) -> anyhow::Result<(StopReason, LoopStats)> {
         }
     }
     result
+}
+
+/// The stem of a run's log files in `log_dir`: `<scenario>-<unix seconds>`, with `-k` added
+/// when a run started in the same second left files of that name (a restart must not truncate
+/// its logs). A fleet of `vehicles` > 1 writes `<stem>-<i>.tlog`/`.csv` per vehicle.
+pub(super) fn log_stem(
+    cfg: &DaemonConfig,
+    log_dir: &Path,
+    name: &str,
+    vehicles: usize,
+) -> anyhow::Result<String> {
+    let base = format!("{}-{}", name, crate::logs::unix_now_us() / 1_000_000);
+    if cfg.logs.tlog || cfg.logs.csv || cfg.logs.gcs_tlog {
+        std::fs::create_dir_all(log_dir)
+            .with_context(|| format!("creating {}", log_dir.display()))?;
+    }
+    let taken = |stem: &str| {
+        let mut names = vec![format!("{stem}.gcs.tlog")];
+        if vehicles > 1 {
+            names.extend(["tlog", "csv"].iter().map(|e| format!("{stem}-1.{e}")));
+        } else {
+            names.extend(["tlog", "csv"].iter().map(|e| format!("{stem}.{e}")));
+        }
+        names.iter().any(|n| log_dir.join(n).exists())
+    };
+    let mut stem = base.clone();
+    let mut k = 0;
+    while taken(&stem) {
+        k += 1;
+        stem = format!("{base}-{k}");
+    }
+    Ok(stem)
+}
+
+/// The loop's parameters from the configuration.
+pub(super) fn loop_params(cfg: &DaemonConfig, duration_s: Option<f64>) -> LoopParams {
+    LoopParams {
+        mode: cfg.time.mode,
+        rate_hz: cfg.control_loop.rate_hz,
+        duration_s,
+        retransmit: Duration::from_millis(cfg.control_loop.retransmit_ms),
+        sim_timeout: Duration::from_secs_f64(cfg.control_loop.sim_timeout_s),
+        trigger: cfg.control_loop.realtime_trigger,
+    }
+}
+
+/// The thread's scheduling as configured: SCHED_FIFO when asked (a refusal is said and run
+/// through), 1 us of timer slack in real time.
+pub(super) fn realtime_setup(cfg: &DaemonConfig) {
+    if cfg.control_loop.rt_priority > 0 {
+        if let Err(e) = ndsc_link::rt::set_fifo_priority(cfg.control_loop.rt_priority) {
+            tracing::warn!(
+                "SCHED_FIFO priority {} refused ({e}); running with ordinary scheduling",
+                cfg.control_loop.rt_priority
+            );
+        }
+    }
+    if cfg.time.mode == TimeMode::Realtime {
+        // 1 us of timer slack instead of 50 us: the timer trigger's deadlines are its jitter.
+        if let Err(e) = ndsc_link::rt::set_timer_slack_ns(1_000) {
+            tracing::debug!("timer slack: {e}");
+        }
+    }
 }

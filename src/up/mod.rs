@@ -22,11 +22,13 @@
 //! | `commands.rs` | the two subcommands' entry points ([`run`], [`run_daemon`]) |
 //! | `sim_child.rs` | the simulator child process ([`SimChild`]) |
 //! | `flight.rs` | the wiring of one flight: autopilot, mission, ground links, sinks, loop |
-//! | `status.rs` | the live status line ([`StatusLine`]) |
+//! | `fleet.rs` | the wiring of a fleet's flight (`--vehicles N`): per vehicle its autopilot, router, parameters and logs; shared links, one loop |
+//! | `status.rs` | the live status lines ([`StatusLine`], a fleet's [`FleetStatus`]) |
 //! | `signals.rs` | Ctrl-C and SIGTERM ([`shutdown_signal`]) |
 
 mod args;
 mod commands;
+mod fleet;
 mod flight;
 mod signals;
 mod sim_child;
@@ -34,10 +36,11 @@ mod status;
 
 pub use args::{GroundArgs, RunDaemonArgs, UpArgs};
 pub use commands::{run, run_daemon};
+pub use fleet::{offset_port, vehicle_state_dir};
 pub use flight::{scenario_autopilot, scenario_origin, scenario_runway};
 pub use signals::shutdown_signal;
 pub use sim_child::SimChild;
-pub use status::StatusLine;
+pub use status::{FleetStatus, StatusLine};
 
 /// The configuration file read when `--config` is not given (if it exists).
 pub const DEFAULT_CONFIG: &str = "configs/ndscd.toml";

@@ -46,7 +46,7 @@ use anyhow::Context;
 
 use crate::{ActuatorCommand, Airframe, Scenario, Simulator};
 use mav::MavMessage;
-use ndsc_link::{mav, LinkStats, MavSocket};
+use ndsc_link::{mav, Encoder, LinkStats, MavSocket};
 use sensors::SensorModel;
 use telemetry::{Home, Measured};
 
@@ -112,6 +112,11 @@ pub struct RunArgs {
     /// Needs CAP_SYS_NICE or an RLIMIT_RTPRIO allowance; refused, it warns and runs on.
     #[arg(long, default_value_t = 0, value_parser = clap::value_parser!(u8).range(0..=99))]
     pub rt_priority: u8,
+    /// Aircraft to simulate, each placed by `ndsc_sim::fleet::placed` and speaking as system id
+    /// 1..N (with more than one, `--sysid` is not used).
+    #[arg(long, default_value_t = 1,
+          value_parser = clap::value_parser!(u8).range(1..=crate::fleet::MAX_VEHICLES as i64))]
+    pub vehicles: u8,
 }
 
 /// Runs the shell until stopped (SIGINT, SIGTERM, `--duration`, stdin EOF when asked).
@@ -138,10 +143,15 @@ pub fn run(args: RunArgs) -> anyhow::Result<()> {
         .unwrap_or_else(|| scenario.airframe_path(Path::new(".")));
     let airframe =
         Airframe::load(&af_path).with_context(|| format!("loading {}", af_path.display()))?;
-    let sim = Simulator::new(airframe, &scenario)
-        .context("building the simulator")?
-        .with_step(1.0 / args.physics_rate_hz)
-        .context("physics step")?;
+    let mut crafts = Vec::with_capacity(usize::from(args.vehicles));
+    for i in 1..=args.vehicles {
+        let placed = crate::fleet::placed(&scenario, i);
+        let sim = Simulator::new(airframe.clone(), &placed)
+            .with_context(|| format!("building the simulator (vehicle {i})"))?
+            .with_step(1.0 / args.physics_rate_hz)
+            .context("physics step")?;
+        crafts.push(Craft::new(sim, &placed, i, args.compid));
+    }
     let sock = MavSocket::bind(args.bind, args.sysid, args.compid)
         .with_context(|| format!("binding {}", args.bind))?;
     let local = sock.local_addr()?;
@@ -151,7 +161,7 @@ pub fn run(args: RunArgs) -> anyhow::Result<()> {
         out.flush()?;
     }
     let stop = stop_flag(args.exit_on_stdin_eof);
-    let mut shell = Shell::new(sim, sock, &scenario, &args);
+    let mut shell = Shell::new(crafts, sock, &scenario, &args);
     if args.rt_priority > 0 {
         if let Err(e) = ndsc_link::rt::set_fifo_priority(args.rt_priority) {
             tracing::warn!(
@@ -217,13 +227,38 @@ fn stop_flag(watch_stdin: bool) -> Arc<AtomicBool> {
     flag
 }
 
-/// The shell's state around the simulator.
-struct Shell {
+/// One simulated aircraft of the shell: its model, sensors, the command it holds and what was
+/// reported about it.
+struct Craft {
     sim: Simulator,
-    sock: MavSocket,
     sensors: SensorModel,
-    home: Home,
     cmd: ActuatorCommand,
+    /// Frames of this aircraft in a fleet: its own system id and sequence numbers.
+    encoder: Encoder,
+    out_of_range: u64,
+    crash_reported: bool,
+}
+
+impl Craft {
+    fn new(sim: Simulator, scenario: &Scenario, system_id: u8, component_id: u8) -> Self {
+        Self {
+            cmd: sim.trim_command(),
+            sensors: SensorModel::new(&scenario.sensors, scenario.seed),
+            sim,
+            encoder: Encoder::new(system_id, component_id),
+            out_of_range: 0,
+            crash_reported: false,
+        }
+    }
+}
+
+/// The shell's state around the simulated aircraft (one, or a fleet stepped together: one
+/// datagram carries every aircraft's state, each frame from the aircraft's system id, and one
+/// datagram back carries each one's HIL_ACTUATOR_CONTROLS, told apart by their system id).
+struct Shell {
+    crafts: Vec<Craft>,
+    sock: MavSocket,
+    home: Home,
     period_s: f64,
     speed: f64,
     duration_s: Option<f64>,
@@ -231,20 +266,20 @@ struct Shell {
     latency_s: f64,
     /// Lockstep steps taken.
     steps: u64,
-    out_of_range: u64,
     stale_commands: u64,
-    crash_reported: bool,
+    /// Commands from a system id that is no aircraft of the fleet (ignored).
+    foreign_commands: u64,
     reported_rejected: u64,
     last_heartbeat: Option<Instant>,
+    /// The fleet's datagram being encoded (reused).
+    out: Vec<u8>,
 }
 
 impl Shell {
-    fn new(sim: Simulator, sock: MavSocket, scenario: &Scenario, args: &RunArgs) -> Self {
+    fn new(crafts: Vec<Craft>, sock: MavSocket, scenario: &Scenario, args: &RunArgs) -> Self {
         Self {
-            cmd: sim.trim_command(),
-            sim,
+            crafts,
             sock,
-            sensors: SensorModel::new(&scenario.sensors, scenario.seed),
             home: Home {
                 lat_deg: args.home_lat.unwrap_or(scenario.origin.lat_deg),
                 lon_deg: args.home_lon.unwrap_or(scenario.origin.lon_deg),
@@ -256,11 +291,11 @@ impl Shell {
             state_period_s: 1.0 / scenario.sensors.state_rate_hz,
             latency_s: scenario.sensors.latency_s,
             steps: 0,
-            out_of_range: 0,
             stale_commands: 0,
-            crash_reported: false,
+            foreign_commands: 0,
             reported_rejected: 0,
             last_heartbeat: None,
+            out: Vec::new(),
         }
     }
 
@@ -268,43 +303,103 @@ impl Shell {
         self.sock.stats()
     }
 
+    /// The simulated time [s] (every aircraft's: they step together).
+    fn time_s(&self) -> f64 {
+        self.crafts.first().map_or(0.0, |c| c.sim.state().time_s)
+    }
+
     fn summary(&self) -> String {
+        let out_of_range: u64 = self.crafts.iter().map(|c| c.out_of_range).sum();
+        let crashed = self.crafts.iter().filter(|c| c.sim.state().crashed).count();
+        let crashed = if self.crafts.len() == 1 {
+            (crashed == 1).to_string()
+        } else {
+            format!(
+                "{crashed}/{} foreign_cmds={}",
+                self.crafts.len(),
+                self.foreign_commands
+            )
+        };
         format!(
             "ndsc-sim: t={:.3}s steps={} out_of_range={} stale_cmds={} crashed={} {}",
-            self.sim.state().time_s,
+            self.time_s(),
             self.steps,
-            self.out_of_range,
+            out_of_range,
             self.stale_commands,
-            self.sim.state().crashed,
+            crashed,
             self.stats().summary()
         )
     }
 
     fn sample(&mut self, time_us: u64) -> Vec<MavMessage> {
-        let mut out = Vec::with_capacity(telemetry::STATE_MESSAGES);
+        let mut out = Vec::with_capacity(telemetry::STATE_MESSAGES * self.crafts.len());
         self.sample_into(time_us, &mut out);
         out
     }
 
-    /// [`Shell::sample`] into a reused vector.
+    /// [`Shell::sample`] into a reused vector: every aircraft's state messages, aircraft by
+    /// aircraft ([`telemetry::STATE_MESSAGES`] each).
     fn sample_into(&mut self, time_us: u64, out: &mut Vec<MavMessage>) {
-        let m: Measured = self.sensors.measure(self.sim.state(), time_us);
-        telemetry::state_messages_into(&m, &self.home, out);
+        out.clear();
+        for c in &mut self.crafts {
+            let m: Measured = c.sensors.measure(c.sim.state(), time_us);
+            telemetry::append_state_messages(&m, &self.home, out);
+        }
     }
 
-    fn send_peers(&mut self, msgs: &[MavMessage]) {
-        if let Err(e) = self.sock.send_to_peers(msgs) {
+    /// Sends `msgs` to `to` (None: every peer). One aircraft: framed by the socket, as always.
+    /// A fleet: `per` messages per aircraft in order, each aircraft's framed with its own
+    /// system id, all in one datagram.
+    fn send_fleet(&mut self, msgs: &[MavMessage], per: usize, to: Option<SocketAddr>) {
+        let r = if self.crafts.len() == 1 {
+            match to {
+                Some(a) => self.sock.send_to(msgs, a),
+                None => self.sock.send_to_peers(msgs),
+            }
+        } else {
+            self.out.clear();
+            for (c, chunk) in self.crafts.iter_mut().zip(msgs.chunks(per.max(1))) {
+                for m in chunk {
+                    c.encoder.encode(m, &mut self.out);
+                }
+            }
+            self.sock.send_encoded(&self.out, msgs.len(), to)
+        };
+        if let Err(e) = r {
             // Counted in the socket's stats; a peer that went away must not stop the sim.
             tracing::debug!("send: {e}");
         }
     }
 
-    fn send_status(&mut self, severity: mav::MavSeverity, text: &str) {
-        let m = telemetry::statustext(severity, text);
-        self.send_peers(&[m]);
+    /// Sends a state sample (every aircraft's) to `to`, or to every peer.
+    fn send_state(&mut self, msgs: &[MavMessage], to: Option<SocketAddr>) {
+        self.send_fleet(msgs, telemetry::STATE_MESSAGES, to);
     }
 
-    /// Heartbeat once per wall second, and the drop counters when they changed.
+    /// Sends one message from aircraft `k` to every peer.
+    fn send_from(&mut self, k: usize, msg: MavMessage) {
+        if self.crafts.len() == 1 {
+            if let Err(e) = self.sock.send_to_peers(&[msg]) {
+                tracing::debug!("send: {e}");
+            }
+            return;
+        }
+        self.out.clear();
+        if let Some(c) = self.crafts.get_mut(k) {
+            c.encoder.encode(&msg, &mut self.out);
+        }
+        if let Err(e) = self.sock.send_encoded(&self.out, 1, None) {
+            tracing::debug!("send: {e}");
+        }
+    }
+
+    fn send_status(&mut self, k: usize, severity: mav::MavSeverity, text: &str) {
+        let m = telemetry::statustext(severity, text);
+        self.send_from(k, m);
+    }
+
+    /// Heartbeat once per wall second (each aircraft's), and the drop counters when they
+    /// changed.
     fn housekeeping(&mut self) {
         let due = self
             .last_heartbeat
@@ -313,8 +408,12 @@ impl Shell {
             return;
         }
         self.last_heartbeat = Some(Instant::now());
-        let hb = telemetry::heartbeat(self.sim.state().crashed);
-        self.send_peers(&[hb]);
+        let hbs: Vec<MavMessage> = self
+            .crafts
+            .iter()
+            .map(|c| telemetry::heartbeat(c.sim.state().crashed))
+            .collect();
+        self.send_fleet(&hbs, 1, None);
         let st = self.stats();
         if st.rejected() != self.reported_rejected {
             self.reported_rejected = st.rejected();
@@ -322,12 +421,26 @@ impl Shell {
                 "ndsc-sim: dropped mal={} crc={} unk={} pay={}",
                 st.malformed, st.bad_crc, st.unknown, st.bad_payload
             );
-            self.send_status(mav::MavSeverity::MAV_SEVERITY_WARNING, &text);
+            self.send_status(0, mav::MavSeverity::MAV_SEVERITY_WARNING, &text);
         }
     }
 
-    /// Applies one HIL_ACTUATOR_CONTROLS; returns its time and lockstep flag.
-    fn take_actuators(&mut self, d: &mav::HIL_ACTUATOR_CONTROLS_DATA) -> (u64, bool) {
+    /// Which aircraft a frame from `system_id` commands: the only one, whatever its id; in a
+    /// fleet, aircraft `system_id` (None: no aircraft of the fleet, counted).
+    fn craft_of(&mut self, system_id: u32) -> Option<usize> {
+        let n = self.crafts.len();
+        if n == 1 {
+            return Some(0);
+        }
+        let k = (system_id as usize).checked_sub(1).filter(|k| *k < n);
+        if k.is_none() {
+            self.foreign_commands += 1;
+        }
+        k
+    }
+
+    /// Applies one HIL_ACTUATOR_CONTROLS to aircraft `k`; returns its time and lockstep flag.
+    fn take_actuators(&mut self, k: usize, d: &mav::HIL_ACTUATOR_CONTROLS_DATA) -> (u64, bool) {
         let c = ActuatorCommand {
             roll: d.controls[0] as f64,
             pitch: d.controls[1] as f64,
@@ -335,38 +448,55 @@ impl Shell {
             throttle: d.controls[3] as f64,
             brake: d.controls[4] as f64,
         };
+        let lockstep = d.flags.bits() & 1 != 0;
+        let Some(craft) = self.crafts.get_mut(k) else {
+            return (d.time_usec, lockstep);
+        };
+        craft.cmd = c.sanitized();
         if !c.in_range() {
-            self.out_of_range += 1;
-            if self.out_of_range == 1 || self.out_of_range.is_power_of_two() {
-                let text = format!(
-                    "ndsc-sim: cmd out of range, clamped (n={})",
-                    self.out_of_range
-                );
+            craft.out_of_range += 1;
+            let n = craft.out_of_range;
+            if n == 1 || n.is_power_of_two() {
+                let text = format!("ndsc-sim: cmd out of range, clamped (n={n})");
                 tracing::warn!("{text}: {c:?}");
-                self.send_status(mav::MavSeverity::MAV_SEVERITY_WARNING, &text);
+                self.send_status(k, mav::MavSeverity::MAV_SEVERITY_WARNING, &text);
             }
         }
-        self.cmd = c.sanitized();
-        let lockstep = d.flags.bits() & 1 != 0;
         (d.time_usec, lockstep)
     }
 
+    /// Steps every aircraft `dt_s` on its command.
+    fn step_all(&mut self, dt_s: f64) {
+        for c in &mut self.crafts {
+            let cmd = c.cmd;
+            c.sim.step(&cmd, dt_s);
+        }
+        self.check_crash();
+    }
+
     fn check_crash(&mut self) {
-        let s = *self.sim.state();
-        if s.crashed && !self.crash_reported {
-            self.crash_reported = true;
-            let why = self
+        for k in 0..self.crafts.len() {
+            let Some(c) = self.crafts.get_mut(k) else {
+                continue;
+            };
+            let s = *c.sim.state();
+            if !s.crashed || c.crash_reported {
+                continue;
+            }
+            c.crash_reported = true;
+            let why = c
                 .sim
                 .crash_reason()
                 .map_or_else(|| "ground contact".to_string(), |r| r.to_string());
             let text = format!("ndsc-sim: CRASHED t={:.2}s {why}", s.time_s);
             tracing::warn!(
-                "{text} at NED [{:.1}, {:.1}, {:.1}] m",
+                "{text} at NED [{:.1}, {:.1}, {:.1}] m (vehicle {})",
                 s.body.pos_ned_m.x,
                 s.body.pos_ned_m.y,
-                s.body.pos_ned_m.z
+                s.body.pos_ned_m.z,
+                k + 1
             );
-            self.send_status(mav::MavSeverity::MAV_SEVERITY_CRITICAL, &text);
+            self.send_status(k, mav::MavSeverity::MAV_SEVERITY_CRITICAL, &text);
         }
     }
 
@@ -388,7 +518,8 @@ impl Shell {
         // behind the physics. The message vector of a sample dropped is reused for the next
         // one, and the frames' vector for every datagram: no allocation per step.
         let mut pending: VecDeque<(u64, Vec<MavMessage>)> = VecDeque::with_capacity(delay + 2);
-        let mut first = Vec::with_capacity(telemetry::STATE_MESSAGES);
+        let per_sample = telemetry::STATE_MESSAGES * self.crafts.len();
+        let mut first = Vec::with_capacity(per_sample);
         self.sample_into(0, &mut first);
         pending.push_back((0, first));
         // Fill the latency pipeline before serving anything: `delay` periods on the trim
@@ -398,17 +529,20 @@ impl Shell {
         // new state that only its next command would bring, and its retransmit timeout broke
         // that deadlock once per period of delay (docs/PERFORMANCE.md).
         for _ in 0..delay {
-            let cmd = self.cmd;
-            self.sim.step(&cmd, self.period_s);
+            self.step_all(self.period_s);
             self.steps += 1;
-            self.check_crash();
             let t_us = self.time_us(self.steps as f64 * self.period_s);
-            let mut msgs = Vec::with_capacity(telemetry::STATE_MESSAGES);
+            let mut msgs = Vec::with_capacity(per_sample);
             self.sample_into(t_us, &mut msgs);
             pending.push_back((t_us, msgs));
         }
-        let mut spare: Vec<MavMessage> = Vec::with_capacity(telemetry::STATE_MESSAGES);
+        let mut spare: Vec<MavMessage> = Vec::with_capacity(per_sample);
         let mut frames = Vec::new();
+        let n = self.crafts.len();
+        // Per aircraft: the last command of this datagram (time, lockstep flag), and whether
+        // its lockstep command for the state served has come (a fleet steps when all have).
+        let mut acts: Vec<Option<(u64, bool)>> = vec![None; n];
+        let mut commanded = vec![false; n];
         let wall0 = Instant::now();
         while !self.done(stop) {
             self.housekeeping();
@@ -423,34 +557,44 @@ impl Shell {
             };
             if new_peer {
                 if let Some((_, msgs)) = pending.front() {
-                    let _ = self.sock.send_to(msgs, from);
+                    self.send_state(msgs, Some(from));
                 }
             }
-            let mut act = None;
+            acts.iter_mut().for_each(|a| *a = None);
             for f in &frames {
                 if let MavMessage::HIL_ACTUATOR_CONTROLS(d) = &f.msg {
-                    act = Some(self.take_actuators(d));
+                    if let Some(k) = self.craft_of(f.header.system_id) {
+                        let a = self.take_actuators(k, d);
+                        if let Some(slot) = acts.get_mut(k) {
+                            *slot = Some(a);
+                        }
+                    }
                 }
-            }
-            let Some((t_cmd, lockstep)) = act else {
-                continue;
-            };
-            if !lockstep {
-                continue; // a plain command: held until the next lockstep step
             }
             let last_t = pending.front().map_or(0, |s| s.0);
-            if t_cmd != last_t {
-                // A retransmit (older) or a confused peer: serve the last state again, no step.
-                self.stale_commands += 1;
-                if let Some((_, msgs)) = pending.front() {
-                    let _ = self.sock.send_to(msgs, from);
+            let mut stale = false;
+            for (a, c) in acts.iter().zip(commanded.iter_mut()) {
+                match a {
+                    // a plain command: held until the next lockstep step
+                    None | Some((_, false)) => {}
+                    Some((t, true)) if *t == last_t => *c = true,
+                    Some(_) => stale = true,
+                }
+            }
+            if !commanded.iter().all(|c| *c) {
+                if stale {
+                    // A retransmit (older) or a confused peer: serve the last state again, no
+                    // step.
+                    self.stale_commands += 1;
+                    if let Some((_, msgs)) = pending.front() {
+                        self.send_state(msgs, Some(from));
+                    }
                 }
                 continue;
             }
-            let cmd = self.cmd;
-            self.sim.step(&cmd, self.period_s);
+            commanded.iter_mut().for_each(|c| *c = false);
+            self.step_all(self.period_s);
             self.steps += 1;
-            self.check_crash();
             let t_us = self.time_us(self.steps as f64 * self.period_s);
             let mut msgs = std::mem::take(&mut spare);
             self.sample_into(t_us, &mut msgs);
@@ -469,7 +613,7 @@ impl Shell {
                 }
             }
             if let Some((_, msgs)) = pending.front() {
-                self.send_peers(msgs);
+                self.send_state(msgs, None);
             }
         }
         Ok(())

@@ -36,7 +36,7 @@ const SPIN: Duration = Duration::from_micros(100);
 
 impl Shell {
     pub(super) fn realtime(&mut self, stop: &AtomicBool) -> anyhow::Result<()> {
-        let h = self.sim.physics_step_s();
+        let h = self.crafts.first().map_or(1e-3, |c| c.sim.physics_step_s());
         // Timer slack of 1 us instead of 50 us: the state's deadline is the stream's jitter.
         if let Err(e) = rt::set_timer_slack_ns(1_000) {
             tracing::debug!("timer slack: {e}");
@@ -59,7 +59,7 @@ impl Shell {
             let now_s = k as f64 * h;
             while pending.front().is_some_and(|p| p.0 <= now_s + 1e-9) {
                 if let Some((_, msgs)) = pending.pop_front() {
-                    self.send_peers(&msgs);
+                    self.send_state(&msgs, None);
                 }
             }
             let due_s = pending
@@ -91,9 +91,7 @@ impl Shell {
             let target = (wall0.elapsed().as_secs_f64() / h + 1e-9).floor() as u64;
             let mut budget = 200;
             while k < target && budget > 0 {
-                let cmd = self.cmd;
-                self.sim.step(&cmd, h);
-                self.check_crash();
+                self.step_all(h);
                 k += 1;
                 budget -= 1;
                 let t = k as f64 * h;
@@ -115,14 +113,17 @@ impl Shell {
         Ok(())
     }
 
-    /// Applies every actuator command waiting on the socket (the newest wins), without blocking.
+    /// Applies every actuator command waiting on the socket (the newest wins, per aircraft),
+    /// without blocking.
     fn drain_commands(&mut self) {
         for _ in 0..MAX_DRAIN {
             match self.sock.recv(Some(Duration::ZERO)) {
                 Ok(Some(r)) => {
                     for f in &r.frames {
                         if let MavMessage::HIL_ACTUATOR_CONTROLS(d) = &f.msg {
-                            self.take_actuators(d);
+                            if let Some(k) = self.craft_of(f.header.system_id) {
+                                self.take_actuators(k, d);
+                            }
                         }
                     }
                 }

@@ -104,6 +104,12 @@ pub const STATE_MESSAGES: usize = 6;
 
 /// [`state_messages`] into `out` (cleared first), so a loop can reuse one vector.
 pub fn state_messages_into(m: &Measured, home: &Home, out: &mut Vec<MavMessage>) {
+    out.clear();
+    append_state_messages(m, home, out);
+}
+
+/// [`state_messages`] appended to `out` (a fleet's sample: one aircraft after another).
+pub fn append_state_messages(m: &Measured, home: &Home, out: &mut Vec<MavMessage>) {
     let q = m.q_nb.quaternion();
     let qf = [q.w as f32, q.i as f32, q.j as f32, q.k as f32];
     let w = m.omega_body_radps;
@@ -198,7 +204,6 @@ pub fn state_messages_into(m: &Measured, home: &Home, out: &mut Vec<MavMessage>)
             zacc: sat_i16(acc_mg.z),
         }),
     ];
-    out.clear();
     out.extend(msgs);
 }
 
