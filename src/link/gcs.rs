@@ -657,15 +657,21 @@ impl FleetGcs {
                     if let Some(t) = self.link.tlog.as_mut() {
                         t.flush_if_due();
                     }
+                    // The counters a few times a second, not per datagram: N locks each.
+                    self.publish(&dropped, unsigned_refused);
                 }
             }
-            let gcs = self.link.sock.stats();
-            for (s, d) in self.stats.iter().zip(&dropped) {
-                if let Ok(mut s) = s.try_lock() {
-                    s.gcs = gcs;
-                    s.inbound_dropped = s.inbound_dropped.max(*d);
-                    s.unsigned_refused = s.unsigned_refused.max(unsigned_refused);
-                }
+        }
+        self.publish(&dropped, unsigned_refused);
+    }
+
+    fn publish(&self, dropped: &[u64], unsigned_refused: u64) {
+        let gcs = self.link.sock.stats();
+        for (s, d) in self.stats.iter().zip(dropped) {
+            if let Ok(mut s) = s.lock() {
+                s.gcs = gcs;
+                s.inbound_dropped = s.inbound_dropped.max(*d);
+                s.unsigned_refused = s.unsigned_refused.max(unsigned_refused);
             }
         }
     }
@@ -752,15 +758,27 @@ impl FleetVehicle {
                             outbound_dropped += 1;
                         }
                     }
+                    let c = [inbound_dropped, outbound_dropped, wall_heartbeats, unsigned_refused];
+                    self.publish(c);
                 }
             }
-            if let Ok(mut s) = self.stats.try_lock() {
-                s.api = self.api.sock.stats();
-                s.inbound_dropped = s.inbound_dropped.max(inbound_dropped);
-                s.outbound_dropped = s.outbound_dropped.max(outbound_dropped);
-                s.wall_heartbeats = wall_heartbeats;
-                s.unsigned_refused = s.unsigned_refused.max(unsigned_refused);
-            }
+        }
+        self.publish([
+            inbound_dropped,
+            outbound_dropped,
+            wall_heartbeats,
+            unsigned_refused,
+        ]);
+    }
+
+    /// The counters: inbound and outbound drops, wall-clock heartbeats, unsigned refused.
+    fn publish(&self, [inb, outb, hbs, unsigned]: [u64; 4]) {
+        if let Ok(mut s) = self.stats.lock() {
+            s.api = self.api.sock.stats();
+            s.inbound_dropped = s.inbound_dropped.max(inb);
+            s.outbound_dropped = s.outbound_dropped.max(outb);
+            s.wall_heartbeats = hbs;
+            s.unsigned_refused = s.unsigned_refused.max(unsigned);
         }
     }
 }

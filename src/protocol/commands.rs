@@ -383,7 +383,39 @@ mod tests {
             decode(&c, &Frame::default()).unwrap_err().result,
             CmdResult::Denied
         );
-        assert!(c.for_us());
+        assert!(c.for_us(1));
+    }
+
+    #[test]
+    fn commands_take_their_own_system_and_only_two_take_the_broadcast() {
+        // PX4's evaluate_target_ok: the vehicle's system exactly, component ours or 0 ...
+        let mut c = cmd(
+            id::COMPONENT_ARM_DISARM,
+            [1.0, 0.0, 0.0, 0.0],
+            0.0,
+            0.0,
+            0.0,
+        );
+        assert!(c.for_us(1));
+        assert!(!c.for_us(2));
+        c.target_system = 0;
+        assert!(!c.for_us(1));
+        c.target_system = 2;
+        assert!(c.for_us(2));
+        c.target_component = 190;
+        assert!(!c.for_us(2));
+        // ... but these two to system 0 too, any component.
+        for command in [
+            id::REQUEST_AUTOPILOT_CAPABILITIES,
+            id::REQUEST_PROTOCOL_VERSION,
+        ] {
+            let mut c = cmd(command, [1.0, 0.0, 0.0, 0.0], 0.0, 0.0, 0.0);
+            c.target_system = 0;
+            c.target_component = 190;
+            assert!(c.for_us(1) && c.for_us(3));
+            c.target_system = 2;
+            assert!(!c.for_us(3));
+        }
     }
 
     #[test]

@@ -455,7 +455,7 @@ mod tests {
             per_batch: 3,
             interval_s: 0.1,
         });
-        assert_eq!(values(&p.handle(&mut st, list(0, 0), 0.0)).len(), 3);
+        assert_eq!(values(&p.handle(&mut st, list(1, 0), 0.0)).len(), 3);
         assert!(p.poll(&s, 0.05).is_empty());
         assert!(p.poll(&s, 0.099).is_empty());
         let b = p.poll(&s, 0.1);
@@ -627,7 +627,13 @@ mod tests {
         let mut p = ParamProtocol::default();
         assert!(p.handle(&mut s, list(2, 1), 0.0).is_empty());
         assert!(p.handle(&mut s, list(1, 190), 0.0).is_empty());
+        // PX4's parameter manager takes its own system id only: a broadcast 0 is not for us.
+        assert!(p.handle(&mut s, list(0, 0), 0.0).is_empty());
         assert_eq!(p.state(), ParamState::Idle);
+        // A fleet's vehicle 2 takes what is for 2, not what is for 1.
+        let mut p2 = ParamProtocol::default().with_system_id(2);
+        assert!(p2.handle(&mut s, list(1, 1), 0.0).is_empty());
+        assert!(!p2.handle(&mut s, list(2, 0), 0.0).is_empty());
         let before = s.clone();
         let b = ParamValue::Real32(70.0).to_bits();
         assert!(p

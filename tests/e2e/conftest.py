@@ -85,6 +85,7 @@ class Daemon:
         self.argv = argv
         self.gcs = None  # (host, port) the daemon's GCS link bound
         self.api = None
+        self.apis = []  # a fleet's API links, vehicle by vehicle (`api` is the first)
         self._lines: list[str] = []
         self._found = threading.Event()
         self._threads = []
@@ -98,7 +99,8 @@ class Daemon:
                     m = ADDR_LINE.search(line)
                     if m:
                         self.gcs = _parse_addr(m.group(1))
-                        self.api = _parse_addr(m.group(2))
+                        self.apis = [_parse_addr(a) for a in m.group(2).split(",")]
+                        self.api = self.apis[0]
                         self._found.set()
         stream.close()
 

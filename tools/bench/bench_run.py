@@ -299,6 +299,109 @@ def bench_sweep(tmp):
     return {"wall_s": wall, "cpu_s": cpu, "wall_on_2_free_cores_s": cpu / 2.0}
 
 
+FLEET_N = 20
+
+
+def fleet_config(tmp):
+    """configs/ndscd.toml as shipped (logs on), in real time: what `up --vehicles N` runs."""
+    with open("configs/ndscd.toml") as f:
+        text = f.read()
+    text, n = re.subn(r'(?m)^mode = "lockstep"', 'mode = "realtime"', text)
+    if n != 1:
+        raise SystemExit("configs/ndscd.toml changed shape: cannot switch it to realtime")
+    path = f"{tmp}/fleet-realtime.toml"
+    with open(path, "w") as f:
+        f.write(text)
+    return path
+
+
+def fleet_up(tmp, n, extra):
+    """argv of `ndscd up --vehicles n` with ephemeral ground links sending to a free port."""
+    logs = tempfile.mkdtemp(dir=tmp, prefix="fleet")
+    port = free_port()
+    return [
+        NDSCD,
+        "up",
+        "--vehicles",
+        str(n),
+        "--quiet",
+        "--log-dir",
+        logs,
+        "--state-dir",
+        f"{logs}/state",
+        "--gcs-bind",
+        "127.0.0.1:0",
+        "--api-bind",
+        "127.0.0.1:0",
+        "--gcs-remote",
+        f"127.0.0.1:{port}",
+        "--api-remote",
+        f"127.0.0.1:{port}",
+        *extra,
+    ]
+
+
+def bench_fleet(tmp, seconds, n=FLEET_N):
+    """The cost of a fleet (docs/PERFORMANCE.md, "A fleet"): `n` vehicles in one daemon and one
+    simulator process, ground links on. Real time for `seconds`: the CPU of both processes
+    together [% of one core]; lockstep at --speed 0 for 60 simulated s: vehicle-seconds flown
+    per wall second."""
+    cmd = fleet_up(tmp, n, ["--config", fleet_config(tmp), "--duration", str(seconds)])
+    p = subprocess.Popen(cmd, stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True)
+    first, last = {}, {}
+    sim_pid = None
+    while p.poll() is None:
+        if sim_pid is None:
+            kids = children(p.pid)
+            sim_pid = kids[0] if kids else None
+        for role, pid in (("daemon", p.pid), ("sim", sim_pid)):
+            s = proc_sample(pid) if pid is not None else None
+            if s is not None:
+                first.setdefault(role, (time.monotonic(), s))
+                last[role] = (time.monotonic(), s)
+        time.sleep(0.2)
+    out, err = p.communicate()
+    if p.returncode != 0:
+        raise SystemExit(f"fleet real-time run failed: {err[-2000:]}")
+    rt = {"stop_line": stop_line(out)}
+    for role in ("daemon", "sim"):
+        if role in last:
+            (t0, (_, c0)), (t1, (hwm, c1)) = first[role], last[role]
+            rt[role] = {"vmhwm_mib": hwm / 1024.0, "cpu_pct": 100.0 * (c1 - c0) / (t1 - t0)}
+    rt["cpu_pct_total"] = sum(rt[r]["cpu_pct"] for r in ("daemon", "sim") if r in rt)
+    sim_s = 60.0
+    t0 = time.perf_counter()
+    r = subprocess.run(
+        fleet_up(tmp, n, ["--speed", "0", "--duration", str(sim_s)]),
+        check=True,
+        capture_output=True,
+        text=True,
+    )
+    wall = time.perf_counter() - t0
+    ls = {
+        "wall_s": wall,
+        "vehicle_s_per_wall_s": n * sim_s / wall,
+        "stop_line": stop_line(r.stdout),
+    }
+    return {"vehicles": n, "realtime_s": seconds, "realtime": rt, "lockstep": ls}
+
+
+def say_fleet(f, ok):
+    n, rt, ls = f["vehicles"], f["realtime"], f["lockstep"]
+    for role in ("daemon", "sim"):
+        if role in rt:
+            say(
+                f"   real time, {role:6s}: CPU {rt[role]['cpu_pct']:.1f} % of a core, peak RSS "
+                f"{rt[role]['vmhwm_mib']:.1f} MiB"
+            )
+    say(f"   real time, both: CPU {rt['cpu_pct_total']:.1f} % of a core (target <= 25 %)")
+    say(
+        f"   lockstep --speed 0, 60 s: {ls['vehicle_s_per_wall_s']:.0f} vehicle-seconds per "
+        f"wall second ({ls['wall_s']:.2f} s wall for {n} vehicles)"
+    )
+    ok[f"fleet of {n}, real time, daemon + sim CPU <= 25 %"] = rt["cpu_pct_total"] <= 25.0
+
+
 def fmt3(xs):
     return " / ".join("nan" if math.isnan(x) else f"{x:.0f}" for x in xs)
 
@@ -460,6 +563,10 @@ def main():
         f"{sw['wall_on_2_free_cores_s']:.2f} s on 2 free cores"
     )
 
+    say(f"\n7. a fleet: ndscd up --vehicles {FLEET_N}, ground links on")
+    fleet = bench_fleet(tmp, args.realtime_s)
+    say_fleet(fleet, ok)
+
     with open("/proc/loadavg") as f:
         load = " ".join(f.read().split()[:3])
     say(f"\nload average at end {load}")
@@ -478,6 +585,7 @@ def main():
                     "timers": timers,
                     "realtime": rt,
                     "sweep": sw,
+                    "fleet": fleet,
                     "targets": ok,
                 },
                 f,

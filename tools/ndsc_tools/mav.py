@@ -118,8 +118,19 @@ class Vehicle:
     PX4 send their GCS telemetry).
     """
 
-    def __init__(self, url: str, source_system: int = 255, source_component: int = 190):
-        self.m = mavutil.mavlink_connection(
+    def __init__(
+        self,
+        url: str | None,
+        source_system: int = 255,
+        source_component: int = 190,
+        sysid: int = VEHICLE_SYSID,
+        conn=None,
+    ):
+        """`sysid`: the vehicle's system id (one of a fleet: `ndscd up --vehicles N` serves
+        1..N on one GCS link). `conn`: an open pymavlink connection to share (another Vehicle's
+        `m`, for the fleet's other vehicles on the same link) instead of opening `url`."""
+        self.sysid = sysid
+        self.m = conn or mavutil.mavlink_connection(
             url, source_system=source_system, source_component=source_component, dialect="common"
         )
         self.sim_ms: int | None = None  # latest time_boot_ms seen
@@ -141,7 +152,7 @@ class Vehicle:
         t = msg.get_type()
         if t == "BAD_DATA":
             return
-        if msg.get_srcSystem() != VEHICLE_SYSID:
+        if msg.get_srcSystem() != self.sysid:
             return
         self.last[t] = msg
         if t in _TIMED and hasattr(msg, "time_boot_ms"):
@@ -157,7 +168,7 @@ class Vehicle:
             self.reached.append((self.sim_ms, msg.seq, self.last.get("GLOBAL_POSITION_INT")))
 
     def recv(self, timeout_s: float = 0.1):
-        """One message from the vehicle (system 1), or None after timeout_s of wall time."""
+        """One message from the vehicle (its system id), or None after timeout_s of wall time."""
         deadline = time.monotonic() + timeout_s
         while True:
             left = deadline - time.monotonic()
@@ -166,7 +177,7 @@ class Vehicle:
             msg = self.m.recv_match(blocking=True, timeout=min(left, 0.05))
             if msg is None:
                 continue
-            if msg.get_type() == "BAD_DATA" or msg.get_srcSystem() != VEHICLE_SYSID:
+            if msg.get_type() == "BAD_DATA" or msg.get_srcSystem() != self.sysid:
                 continue
             self._note(msg)
             return msg
@@ -210,7 +221,7 @@ class Vehicle:
         )
 
     def wait_heartbeat(self, wall_s: float = 10.0):
-        """The vehicle's heartbeat (system 1, component 1); sets pymavlink's targets."""
+        """The vehicle's heartbeat (its system id, component 1); sets pymavlink's targets."""
         hb = self.wait_type(
             "HEARTBEAT", wall_s, cond=lambda m: m.get_srcComponent() == VEHICLE_COMPID
         )
@@ -248,7 +259,7 @@ class Vehicle:
         """Sends COMMAND_LONG (to component 0 by default, like pymavlink) and returns the
         COMMAND_ACK for it, or None."""
         p = list(params) + [0] * (7 - len(params))
-        self.m.mav.command_long_send(VEHICLE_SYSID, target_component, command, 0, *p)
+        self.m.mav.command_long_send(self.sysid, target_component, command, 0, *p)
         return self.wait_type("COMMAND_ACK", wall_s, cond=lambda a: a.command == command)
 
     def set_mode_px4(self, main: int, sub: int = 0, wall_s: float = 3.0):
@@ -280,7 +291,7 @@ class Vehicle:
         if "HOME_POSITION" in self.last:
             return self.last["HOME_POSITION"]
         self.m.mav.command_long_send(
-            VEHICLE_SYSID,
+            self.sysid,
             0,
             mavlink.MAV_CMD_REQUEST_MESSAGE,
             0,
@@ -300,7 +311,7 @@ class Vehicle:
         """PARAM_REQUEST_LIST, then (if `rerequest`) PARAM_REQUEST_READ by index for whatever is
         still missing after a quiet gap, like QGroundControl."""
         dl = ParamDownload()
-        self.m.mav.param_request_list_send(VEHICLE_SYSID, 0)
+        self.m.mav.param_request_list_send(self.sysid, 0)
         end = time.monotonic() + wall_s
         last_rx = time.monotonic()
         while time.monotonic() < end:
@@ -315,13 +326,13 @@ class Vehicle:
                     return dl
                 for i in dl.missing()[:20]:
                     dl.rerequested += 1
-                    self.m.mav.param_request_read_send(VEHICLE_SYSID, 0, b"", i)
+                    self.m.mav.param_request_read_send(self.sysid, 0, b"", i)
                 last_rx = time.monotonic()
         return dl
 
     def read_param(self, name: str, wall_s: float = 3.0):
         """PARAM_REQUEST_READ by name; returns (value, type) decoded bytewise, or None."""
-        self.m.mav.param_request_read_send(VEHICLE_SYSID, 0, name.encode(), -1)
+        self.m.mav.param_request_read_send(self.sysid, 0, name.encode(), -1)
         msg = self.wait_type("PARAM_VALUE", wall_s, cond=lambda m: param_name(m) == name)
         if msg is None:
             return None
@@ -331,7 +342,7 @@ class Vehicle:
         """PARAM_SET (bytewise) and the echoed PARAM_VALUE: returns (value, type) as echoed, or
         None if nothing came back. A refused value is echoed as the old one."""
         self.m.mav.param_set_send(
-            VEHICLE_SYSID, 0, name.encode(), encode_param_value(value, param_type), param_type
+            self.sysid, 0, name.encode(), encode_param_value(value, param_type), param_type
         )
         msg = self.wait_type("PARAM_VALUE", wall_s, cond=lambda m: param_name(m) == name)
         if msg is None:
@@ -346,7 +357,7 @@ class Vehicle:
         """MISSION_COUNT, then one MISSION_ITEM_INT per request, until MISSION_ACK; of
         `mission_type` (0 mission, 1 fence, 2 rally)."""
         res = UploadResult()
-        self.m.mav.mission_count_send(VEHICLE_SYSID, VEHICLE_COMPID, len(items), mission_type)
+        self.m.mav.mission_count_send(self.sysid, VEHICLE_COMPID, len(items), mission_type)
         end = time.monotonic() + wall_s
         while time.monotonic() < end:
             msg = self.recv(0.1)
@@ -358,7 +369,7 @@ class Vehicle:
                     continue
                 res.requests.append((t, msg.seq))
                 if 0 <= msg.seq < len(items):
-                    items[msg.seq].send(self.m, msg.seq, mission_type)
+                    items[msg.seq].send(self.m, msg.seq, mission_type, self.sysid)
             elif t == "MISSION_ACK" and getattr(msg, "mission_type", 0) == mission_type:
                 res.ack = msg.type
                 return res
@@ -367,7 +378,7 @@ class Vehicle:
     def download_mission(self, wall_s: float = 10.0, mission_type: int = 0) -> list[Item] | None:
         """MISSION_REQUEST_LIST, then MISSION_REQUEST_INT for each item; None on a timeout."""
         mt = mission_type
-        self.m.mav.mission_request_list_send(VEHICLE_SYSID, VEHICLE_COMPID, mt)
+        self.m.mav.mission_request_list_send(self.sysid, VEHICLE_COMPID, mt)
         cnt = self.wait_type(
             "MISSION_COUNT", 3.0, cond=lambda m: getattr(m, "mission_type", 0) == mt
         )
@@ -378,7 +389,7 @@ class Vehicle:
         for seq in range(cnt.count):
             got = None
             while got is None and time.monotonic() < end:
-                self.m.mav.mission_request_int_send(VEHICLE_SYSID, VEHICLE_COMPID, seq, mt)
+                self.m.mav.mission_request_int_send(self.sysid, VEHICLE_COMPID, seq, mt)
                 got = self.wait_type(
                     "MISSION_ITEM_INT",
                     0.5,
@@ -387,7 +398,7 @@ class Vehicle:
             if got is None:
                 return None
             out.append(Item.from_msg(got))
-        self.m.mav.mission_ack_send(VEHICLE_SYSID, VEHICLE_COMPID, 0, mt)
+        self.m.mav.mission_ack_send(self.sysid, VEHICLE_COMPID, 0, mt)
         return out
 
 
@@ -471,9 +482,9 @@ class Item:
     def is_nav(self) -> bool:
         return self.command < mavlink.MAV_CMD_NAV_LAST
 
-    def send(self, m, seq: int, mission_type: int = 0) -> None:
+    def send(self, m, seq: int, mission_type: int = 0, target_system: int = VEHICLE_SYSID) -> None:
         m.mav.mission_item_int_send(
-            VEHICLE_SYSID,
+            target_system,
             VEHICLE_COMPID,
             seq,
             self.frame,
