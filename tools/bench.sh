@@ -2,7 +2,8 @@
 # One run of every performance figure (and target) on this machine (docs/PERFORMANCE.md):
 # criterion medians, batch vs JSBSim c172p, lockstep over UDP vs a bare UDP ping-pong, the
 # real-time loop at 250 Hz idle and with the ground link flooded (jitter, latency, RSS, CPU),
-# and a sweep of ten 300 s helix runs.
+# a sweep of ten 300 s helix runs, and a fleet of 20 (`up --vehicles 20`: CPU in real time,
+# vehicle-seconds per wall second in lockstep).
 #
 #   tools/bench.sh            # real-time runs of 60 s each, criterion --quick
 #   tools/bench.sh --quick    # real-time runs of 20 s each

@@ -70,7 +70,7 @@ pub fn placed(scenario: &Scenario, vehicle: u8) -> Scenario {
 }
 
 #[cfg(test)]
-#[allow(clippy::unwrap_used, clippy::indexing_slicing)]
+#[allow(clippy::unwrap_used, clippy::indexing_slicing, clippy::panic)]
 mod tests {
     use super::*;
     use std::path::Path;
