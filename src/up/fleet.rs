@@ -65,11 +65,7 @@ pub(super) struct FleetFlight<'a> {
 async fn controllers(
     f: &FleetFlight<'_>,
     gcs_tlog: Option<&Path>,
-) -> anyhow::Result<(
-    Vec<Box<dyn Controller>>,
-    Option<Vec<SocketAddr>>,
-    SocketAddr,
-)> {
+) -> anyhow::Result<(Vec<Box<dyn Controller>>, Option<Links>)> {
     let cfg = f.config;
     let n = f.vehicles;
     let placed: Vec<Scenario> = (1..=n)
@@ -89,7 +85,7 @@ async fn controllers(
                 )
             })
             .collect::<anyhow::Result<Vec<_>>>()?;
-        return Ok((ctls, None, none));
+        return Ok((ctls, None));
     }
     let controller = match cfg.controller_toml() {
         Some(t) => CascadeConfig::from_toml(&t).context("[controller]")?,
@@ -136,8 +132,11 @@ async fn controllers(
     let handles = gcs::start_fleet(addrs, first, tlog)
         .await
         .context("binding the ground links")?;
-    let gcs_addr = handles.first().map_or(none, |h| h.gcs_addr);
-    let api: Vec<SocketAddr> = handles.iter().map(|h| h.api_addr).collect();
+    let links = Links {
+        gcs: handles.first().map_or(none, |h| h.gcs_addr),
+        api: handles.iter().map(|h| h.api_addr).collect(),
+        stats: handles.iter().map(|h| h.stats.clone()).collect(),
+    };
     let mut ctls: Vec<Box<dyn Controller>> = Vec::with_capacity(n);
     for (((ap, router), h), p) in autopilots.into_iter().zip(handles).zip(persisters) {
         ctls.push(Box::new(VehicleController::new(
@@ -148,7 +147,14 @@ async fn controllers(
             Some(p),
         )?));
     }
-    Ok((ctls, Some(api), gcs_addr))
+    Ok((ctls, Some(links)))
+}
+
+/// The fleet's ground links as bound, and their counters (vehicle by vehicle).
+struct Links {
+    gcs: SocketAddr,
+    api: Vec<SocketAddr>,
+    stats: Vec<std::sync::Arc<std::sync::Mutex<gcs::GcsStats>>>,
 }
 
 /// Runs the loop for a fleet; returns why it stopped and its figures.
@@ -162,7 +168,12 @@ pub(super) fn fly_fleet(f: FleetFlight) -> anyhow::Result<(StopReason, LoopStats
     let stem = super::flight::log_stem(cfg, &f.log_dir, &f.scenario.name, n)?;
     let gcs_tlog = (cfg.logs.gcs_tlog && cfg.gcs_link.enabled)
         .then(|| f.log_dir.join(format!("{stem}.gcs.tlog")));
-    let (mut ctls, api, gcs_addr) = rt.block_on(controllers(&f, gcs_tlog.as_deref()))?;
+    let (mut ctls, links) = rt.block_on(controllers(&f, gcs_tlog.as_deref()))?;
+    let api = links.as_ref().map(|l| l.api.clone());
+    let gcs_addr = links
+        .as_ref()
+        .map(|l| l.gcs)
+        .unwrap_or(SocketAddr::from(([127, 0, 0, 1], 0)));
     match &api {
         Some(api) => {
             let api: Vec<String> = api.iter().map(|a| a.to_string()).collect();
@@ -217,6 +228,9 @@ pub(super) fn fly_fleet(f: FleetFlight) -> anyhow::Result<(StopReason, LoopStats
         run_fleet(&mut link, &mut fleet, &params, shutdown_signal()).await
     });
     drop(ctls); // flushes the parameter files, closes the ground links
+                // The links' tasks end once their queues close and publish their last counters then: let
+                // them run (bounded) before the counters are printed.
+    rt.block_on(async { tokio::time::sleep(std::time::Duration::from_millis(50)).await });
     if let Some(p) = gcs_tlog.filter(|_| api.is_some()) {
         paths.push(p);
     }
@@ -225,6 +239,11 @@ pub(super) fn fly_fleet(f: FleetFlight) -> anyhow::Result<(StopReason, LoopStats
     }
     if let Ok((reason, stats)) = &result {
         println!("stopped ({reason:?}): {}", stats.summary());
+    }
+    for (k, s) in links.iter().flat_map(|l| l.stats.iter()).enumerate() {
+        if let Ok(s) = s.lock() {
+            println!("vehicle {}: {}", k + 1, s.summary());
+        }
     }
     result
 }
