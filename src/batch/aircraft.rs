@@ -1,6 +1,6 @@
 //! `ndscd batch --plant aircraft`: the 6-DOF simulator and the daemon's pilot (the autopilot
 //! core flying the scenario's trajectory in OFFBOARD, armed, or with `--mission` the mission in
-//! AUTO.MISSION, and the flight cascade) in one process, no sockets. Physics at the simulator's 1 kHz step (the simulator is stepped by the
+//! AUTO.MISSION, and the flight cascade) in one process, no sockets. Physics at the scenario's step (default 4 ms, `--physics-step`; the simulator is stepped by the
 //! control period), control at `--rate`, CSV at 50 Hz, and a one-line summary.
 
 use std::fs::File;
@@ -17,11 +17,12 @@ use crate::flight::{
     ActuatorSetpoint, Cascade, CascadeConfig, CascadeInternals, StateSample, VehicleState,
 };
 use crate::guidance::mission::MissionEvent;
+use crate::vehicle::mission::plan_geo::PlanGeo;
 use crate::vehicle::mission::MissionItem;
-use crate::vehicle::params::ParamStore;
+use crate::vehicle::params::{ParamStore, ParamValue};
 use crate::vehicle::{Event, Observation, Pilot};
 
-use super::csv::{BaseRow, CsvWriter};
+use super::csv::{BaseRow, Cell, CsvWriter};
 use crate::metrics::{AircraftMetrics, RunwayBox, TouchdownMetrics, TouchdownOutcome};
 pub use crate::metrics::{AircraftSummary, CAPTURE_BAND_M, STEADY_FROM_S};
 use crate::record::{NoSink, TickRecord, TickSink};
@@ -96,6 +97,11 @@ pub struct AircraftRun {
     /// A mission to fly from t = 0 in AUTO.MISSION (None: the scenario's trajectory in
     /// OFFBOARD).
     pub mission: Option<Vec<MissionItem>>,
+    /// The geofence and rally points stored with the mission (a `.plan`'s), validated as an
+    /// upload is (a fence that puts home in breach flies nothing).
+    pub plan_geo: PlanGeo,
+    /// Vehicle parameters set before t = 0 (`--param`), validated as a PARAM_SET is.
+    pub params: Vec<(String, ParamValue)>,
 }
 
 /// The autopilot's observation of the simulator's state `s`.
@@ -139,13 +145,29 @@ pub fn simulate_observed<W: Write>(
         .context("building the cascade")?;
     // The daemon's pilot: the scenario's trajectory in OFFBOARD, armed, nobody commanding; or
     // the mission, stored as if uploaded and flown in AUTO.MISSION from t = 0.
-    let mut autopilot =
-        crate::up::scenario_autopilot(scenario, ParamStore::from_cascade_config(&run.config).0)?;
+    let mut store = ParamStore::from_cascade_config(&run.config).0;
+    for (name, value) in &run.params {
+        store
+            .set(name, *value)
+            .map_err(|e| anyhow::anyhow!("--param {name}: {e}"))?;
+    }
+    let mut autopilot = crate::up::scenario_autopilot(scenario, store)?;
     autopilot.set_gear_height_m(crate::airframe_model::main_gear_height_m(&nominal));
     if let Some(items) = &run.mission {
         autopilot
             .start_on_mission(items.clone(), &observation(sim.state()), 0.0)
             .context("starting on the mission")?;
+    }
+    // As `up` stores them (up::flight): validated as uploads are, the fence against home.
+    if !run.plan_geo.fence.is_empty() {
+        autopilot
+            .load_fence(run.plan_geo.fence.clone())
+            .context("the mission file's geofence")?;
+    }
+    if !run.plan_geo.rally.is_empty() {
+        autopilot
+            .load_rally(run.plan_geo.rally.clone())
+            .context("the mission file's rally points")?;
     }
     let mut pilot = Pilot::with_cascade(autopilot, cascade, nominal);
     let mut reached: i64 = -1;
@@ -343,11 +365,7 @@ fn log_row<W: Write>(
         vel_ref_ned_mps: r.vel_ned_mps,
         u_n_ned_mps2: inn.u_n_mps2,
     };
-    let (seq, reached) = (
-        progress.mission_seq.to_string(),
-        progress.reached.to_string(),
-    );
-    w.row_with_text(
+    w.row_with_cells(
         &base,
         &[
             phi,
@@ -373,12 +391,13 @@ fn log_row<W: Write>(
             inn.att_error_rad.norm(),
         ],
         &[
-            progress.mode,
-            &seq,
-            &reached,
-            if s.on_ground { "1" } else { "0" },
-            progress.landed_state,
-            &format!("{}", cmd.brake),
+            Cell::Text(progress.mode),
+            // Item numbers print as integers either way (-1, 3), as the numbers do.
+            Cell::Num(progress.mission_seq as f64),
+            Cell::Num(progress.reached as f64),
+            Cell::Text(if s.on_ground { "1" } else { "0" }),
+            Cell::Text(progress.landed_state),
+            Cell::Num(cmd.brake),
         ],
     )?;
     Ok(())
@@ -450,6 +469,13 @@ pub fn run_cli(args: &super::BatchArgs, scenario: &Scenario) -> anyhow::Result<(
     let af_path = scenario.airframe_path(&base);
     let airframe =
         Airframe::load(&af_path).with_context(|| format!("loading {}", af_path.display()))?;
+    let (mission, plan_geo) = match &args.mission {
+        Some(p) => {
+            let (items, geo) = super::load_plan(p)?;
+            (Some(items), geo)
+        }
+        None => (None, PlanGeo::default()),
+    };
     let run = AircraftRun {
         config,
         law: Some(args.controller),
@@ -457,19 +483,32 @@ pub fn run_cli(args: &super::BatchArgs, scenario: &Scenario) -> anyhow::Result<(
         rate_hz: args.rate,
         duration_s: args.duration.unwrap_or(scenario.duration_s),
         nominal_airframe: None,
-        mission: match &args.mission {
-            Some(p) => Some(super::load_mission(p)?),
-            None => None,
-        },
+        mission,
+        plan_geo,
+        params: super::parse_params(&args.params)?,
     };
+    let mut scenario = scenario.clone();
+    if let Some(h) = args.physics_step {
+        scenario.physics.step_s = h;
+        scenario
+            .validate_physics()
+            .context("--physics-step (seconds)")?;
+    }
+    if args.no_csv {
+        let wall = std::time::Instant::now();
+        let s = simulate::<std::io::Sink>(&scenario, airframe, &run, None)?;
+        let wall_s = wall.elapsed().as_secs_f64();
+        println!("{}", summary_line(&run, &s, wall_s, Path::new("none")));
+        return Ok(());
+    }
     let out = args
         .out
         .clone()
         .unwrap_or_else(|| PathBuf::from(format!("batch_aircraft_{}.csv", args.controller)));
     let file = File::create(&out).with_context(|| format!("creating {}", out.display()))?;
-    let mut csv = csv_writer(BufWriter::new(file))?;
+    let mut csv = csv_writer(BufWriter::with_capacity(1 << 16, file))?;
     let wall = std::time::Instant::now();
-    let s = simulate(scenario, airframe, &run, Some(&mut csv))?;
+    let s = simulate(&scenario, airframe, &run, Some(&mut csv))?;
     csv.finish()?;
     let wall_s = wall.elapsed().as_secs_f64();
     println!("{}", summary_line(&run, &s, wall_s, &out));
