@@ -7,8 +7,10 @@
 //! to the task through two bounded queues ([`GcsHandle::inbound`], [`GcsHandle::outbound`]),
 //! polled without blocking at each tick; when a queue is full the newest item is dropped and
 //! counted. Every datagram is decoded on its own ([`AsyncMavSocket`]: malformed, bad-CRC and
-//! unknown frames counted and dropped); MAVLink 1 input is accepted, output is always MAVLink 2
-//! from sysid 1, compid 1.
+//! unknown frames counted and dropped; on Linux a datagram whose first frame is not even framed
+//! is dropped by the kernel before it is queued, counted as `kernel_drop`); MAVLink 1 input is
+//! accepted, output is always MAVLink 2 from sysid 1, compid 1. Under a flood a link wakes at
+//! most once per [`GROUND_WAKE_GAP`] and reads what queued meanwhile.
 //!
 //! With a [`GroundTlog`] every frame the GCS link sends or receives is logged as it goes
 //! (the API link is not logged: it carries the same telemetry).
@@ -53,6 +55,10 @@ pub const INBOUND_QUEUE: usize = 4096;
 pub const OUTBOUND_QUEUE: usize = 1024;
 /// Largest datagram we build [bytes] (several frames per datagram, as PX4 does).
 pub const DATAGRAM_BUDGET: usize = 1400;
+/// Under a flood the ground links wake at most once per this long
+/// ([`AsyncMavSocket::pace_wake_ups`]): one control period at the default 250 Hz, the most
+/// a message then waits beyond its tick.
+pub const GROUND_WAKE_GAP: Duration = Duration::from_millis(4);
 
 /// Addresses of the ground links.
 #[derive(Clone, Copy, Debug, PartialEq)]
@@ -341,12 +347,25 @@ pub async fn start_logged(
         api_addr: api.local_addr()?,
         stats: stats.clone(),
     };
-    let mk = |id, sock, remote, tlog| Link {
-        id,
-        sock: AsyncMavSocket::from_socket(sock, OURS.system_id, OURS.component_id),
-        remote,
-        frames: Vec::new(),
-        tlog,
+    let mk = |id, sock, remote, tlog| {
+        let mut sock = AsyncMavSocket::from_socket(sock, OURS.system_id, OURS.component_id);
+        // Open to any sender: unframed datagrams are dropped (and counted) by the kernel,
+        // not woken for and read (docs/PERFORMANCE.md, the ground-link flood).
+        if let Err(e) = sock.drop_unframed_in_kernel() {
+            tracing::debug!("ground link {id}: no socket filter ({e}); the decoder drops them");
+        }
+        // The loop takes the ground's messages once per tick: under a flood, one wake-up per
+        // GROUND_WAKE_GAP rather than per burst.
+        if let Err(e) = sock.pace_wake_ups(GROUND_WAKE_GAP) {
+            tracing::debug!("ground link {id}: no wake-up pacing ({e})");
+        }
+        Link {
+            id,
+            sock,
+            remote,
+            frames: Vec::new(),
+            tlog,
+        }
     };
     let links = [
         mk(GCS, gcs, addrs.gcs_remote, tlog),
@@ -413,30 +432,37 @@ async fn run(
                 None
             }
         };
-        if let Some((l, r)) = received.and_then(|(id, r)| Some((links.get_mut(id as usize)?, r))) {
+        if let Some((l, first)) =
+            received.and_then(|(id, r)| Some((links.get_mut(id as usize)?, r)))
+        {
             let id = l.id;
-            match r {
-                Ok(info) => {
-                    let link = l.id;
-                    l.receive(info, verifier.as_ref(), &mut unsigned_refused, |d| {
-                        let decoded = match d {
-                            Decoded::Frame(h, m) => translate::decode(h, m, &geo),
-                            Decoded::Extra(from, msg) => Some((from, msg)),
-                        };
-                        let Some((from, msg)) = decoded else { return };
-                        if msg == GroundIn::Heartbeat {
-                            last_gcs_hb = Some(Instant::now());
-                        }
-                        if in_tx.try_send(Inbound { link, from, msg }).is_err() {
-                            inbound_dropped += 1;
-                        }
-                    });
+            // Every datagram this wake-up brought, in one go (not one `select!` pass each).
+            let mut next = Some(first);
+            while let Some(r) = next.take() {
+                match r {
+                    Ok(info) => {
+                        let link = l.id;
+                        l.receive(info, verifier.as_ref(), &mut unsigned_refused, |d| {
+                            let decoded = match d {
+                                Decoded::Frame(h, m) => translate::decode(h, m, &geo),
+                                Decoded::Extra(from, msg) => Some((from, msg)),
+                            };
+                            let Some((from, msg)) = decoded else { return };
+                            if msg == GroundIn::Heartbeat {
+                                last_gcs_hb = Some(Instant::now());
+                            }
+                            if in_tx.try_send(Inbound { link, from, msg }).is_err() {
+                                inbound_dropped += 1;
+                            }
+                        });
+                    }
+                    Err(e) => {
+                        // ICMP port unreachable from a remote not listening, etc.: counted by the
+                        // socket, go on.
+                        tracing::debug!("ground link {id}: {e}");
+                    }
                 }
-                Err(e) => {
-                    // ICMP port unreachable from a remote not listening, etc.: counted by the
-                    // socket, go on.
-                    tracing::debug!("ground link {id}: {e}");
-                }
+                next = l.sock.try_recv_into(&mut l.frames);
             }
         }
         if let Ok(mut s) = stats.try_lock() {
