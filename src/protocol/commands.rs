@@ -46,6 +46,8 @@ pub mod id {
     pub const REQUEST_MESSAGE: u16 = C::MAV_CMD_REQUEST_MESSAGE as u16;
     pub const REQUEST_AUTOPILOT_CAPABILITIES: u16 =
         C::MAV_CMD_REQUEST_AUTOPILOT_CAPABILITIES as u16;
+    #[allow(deprecated)]
+    pub const REQUEST_PROTOCOL_VERSION: u16 = C::MAV_CMD_REQUEST_PROTOCOL_VERSION as u16;
 }
 
 /// MAVLink message ids answered on REQUEST_MESSAGE besides the streams.
@@ -134,9 +136,16 @@ impl Rejected {
 }
 
 impl CommandIn {
-    /// Whether the command is for us (PX4's target check; compid 0 accepted).
-    pub fn for_us(&self) -> bool {
-        targets_us(self.target_system, self.target_component)
+    /// Whether the command is for the vehicle `system_id` (PX4's `evaluate_target_ok`: our
+    /// system exactly, component ours or 0; REQUEST_AUTOPILOT_CAPABILITIES and
+    /// REQUEST_PROTOCOL_VERSION also broadcast, any component).
+    pub fn for_us(&self, system_id: u8) -> bool {
+        match self.command {
+            id::REQUEST_AUTOPILOT_CAPABILITIES | id::REQUEST_PROTOCOL_VERSION => {
+                self.target_system == 0 || self.target_system == system_id
+            }
+            _ => targets_us(system_id, self.target_system, self.target_component),
+        }
     }
 
     /// Latitude, longitude [deg] of params 5/6, None when unset (NaN, or 0/0 in COMMAND_INT).
@@ -374,7 +383,39 @@ mod tests {
             decode(&c, &Frame::default()).unwrap_err().result,
             CmdResult::Denied
         );
-        assert!(c.for_us());
+        assert!(c.for_us(1));
+    }
+
+    #[test]
+    fn commands_take_their_own_system_and_only_two_take_the_broadcast() {
+        // PX4's evaluate_target_ok: the vehicle's system exactly, component ours or 0 ...
+        let mut c = cmd(
+            id::COMPONENT_ARM_DISARM,
+            [1.0, 0.0, 0.0, 0.0],
+            0.0,
+            0.0,
+            0.0,
+        );
+        assert!(c.for_us(1));
+        assert!(!c.for_us(2));
+        c.target_system = 0;
+        assert!(!c.for_us(1));
+        c.target_system = 2;
+        assert!(c.for_us(2));
+        c.target_component = 190;
+        assert!(!c.for_us(2));
+        // ... but these two to system 0 too, any component.
+        for command in [
+            id::REQUEST_AUTOPILOT_CAPABILITIES,
+            id::REQUEST_PROTOCOL_VERSION,
+        ] {
+            let mut c = cmd(command, [1.0, 0.0, 0.0, 0.0], 0.0, 0.0, 0.0);
+            c.target_system = 0;
+            c.target_component = 190;
+            assert!(c.for_us(1) && c.for_us(3));
+            c.target_system = 2;
+            assert!(!c.for_us(3));
+        }
     }
 
     #[test]

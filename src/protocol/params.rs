@@ -5,8 +5,9 @@
 //!
 //! Behaviour, after PX4's `MavlinkParametersManager` (src/modules/mavlink/mavlink_parameters.cpp)
 //! and what QGroundControl expects:
-//! - addressing: a request is for us when [`targets_us`] (target system 1 or 0, component 1
-//!   or 0); anything else is ignored, silently;
+//! - addressing: a request is for us when [`targets_us`] (target system ours exactly, 1 unless
+//!   in a fleet; component 1 or 0); anything else, a broadcast system 0 too, is ignored,
+//!   silently, as PX4 does;
 //! - request-list starts one transfer of every value, index 0..count, paced by [`Pacing`]
 //!   (at most `per_batch` values per [`ParamProtocol::poll`], batches at least `interval_s`
 //!   apart), so a ground link is never flooded. A second request-list while streaming restarts
@@ -164,6 +165,8 @@ pub enum ParamState {
 pub struct ParamProtocol {
     state: ParamState,
     pacing: Pacing,
+    /// The system id of the vehicle served (1 unless in a fleet).
+    system_id: u8,
 }
 
 impl Default for ParamProtocol {
@@ -211,7 +214,14 @@ impl ParamProtocol {
         Self {
             state: ParamState::Idle,
             pacing,
+            system_id: super::OURS.system_id,
         }
+    }
+
+    /// The same protocol serving the vehicle `system_id` (a fleet's vehicle).
+    pub fn with_system_id(mut self, system_id: u8) -> Self {
+        self.system_id = system_id;
+        self
     }
 
     /// The transfer state.
@@ -229,7 +239,7 @@ impl ParamProtocol {
     ) -> Vec<ParamOutgoing> {
         match event {
             ParamEvent::RequestList(r) => {
-                if !targets_us(r.target_system, r.target_component) {
+                if !targets_us(self.system_id, r.target_system, r.target_component) {
                     return Vec::new();
                 }
                 self.state = ParamState::Streaming {
@@ -240,7 +250,7 @@ impl ParamProtocol {
                 self.poll(store, now_s)
             }
             ParamEvent::RequestRead(r) => {
-                if !targets_us(r.target_system, r.target_component) {
+                if !targets_us(self.system_id, r.target_system, r.target_component) {
                     return Vec::new();
                 }
                 if r.param_index >= 0 {
@@ -263,7 +273,7 @@ impl ParamProtocol {
                 }
             }
             ParamEvent::Set(s) => {
-                if !targets_us(s.target_system, s.target_component) {
+                if !targets_us(self.system_id, s.target_system, s.target_component) {
                     return Vec::new();
                 }
                 let name = clean_name(&s.param_id);
@@ -445,7 +455,7 @@ mod tests {
             per_batch: 3,
             interval_s: 0.1,
         });
-        assert_eq!(values(&p.handle(&mut st, list(0, 0), 0.0)).len(), 3);
+        assert_eq!(values(&p.handle(&mut st, list(1, 0), 0.0)).len(), 3);
         assert!(p.poll(&s, 0.05).is_empty());
         assert!(p.poll(&s, 0.099).is_empty());
         let b = p.poll(&s, 0.1);
@@ -617,7 +627,13 @@ mod tests {
         let mut p = ParamProtocol::default();
         assert!(p.handle(&mut s, list(2, 1), 0.0).is_empty());
         assert!(p.handle(&mut s, list(1, 190), 0.0).is_empty());
+        // PX4's parameter manager takes its own system id only: a broadcast 0 is not for us.
+        assert!(p.handle(&mut s, list(0, 0), 0.0).is_empty());
         assert_eq!(p.state(), ParamState::Idle);
+        // A fleet's vehicle 2 takes what is for 2, not what is for 1.
+        let mut p2 = ParamProtocol::default().with_system_id(2);
+        assert!(p2.handle(&mut s, list(1, 1), 0.0).is_empty());
+        assert!(!p2.handle(&mut s, list(2, 0), 0.0).is_empty());
         let before = s.clone();
         let b = ParamValue::Real32(70.0).to_bits();
         assert!(p
