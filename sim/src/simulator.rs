@@ -143,29 +143,7 @@ impl Simulator {
             throttle: t.throttle,
         };
         let trim_cmd = model::command_from_surfaces(&airframe, &t.surfaces(), t.throttle);
-        let mut sim = Self {
-            inertia: model::inertia(&airframe),
-            act_model: ActuatorModel::new(&airframe, scenario.physics.step_s),
-            af: airframe,
-            x: rigid_body::pack(&body),
-            act,
-            steady_wind_ned,
-            dryden: Dryden::new(scenario.wind.turbulence, scenario.seed),
-            gust_body: Vector3::zeros(),
-            h_s: scenario.physics.step_s,
-            gust_h_s: scenario.physics.turbulence_step_s,
-            gust_samples: 0,
-            ground_h_s: scenario.physics.ground_step_s,
-            time_s: 0.0,
-            crashed: false,
-            crash_reason: None,
-            gear: None,
-            ground_in: GroundInputs::default(),
-            trim: t,
-            trim_cmd,
-            state: placeholder_state(),
-        };
-        sim.gear = Gear::new(&sim.af);
+        let mut sim = Self::assemble(airframe, scenario, &body, act, steady_wind_ned, t, trim_cmd);
         sim.update_outputs();
         Ok(sim)
     }
@@ -202,17 +180,48 @@ impl Simulator {
             throttle: 0.0,
             residual: 0.0,
         };
-        let mut sim = Self {
+        let idle = ActuatorState {
+            surfaces: Default::default(),
+            throttle: 0.0,
+        };
+        let steady_wind_ned = Vector3::from(scenario.wind.steady_ned_mps);
+        let mut sim = Self::assemble(
+            airframe,
+            scenario,
+            &body,
+            idle,
+            steady_wind_ned,
+            t,
+            ActuatorCommand::default(),
+        );
+        if let Some(g) = sim.gear.as_mut() {
+            let r_nb = rigid_body::rotation_nb(&sim.x);
+            g.state.settle(&g.params, &sim.x, &r_nb);
+        }
+        sim.update_outputs();
+        Ok(sim)
+    }
+
+    /// The simulator at t = 0 in `body`'s state with the actuators at `act`: what the air start
+    /// and the ground start share (the scenario's steps, turbulence and seed; the airframe's
+    /// inertia, actuator model and gear). Outputs are not yet computed.
+    fn assemble(
+        airframe: Airframe,
+        scenario: &Scenario,
+        body: &crate::RigidBodyState,
+        act: ActuatorState,
+        steady_wind_ned: Vector3<f64>,
+        trim: TrimResult,
+        trim_cmd: ActuatorCommand,
+    ) -> Self {
+        Self {
             inertia: model::inertia(&airframe),
             act_model: ActuatorModel::new(&airframe, scenario.physics.step_s),
             gear: Gear::new(&airframe),
             af: airframe,
-            x: rigid_body::pack(&body),
-            act: ActuatorState {
-                surfaces: Default::default(),
-                throttle: 0.0,
-            },
-            steady_wind_ned: Vector3::from(scenario.wind.steady_ned_mps),
+            x: rigid_body::pack(body),
+            act,
+            steady_wind_ned,
             dryden: Dryden::new(scenario.wind.turbulence, scenario.seed),
             gust_body: Vector3::zeros(),
             h_s: scenario.physics.step_s,
@@ -223,16 +232,10 @@ impl Simulator {
             crashed: false,
             crash_reason: None,
             ground_in: GroundInputs::default(),
-            trim: t,
-            trim_cmd: ActuatorCommand::default(),
+            trim,
+            trim_cmd,
             state: placeholder_state(),
-        };
-        if let Some(g) = sim.gear.as_mut() {
-            let r_nb = rigid_body::rotation_nb(&sim.x);
-            g.state.settle(&g.params, &sim.x, &r_nb);
         }
-        sim.update_outputs();
-        Ok(sim)
     }
 
     /// The same simulator with physics step `h_s` [s] (finite, in (0, 0.1]).

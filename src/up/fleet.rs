@@ -21,7 +21,7 @@ use crate::daemon::{
 use crate::flight::CascadeConfig;
 use crate::link::gcs::{self, FleetAddrs};
 use crate::link::SimLink;
-use crate::logs::{CsvSink, TlogSink};
+
 use crate::protocol::router::Router;
 use crate::record::Sinks;
 use crate::vehicle::params::{load_startup, Persister};
@@ -185,22 +185,8 @@ pub(super) fn fly_fleet(f: FleetFlight) -> anyhow::Result<(StopReason, LoopStats
     let mut paths = Vec::new();
     let mut sinks: Vec<Sinks> = Vec::with_capacity(n);
     for k in 0..n {
-        let mut s = Sinks::default();
-        let vstem = format!("{stem}-{}", k + 1);
-        if cfg.logs.tlog {
-            let p = f.log_dir.join(format!("{vstem}.tlog"));
-            s.0.push(Box::new(
-                TlogSink::create(&p).with_context(|| format!("creating {}", p.display()))?,
-            ));
-            paths.push(p);
-        }
-        if cfg.logs.csv {
-            let p = f.log_dir.join(format!("{vstem}.csv"));
-            let c = CsvSink::create(&p, cfg.control_loop.rate_hz, cfg.logs.csv_rate_hz)
-                .with_context(|| format!("creating {}", p.display()))?;
-            s.0.push(Box::new(c));
-            paths.push(p);
-        }
+        let mut s =
+            super::flight::log_sinks(cfg, &f.log_dir, &format!("{stem}-{}", k + 1), &mut paths)?;
         s.0.push(Box::new(FleetStatus::member(&status, k)));
         sinks.push(s);
     }
@@ -227,9 +213,10 @@ pub(super) fn fly_fleet(f: FleetFlight) -> anyhow::Result<(StopReason, LoopStats
             .collect();
         run_fleet(&mut link, &mut fleet, &params, shutdown_signal()).await
     });
-    drop(ctls); // flushes the parameter files, closes the ground links
-                // The links' tasks end once their queues close and publish their last counters then: let
-                // them run (bounded) before the counters are printed.
+    // Flushes the parameter files and closes the ground links. The links' tasks end once their
+    // queues close and publish their last counters then: let them run (bounded) before the
+    // counters are printed.
+    drop(ctls);
     rt.block_on(async { tokio::time::sleep(std::time::Duration::from_millis(50)).await });
     if let Some(p) = gcs_tlog.filter(|_| api.is_some()) {
         paths.push(p);

@@ -223,21 +223,7 @@ pub(super) fn fly(f: Flight) -> anyhow::Result<(StopReason, LoopStats)> {
             )?
         }
     };
-    let mut sinks = Sinks::default();
-    if cfg.logs.tlog {
-        let p = f.log_dir.join(format!("{stem}.tlog"));
-        sinks.0.push(Box::new(
-            TlogSink::create(&p).with_context(|| format!("creating {}", p.display()))?,
-        ));
-        paths.push(p);
-    }
-    if cfg.logs.csv {
-        let p = f.log_dir.join(format!("{stem}.csv"));
-        let s = CsvSink::create(&p, cfg.control_loop.rate_hz, cfg.logs.csv_rate_hz)
-            .with_context(|| format!("creating {}", p.display()))?;
-        sinks.0.push(Box::new(s));
-        paths.push(p);
-    }
+    let mut sinks = log_sinks(cfg, &f.log_dir, &stem, &mut paths)?;
     sinks
         .0
         .push(Box::new(StatusLine::new(f.label, ctl.name(), f.quiet)));
@@ -310,6 +296,32 @@ pub(super) fn log_stem(
         stem = format!("{base}-{k}");
     }
     Ok(stem)
+}
+
+/// The flight's log sinks, as the configuration asks: `<stem>.tlog` and `<stem>.csv` in
+/// `log_dir`; each file created is added to `paths` (printed at the end of the run).
+pub(super) fn log_sinks(
+    cfg: &DaemonConfig,
+    log_dir: &Path,
+    stem: &str,
+    paths: &mut Vec<PathBuf>,
+) -> anyhow::Result<Sinks<'static>> {
+    let mut sinks = Sinks::default();
+    if cfg.logs.tlog {
+        let p = log_dir.join(format!("{stem}.tlog"));
+        sinks.0.push(Box::new(
+            TlogSink::create(&p).with_context(|| format!("creating {}", p.display()))?,
+        ));
+        paths.push(p);
+    }
+    if cfg.logs.csv {
+        let p = log_dir.join(format!("{stem}.csv"));
+        let s = CsvSink::create(&p, cfg.control_loop.rate_hz, cfg.logs.csv_rate_hz)
+            .with_context(|| format!("creating {}", p.display()))?;
+        sinks.0.push(Box::new(s));
+        paths.push(p);
+    }
+    Ok(sinks)
 }
 
 /// The loop's parameters from the configuration.
