@@ -150,6 +150,9 @@ pub struct GroundRollController {
     gains: GroundRollGains,
     /// The integral's yaw command [-].
     integral: f64,
+    /// The heading held under [`GroundRoll::heading_rate_max_radps`] [rad] (`None` until the
+    /// first limited step).
+    heading_sp_rad: Option<f64>,
 }
 
 impl GroundRollController {
@@ -158,12 +161,14 @@ impl GroundRollController {
         Self {
             gains,
             integral: 0.0,
+            heading_sp_rad: None,
         }
     }
 
-    /// Forgets the integral (a new ground roll).
+    /// Forgets the integral and the rate-limited heading (a new ground roll).
     pub fn reset(&mut self) {
         self.integral = 0.0;
+        self.heading_sp_rad = None;
     }
 
     /// The integral's yaw command [-].
@@ -181,7 +186,19 @@ impl GroundRollController {
         dt_s: f64,
     ) -> (ActuatorSetpoint, GroundRollInternals) {
         let k = self.gains;
-        let (cmd, inn) = ground_roll_with(s, g, &k, self.integral);
+        let heading = match g.heading_rate_max_radps {
+            Some(rate) if dt_s.is_finite() && dt_s > 0.0 => {
+                let target = stanley_heading(s, g, &k).0;
+                let held = self.heading_sp_rad.unwrap_or_else(|| heading_of(&s.q_nb));
+                let step = rate.max(0.0) * dt_s;
+                let next = wrap_pi(held + wrap_pi(target - held).clamp(-step, step));
+                let next = if next.is_finite() { next } else { target };
+                self.heading_sp_rad = Some(next);
+                Some(next)
+            }
+            _ => None,
+        };
+        let (cmd, inn) = ground_roll_with(s, g, &k, self.integral, heading);
         if dt_s.is_finite() && dt_s > 0.0 && inn.speed_mps > k.integrate_from_mps {
             let saturated = cmd.yaw.abs() >= 1.0 && cmd.yaw * inn.heading_error_rad > 0.0;
             if !saturated && inn.heading_error_rad.is_finite() {
@@ -220,7 +237,19 @@ pub fn ground_roll(
     g: &GroundRoll,
     k: &GroundRollGains,
 ) -> (ActuatorSetpoint, GroundRollInternals) {
-    ground_roll_with(s, g, k, 0.0)
+    ground_roll_with(s, g, k, 0.0, None)
+}
+
+/// The Stanley law's heading to hold on `s` flying `g` [rad], with the cross-track error [m]
+/// and the ground speed along the line [m/s].
+fn stanley_heading(s: &VehicleState, g: &GroundRoll, k: &GroundRollGains) -> (f64, f64, f64) {
+    let e = g.cross_track_m(&s.pos_ned_m.xy());
+    let along = nalgebra::Vector2::new(g.course_rad.cos(), g.course_rad.sin());
+    let v = s.vel_ned_mps.xy().dot(&along);
+    let correction = (k.k_cross_per_s * e / (v.abs() + k.v_soft_mps))
+        .atan()
+        .clamp(-k.max_correction_rad, k.max_correction_rad);
+    (wrap_pi(g.course_rad - correction), e, v)
 }
 
 /// The sideslip terms' weight at airspeed `v_a_mps` [m/s] (module doc: `w(V_a)`).
@@ -232,21 +261,17 @@ fn beta_weight(k: &GroundRollGains, v_a_mps: f64) -> f64 {
     ((v_a_mps - k.beta_from_mps) / span).clamp(0.0, 1.0)
 }
 
-/// The law with the integral's yaw command `integral`.
+/// The law with the integral's yaw command `integral`, holding `heading_rad` instead of the
+/// Stanley heading when it is given.
 fn ground_roll_with(
     s: &VehicleState,
     g: &GroundRoll,
     k: &GroundRollGains,
     integral: f64,
+    heading_rad: Option<f64>,
 ) -> (ActuatorSetpoint, GroundRollInternals) {
-    let p_ne = s.pos_ned_m.xy();
-    let e = g.cross_track_m(&p_ne);
-    let along = nalgebra::Vector2::new(g.course_rad.cos(), g.course_rad.sin());
-    let v = s.vel_ned_mps.xy().dot(&along);
-    let correction = (k.k_cross_per_s * e / (v.abs() + k.v_soft_mps))
-        .atan()
-        .clamp(-k.max_correction_rad, k.max_correction_rad);
-    let psi_d = wrap_pi(g.course_rad - correction);
+    let (stanley, e, v) = stanley_heading(s, g, k);
+    let psi_d = heading_rad.unwrap_or(stanley);
     let psi = heading_of(&s.q_nb);
     let e_psi = wrap_pi(psi_d - psi);
     let [p, q, r] = [
@@ -315,6 +340,48 @@ mod tests {
         Runway::new([0.0; 3], 90.0, 1200.0, 30.0)
             .unwrap()
             .ground_roll(GroundThrottle::Fixed(1.0), 0.0, 0.0)
+    }
+
+    #[test]
+    fn a_rate_limited_roll_out_turns_the_heading_held_onto_the_line_gently() {
+        // Touched down on the line crabbed 12 deg left of the runway's course at 38 m/s.
+        let s = at(0.0, 400.0, 78.0, 38.0);
+        let unlimited = east_roll();
+        let limited = GroundRoll {
+            heading_rate_max_radps: Some(5f64.to_radians()),
+            ..unlimited
+        };
+        let dt = 0.004;
+        let mut free = GroundRollController::default();
+        let (_, i) = free.step(&s, &unlimited, dt);
+        assert!(
+            (i.heading_sp_rad - 90f64.to_radians()).abs() < 1e-9,
+            "without a limit the whole crab at once: {}",
+            i.heading_sp_rad.to_degrees()
+        );
+        let mut c = GroundRollController::default();
+        let mut last = 78f64.to_radians();
+        for k in 1..=1000 {
+            let (_, i) = c.step(&s, &limited, dt);
+            let moved = i.heading_sp_rad - last;
+            assert!(
+                moved >= -1e-12 && moved <= 5f64.to_radians() * dt + 1e-12,
+                "step {k}: {}",
+                moved.to_degrees()
+            );
+            last = i.heading_sp_rad;
+        }
+        // 4 s at 5 deg/s: 20 deg of room, so the 12 deg are taken up and it holds the line's
+        // course.
+        assert!(
+            (last - 90f64.to_radians()).abs() < 1e-9,
+            "{}",
+            last.to_degrees()
+        );
+        // A new ground roll starts from the aircraft's heading again.
+        c.reset();
+        let (_, i) = c.step(&s, &limited, dt);
+        assert!((i.heading_sp_rad - 78f64.to_radians()).abs() < 5f64.to_radians() * dt + 1e-9);
     }
 
     #[test]

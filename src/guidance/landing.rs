@@ -197,6 +197,73 @@ impl GlideProfile {
     pub fn tan_glide(&self) -> f64 {
         self.tan_g
     }
+
+    /// The flare's start height above resting on the gear [m].
+    pub fn flare_height_m(&self) -> f64 {
+        self.h_f
+    }
+
+    /// Where the glide slope's blend starts [m] (along-track from the touchdown point).
+    pub fn glide_start_s(&self) -> f64 {
+        self.s_g - self.l_b / 2.0
+    }
+}
+
+/// The flare as it is flown: the exponential of the profile's flare, started from where the
+/// aircraft is when the flare begins (its height `h_0` above resting on its gear at along-track
+/// `s_0`, its sink rate `w_0` and along-track speed `V`), so that the reference begins on the
+/// aircraft, with its sink, and the position loop starts the flare with no error to take out:
+///
+/// ```text
+/// H(s) = (h_0 + h_c) exp(-(s - s_0) / l) - h_c,  l = (h_0 + h_c) V / w_0,  h_c = r h_0 / (1 - r),
+/// r = w_td / w_0
+/// ```
+///
+/// (`H'(s_0) = -w_0 / V`; where `H` reaches 0 its slope is `-w_td / V`, the touchdown sink
+/// FW_LND_FL_SINK at the speed `V`). It replaces the planned flare because the aircraft is
+/// rarely exactly on the profile when it gets there: measured on the landing Monte Carlo, heavy
+/// or low-lift draws flew the glide slope 1.5 to 2.5 m below it, so the planned flare began at
+/// 4-5 m of real height with a 2 m error on top of the flare's own demand, the position loop
+/// saturated and they touched down at 3.3-3.6 m/s. PX4 too starts its flare from the measured
+/// height and sink rate (the height-rate setpoint ramps from the sink at the flare's start to
+/// FW_LND_FL_SINK).
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct FlareCurve {
+    s_0: f64,
+    h_0c: f64,
+    h_c: f64,
+    l: f64,
+}
+
+impl FlareCurve {
+    /// The flare from height `h_0_m` [m] at along-track `s_0_m` [m], sinking at `w_0_mps`
+    /// [m/s] (down positive) while moving along track at `v_mps` [m/s], to touch down at
+    /// `w_td_mps` [m/s].
+    pub fn from_state(s_0_m: f64, h_0_m: f64, w_0_mps: f64, v_mps: f64, w_td_mps: f64) -> Self {
+        let h_0 = h_0_m.max(0.05);
+        let w_0 = w_0_mps.max(w_td_mps / FLARE_R_MAX).max(0.05);
+        let r = (w_td_mps / w_0).clamp(1e-3, FLARE_R_MAX);
+        let h_c = r * h_0 / (1.0 - r);
+        let l = (h_0 + h_c) * v_mps.max(1.0) / w_0;
+        Self {
+            s_0: s_0_m,
+            h_0c: h_0 + h_c,
+            h_c,
+            l,
+        }
+    }
+
+    /// `H`, `H'`, `H''`, `H'''` at `s` [m, -, 1/m, 1/m^2] (before `s_0`, its value there).
+    pub fn at(&self, s: f64) -> [f64; 4] {
+        let k = self.h_0c * (-(s - self.s_0).max(0.0) / self.l).exp();
+        let l = self.l;
+        [k - self.h_c, -k / l, k / (l * l), -k / (l * l * l)]
+    }
+
+    /// Where the curve reaches the ground [m] (along-track from the touchdown point).
+    pub fn touchdown_s(&self) -> f64 {
+        self.s_0 + self.l * (self.h_0c / self.h_c).ln()
+    }
 }
 
 /// The final approach.
@@ -263,6 +330,8 @@ pub struct LandingStatus {
     pub throttle_cut: bool,
     /// The phase changed on this step.
     pub changed: bool,
+    /// Time since the touchdown [s] (roll-out and stopped; `None` before).
+    pub since_touchdown_s: Option<f64>,
 }
 
 /// The landing reference generator.
@@ -274,6 +343,10 @@ pub struct Landing {
     limits: LeaderLimits,
     leader: Leader,
     phase: LandPhase,
+    /// The flare flown, from the flare's start on.
+    flare: Option<FlareCurve>,
+    /// When the roll-out began [s].
+    touchdown_t_s: Option<f64>,
     /// What the vehicle measures of the air.
     air: AirData,
 }
@@ -300,6 +373,8 @@ impl Landing {
             limits,
             leader,
             phase: LandPhase::Final,
+            flare: None,
+            touchdown_t_s: None,
             air: AirData::default(),
         }
     }
@@ -337,6 +412,11 @@ impl Landing {
         self.approach.ground_up_m + self.params.gear_height_m
     }
 
+    /// The flare flown, once it has started.
+    pub fn flare(&self) -> Option<&FlareCurve> {
+        self.flare.as_ref()
+    }
+
     /// Advances to `t_s` [s] with the vehicle at `vehicle`.
     pub fn step(&mut self, t_s: f64, vehicle: &PosVel) -> (Reference, LandingStatus) {
         let before = self.phase;
@@ -345,15 +425,28 @@ impl Landing {
         let (s_v, _) = self.approach.along_cross(&p_ne);
         let height = -vehicle.pos_ned_m.z - self.ground_ref_up();
         match self.phase {
-            LandPhase::Final if s_v >= self.profile.flare_start_s() => {
+            LandPhase::Final
+                if s_v >= self.profile.flare_start_s()
+                    || (height <= self.profile.flare_height_m()
+                        && s_v >= self.profile.glide_start_s()) =>
+            {
                 self.phase = LandPhase::Flare;
+                let v_along = v_ne.dot(&self.approach.course);
+                self.flare = Some(FlareCurve::from_state(
+                    s_v,
+                    height,
+                    vehicle.vel_ned_mps.z,
+                    v_along,
+                    self.params.flare_sink_mps,
+                ));
             }
             LandPhase::Flare
                 if height <= TOUCHDOWN_HEIGHT_M
                     || (height <= GROUNDED_HEIGHT_M
                         && vehicle.vel_ned_mps.z < GROUNDED_SINK_MPS) =>
             {
-                self.phase = LandPhase::Rollout
+                self.phase = LandPhase::Rollout;
+                self.touchdown_t_s = Some(t_s);
             }
             LandPhase::Rollout if v_ne.norm() < STOPPED_MPS => self.phase = LandPhase::Stopped,
             _ => {}
@@ -367,6 +460,7 @@ impl Landing {
             phase: self.phase,
             throttle_cut: self.phase != LandPhase::Final,
             changed: self.phase != before,
+            since_touchdown_s: self.touchdown_t_s.map(|t| (t_s - t).max(0.0)),
         };
         (r, status)
     }
@@ -436,9 +530,13 @@ impl Landing {
         let a = self.approach;
         let (s, _) = a.along_cross(&vehicle.pos_ned_m.xy());
         let sd = vehicle.vel_ned_mps.xy().dot(&a.course).max(0.0);
+        let flare = |s: f64| match self.flare {
+            Some(f) => f.at(s),
+            None => self.profile.at(s),
+        };
         let [h, h1, h2, h3] = match self.phase {
-            LandPhase::Flare => self.profile.at(s),
-            _ => [self.profile.at(s)[0].min(0.0), 0.0, 0.0, 0.0],
+            LandPhase::Flare => flare(s),
+            _ => [flare(s)[0].min(0.0), 0.0, 0.0, 0.0],
         };
         let p = a.point_at(s);
         Reference {
@@ -802,6 +900,77 @@ mod tests {
             last = sink;
             s += 1.0;
         }
+    }
+
+    #[test]
+    fn the_flown_flare_starts_on_the_aircraft_and_touches_down_at_the_target_sink() {
+        // Below and sinking faster than the profile (a heavy draw): 4.9 m up, 3.3 m/s down at
+        // 41 m/s along track, 20 m before the land point.
+        let (s0, h0, w0, v) = (-20.0, 4.9, 3.3, 41.0);
+        let f = FlareCurve::from_state(s0, h0, w0, v, 0.4);
+        let [h, h1, h2, _] = f.at(s0);
+        assert!(
+            (h - h0).abs() < 1e-9,
+            "starts at the aircraft's height: {h}"
+        );
+        assert!((-h1 * v - w0).abs() < 1e-9, "with its sink: {}", -h1 * v);
+        // The first vertical acceleration is w0^2 / (h0 + h_c), below the loop's 3 m/s^2.
+        let a0 = h2 * v * v;
+        assert!(a0 > 0.0 && a0 < 2.5, "{a0}");
+        let td = f.touchdown_s();
+        let [h, h1, _, _] = f.at(td);
+        assert!(h.abs() < 1e-9, "{h}");
+        assert!((-h1 * v - 0.4).abs() < 1e-9, "touchdown sink {}", -h1 * v);
+        assert!(td > s0, "{td}");
+        // Before its start it holds the start's value (no extrapolation upwards).
+        assert_eq!(f.at(s0 - 10.0)[0], f.at(s0)[0]);
+    }
+
+    #[test]
+    fn an_aircraft_below_the_glide_slope_flares_at_its_own_height_from_its_own_state() {
+        let p = params();
+        let lim = LeaderLimits::new(20f64.to_radians(), 4.0, 6.0);
+        let approach = Approach {
+            land_ne_m: Vector2::new(0.0, 300.0),
+            course: Vector2::new(0.0, 1.0),
+            ground_up_m: 0.0,
+        };
+        let start = Reference {
+            pos_ned_m: Vector3::new(0.0, -900.0, -60.0),
+            vel_ned_mps: Vector3::new(0.0, 42.0, 0.0),
+            ..Reference::default()
+        };
+        let mut land = Landing::new(&start, 0.0, approach, p, lim);
+        let sf = land.profile().flare_start_s();
+        let tan_g = land.profile().tan_glide();
+        // On the glide slope but 2 m below it, sinking at the slope's rate: still flying the
+        // final while higher than FW_LND_FLALT, flaring once at it, before the planned flare.
+        let at = |s: f64, below: f64| PosVel {
+            pos_ned_m: Vector3::new(0.0, 300.0 + s, -((-tan_g * s) - below)),
+            vel_ned_mps: Vector3::new(0.0, 42.0, 42.0 * tan_g),
+        };
+        let s_high = -(p.flare_alt_m + 2.5) / tan_g;
+        assert_eq!(land.step(1.0, &at(s_high, 2.0)).1.phase, LandPhase::Final);
+        let s_at = -(p.flare_alt_m + 2.0) / tan_g;
+        assert!(s_at < sf, "{s_at} {sf}");
+        let (r, st) = land.step(1.1, &at(s_at, 2.0));
+        assert_eq!(st.phase, LandPhase::Flare);
+        assert!(st.changed && st.throttle_cut);
+        let pv = at(s_at, 2.0);
+        assert!(
+            (r.pos_ned_m.z - pv.pos_ned_m.z).abs() < 1e-6,
+            "the reference starts at the aircraft's height: {} {}",
+            r.pos_ned_m.z,
+            pv.pos_ned_m.z
+        );
+        assert!(
+            (r.vel_ned_mps.z - pv.vel_ned_mps.z).abs() < 1e-6,
+            "and with its sink: {} {}",
+            r.vel_ned_mps.z,
+            pv.vel_ned_mps.z
+        );
+        assert!(land.flare().is_some());
+        assert_eq!(st.since_touchdown_s, None);
     }
 
     #[test]

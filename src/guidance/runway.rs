@@ -145,6 +145,7 @@ impl Runway {
             throttle,
             brake,
             pitch_rad,
+            heading_rate_max_radps: None,
         }
     }
 }
@@ -173,6 +174,11 @@ pub struct GroundRoll {
     pub brake: f64,
     /// Pitch attitude setpoint [rad] (RWTO_PSP on the takeoff roll; raised at rotation).
     pub pitch_rad: f64,
+    /// The heading held turns at most this fast [rad/s] from the heading the ground roll
+    /// started with (`None`: no limit, the takeoff's). The landing's roll-out limits it: an
+    /// aircraft that touches down crabbed into a crosswind is turned onto the line gently
+    /// instead of by the whole crab angle at once.
+    pub heading_rate_max_radps: Option<f64>,
 }
 
 impl GroundRoll {

@@ -341,6 +341,7 @@ impl RunwayTakeoff {
             throttle: GroundThrottle::Fixed(throttle),
             brake: 0.0,
             pitch_rad,
+            heading_rate_max_radps: None,
         }
     }
 

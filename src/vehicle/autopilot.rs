@@ -1629,14 +1629,36 @@ mod tests {
             ]
         );
         // The throttle is cut from the flare on; at the touchdown the ground roll takes over
-        // (no override: the ground-roll controller flies the roll-out, brake on).
+        // (no override: the ground-roll controller flies the roll-out, the brake ramping in
+        // from the touchdown, the nose at the resting attitude, the heading turned gently).
         let cut_from = outputs.iter().position(|o| *o == Override::ThrottleCut);
         let (last, flare) = outputs[cut_from.expect("cut")..].split_last().unwrap();
         assert!(flare.iter().all(|o| *o == Override::ThrottleCut));
         assert_eq!(*last, Override::None);
+        use crate::vehicle::navigator::{
+            ROLLOUT_BRAKE, ROLLOUT_BRAKE_RAMP_S, ROLLOUT_HEADING_RATE_RADPS, ROLLOUT_PITCH_RAD,
+        };
         let s = tick(&mut a, t, pv);
         let g = s.ground_roll.expect("the roll-out on the wheels");
-        assert_eq!(g.brake, crate::vehicle::navigator::ROLLOUT_BRAKE);
+        assert!(
+            g.brake < 0.05 * ROLLOUT_BRAKE,
+            "brake at the touchdown {}",
+            g.brake
+        );
+        assert_eq!(g.pitch_rad, ROLLOUT_PITCH_RAD);
+        assert_eq!(g.heading_rate_max_radps, Some(ROLLOUT_HEADING_RATE_RADPS));
+        let half = tick(&mut a, t + ROLLOUT_BRAKE_RAMP_S / 2.0, pv)
+            .ground_roll
+            .expect("rolling out");
+        assert!(
+            (half.brake - ROLLOUT_BRAKE / 2.0).abs() < 0.05,
+            "brake half way through the ramp {}",
+            half.brake
+        );
+        let full = tick(&mut a, t + ROLLOUT_BRAKE_RAMP_S + 0.1, pv)
+            .ground_roll
+            .expect("rolling out");
+        assert_eq!(full.brake, ROLLOUT_BRAKE);
         assert!((g.course_rad - std::f64::consts::FRAC_PI_2).abs() < 1e-9);
         assert!(g.from_ne_m.x.abs() < 1e-9, "on the centre line");
         // Go-around is refused on the ground.

@@ -49,8 +49,30 @@ pub const LEASH_HOLDOFF_S: f64 = 5.0;
 pub const SETPOINT_FRESH_S: f64 = 2.0;
 
 /// The landing's roll-out brake [0, 1]: full, as the parked aircraft's (the wheels' friction
-/// bounds what it does).
+/// bounds what it does), reached [`ROLLOUT_BRAKE_RAMP_S`] after the touchdown.
 pub const ROLLOUT_BRAKE: f64 = 1.0;
+
+/// The roll-out's brake ramps from 0 at the touchdown to [`ROLLOUT_BRAKE`] over this long [s]
+/// (our choice, as a pilot lets the nose wheel down before braking). Measured on the landing
+/// Monte Carlo's draws that crashed after touching down: full brake at the touchdown, at
+/// 38-40 m/s, pitched the aircraft onto its nose wheel (down to -11 deg) and lifted the main
+/// wheels, and the heading diverged on the nose wheel alone (wheelbarrowing) until a wing
+/// tip struck.
+pub const ROLLOUT_BRAKE_RAMP_S: f64 = 5.0;
+
+/// The roll-out's pitch attitude setpoint [rad]: the attitude at which the Cessna 182 model
+/// rests on its three wheels (2.5 deg, batch CSV at t = 0 on configs/scenarios/airfield.toml),
+/// so that the elevator neither holds the nose wheel off nor pushes it down. The roll-out
+/// starts within `TOUCHDOWN_HEIGHT_M` of the ground, a moment before the wheels touch: with
+/// RWTO_PSP's 0 deg there, the elevator pushed the nose down and a quarter of the landings
+/// touched down nose wheel first.
+pub const ROLLOUT_PITCH_RAD: f64 = 2.5 * std::f64::consts::PI / 180.0;
+
+/// The roll-out's heading setpoint turns at most this fast onto the line [rad/s] (our choice;
+/// see [`GroundRoll::heading_rate_max_radps`]): a touchdown crabbed 12 deg into an 8 m/s
+/// crosswind otherwise asks the nose wheel for the whole 12 deg at 38 m/s, and the heading
+/// oscillation that followed grew into a wing-tip strike (two of the light-turbulence draws).
+pub const ROLLOUT_HEADING_RATE_RADPS: f64 = 5.0 * std::f64::consts::PI / 180.0;
 
 /// Time constant of the wind estimate's low-pass [s] (our choice: several periods of the
 /// light-turbulence gusts at low altitude, a fraction of a loiter-down circle).
@@ -785,8 +807,11 @@ impl Navigator {
                     from_ne_m: a.land_ne_m,
                     course_rad: a.course.y.atan2(a.course.x),
                     throttle: GroundThrottle::Speed(0.0),
-                    brake: ROLLOUT_BRAKE,
-                    pitch_rad: 0.0,
+                    brake: ROLLOUT_BRAKE
+                        * st.since_touchdown_s
+                            .map_or(0.0, |t| (t / ROLLOUT_BRAKE_RAMP_S).min(1.0)),
+                    pitch_rad: ROLLOUT_PITCH_RAD,
+                    heading_rate_max_radps: Some(ROLLOUT_HEADING_RATE_RADPS),
                 });
             }
         }
