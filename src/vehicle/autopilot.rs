@@ -869,6 +869,7 @@ impl Autopilot {
                     DatalinkLossAction::Disabled => None,
                     DatalinkLossAction::Hold => Some(FlightMode::Loiter),
                     DatalinkLossAction::Return => Some(FlightMode::Rtl),
+                    DatalinkLossAction::Land => Some(FlightMode::Land),
                 };
                 match mode {
                     Some(m) if self.armed() => {
@@ -992,6 +993,9 @@ impl Autopilot {
                     FenceAction::Return => {
                         self.failsafe_mode(FlightMode::Rtl, format!("{what}, returning"), now_s)
                     }
+                    FenceAction::Land => {
+                        self.failsafe_mode(FlightMode::Land, format!("{what}, landing"), now_s)
+                    }
                 });
             }
             (Some(_), None) if self.armed() && s.fence_action != FenceAction::None => {
@@ -1009,6 +1013,7 @@ impl Autopilot {
                 let m = match s.offboard_loss_action {
                     OffboardLossAction::Hold => FlightMode::Loiter,
                     OffboardLossAction::Return => FlightMode::Rtl,
+                    OffboardLossAction::Land => FlightMode::Land,
                 };
                 let why = format!(
                     "Offboard setpoints lost for {:.1} s: {m}",
@@ -2256,6 +2261,19 @@ mod tests {
             vec!["Geofence breached: above GF_MAX_VER_DIST over home, holding".to_string()]
         );
         assert_eq!(a.mode(), FlightMode::Loiter);
+        // GF_ACTION 5 lands (AUTO.LAND), as PX4's Land mode.
+        a.params_mut()
+            .set("GF_ACTION", ParamValue::Int32(5))
+            .unwrap();
+        let s = tick(&mut a, 0.018, at(0.0, 0.0, 100.0));
+        assert!(!a.fence_breached(), "{:?}", s.events);
+        let s = tick(&mut a, 0.019, at(0.0, 0.0, 152.0));
+        assert_eq!(
+            texts(&s.events),
+            vec!["Geofence breached: above GF_MAX_VER_DIST over home, landing".to_string()]
+        );
+        assert!(s.events.contains(&Event::ModeChanged(FlightMode::Land)));
+        assert_eq!(a.mode(), FlightMode::Land);
         // Disarmed: not checked, not breached.
         a.apply(VehicleCommand::Disarm { forced: true }, 0.02)
             .unwrap();

@@ -186,12 +186,13 @@ pub const SWITCHING_VALUES: &[(i32, &str)] = &[(0, "sign"), (1, "sat"), (2, "tan
 /// `*_DERIV` values.
 pub const DERIVATIVE_VALUES: &[(i32, &str)] = &[(0, "continuous"), (1, "sample")];
 /// `NAV_DLL_ACT` values ndscd implements, with PX4's numbers (commander_params.yaml:
-/// 0 Disabled, 1 Hold mode, 2 Return mode, 3 Land mode, 5 Terminate, 6 Disarm). A fixed-wing
-/// in the air has no Land mode here, and Terminate / Disarm would drop the aircraft: refused.
+/// 0 Disabled, 1 Hold mode, 2 Return mode, 3 Land mode, 5 Terminate, 6 Disarm). Terminate and
+/// Disarm would drop the aircraft: refused.
 pub const DLL_ACT_VALUES: &[(i32, &str)] = &[
     (0, "Disabled"),
     (1, "Hold mode (AUTO.LOITER)"),
     (2, "Return mode (AUTO.RTL)"),
+    (3, "Land mode (AUTO.LAND)"),
 ];
 /// `COM_OBL_RC_ACT` values ndscd implements, with PX4's numbers (commander_params.yaml:
 /// 0 Position mode, 1 Altitude mode, 2 Manual, 3 Return mode, 4 Land mode, 5 Hold mode,
@@ -200,7 +201,7 @@ pub const OBL_ACT_VALUES: &[(i32, &str)] = &[
     (0, "Position mode (held: AUTO.LOITER)"),
     (1, "Altitude mode (held: AUTO.LOITER)"),
     (3, "Return mode (AUTO.RTL)"),
-    (4, "Land mode (AUTO.RTL: no landing yet)"),
+    (4, "Land mode (AUTO.LAND)"),
     (5, "Hold mode (AUTO.LOITER)"),
 ];
 /// `GF_ACTION` values ndscd implements, with PX4's numbers (geofence_params.c: 0 None,
@@ -210,7 +211,7 @@ pub const GF_ACTION_VALUES: &[(i32, &str)] = &[
     (1, "Warning"),
     (2, "Hold mode (AUTO.LOITER)"),
     (3, "Return mode (AUTO.RTL)"),
-    (5, "Land mode (AUTO.RTL: no landing yet)"),
+    (5, "Land mode (AUTO.LAND)"),
 ];
 /// `RTL_TYPE` values, PX4's meaning (rtl_params.c: 0 closest safe point, home or rally point;
 /// 1 closest safe point other than home, mission landing or rally point, else home; 2 mission
@@ -407,16 +408,16 @@ pub static PARAMS: &[ParamDecl] = &[
         "Ground-link loss time: after this long without a ground-station heartbeat NAV_DLL_ACT is taken (PX4's type, default and range).")
         .src(PX4_COMMANDER),
     int("NAV_DLL_ACT", Failsafe, "", 0.0, 6.0, Fixed(0.0),
-        "Ground-link loss action, PX4's numbering; ndscd implements 0, 1, 2 (3 Land, 5 Terminate, 6 Disarm are refused). PX4's default, 0 (disabled).")
+        "Ground-link loss action, PX4's numbering; ndscd implements 0, 1, 2 and 3 (Land: AUTO.LAND, onto the scenario's runway when it has one, else straight ahead; 5 Terminate and 6 Disarm are refused). PX4's default, 0 (disabled).")
         .values(DLL_ACT_VALUES).src(PX4_COMMANDER),
     real("COM_OF_LOSS_T", Failsafe, "s", 0.0, 60.0, Fixed(1.0),
         "Offboard loss time: armed in OFFBOARD and flying a ground setpoint, after this long of vehicle time without a new setpoint COM_OBL_RC_ACT is taken (PX4's type, range and default). The built-in trajectory has no setpoint stream and is never lost.")
         .src(PX4_COMMANDER),
     int("COM_OBL_RC_ACT", Failsafe, "", 0.0, 7.0, Fixed(0.0),
-        "Offboard loss action, PX4's numbering. 0 Position and 1 Altitude mode hold course and altitude on a fixed-wing without sticks: ndscd holds (AUTO.LOITER); 3 Return: AUTO.RTL; 4 Land: AUTO.RTL (no landing mode yet, so land-if-possible is return); 5 Hold: AUTO.LOITER. 2 Manual, 6 Terminate, 7 Disarm are refused. PX4's default, 0.")
+        "Offboard loss action, PX4's numbering. 0 Position and 1 Altitude mode hold course and altitude on a fixed-wing without sticks: ndscd holds (AUTO.LOITER); 3 Return: AUTO.RTL; 4 Land: AUTO.LAND (onto the scenario's runway when it has one, else straight ahead); 5 Hold: AUTO.LOITER. 2 Manual, 6 Terminate, 7 Disarm are refused. PX4's default, 0.")
         .values(OBL_ACT_VALUES).src(PX4_COMMANDER),
     int("GF_ACTION", Failsafe, "", 0.0, 5.0, Fixed(1.0),
-        "Geofence breach action, PX4's numbering: 0 none, 1 warning (STATUSTEXT only), 2 Hold (AUTO.LOITER), 3 Return (AUTO.RTL), 5 Land (AUTO.RTL until a landing mode exists). 4 Terminate is refused (it would drop the aircraft). Checked each tick while armed and a fence or a distance limit exists. PX4's default, 1.")
+        "Geofence breach action, PX4's numbering: 0 none, 1 warning (STATUSTEXT only), 2 Hold (AUTO.LOITER), 3 Return (AUTO.RTL), 5 Land (AUTO.LAND: onto the scenario's runway when it has one, else straight ahead). 4 Terminate is refused (it would drop the aircraft). Checked each tick while armed and a fence or a distance limit exists. PX4's default, 1.")
         .values(GF_ACTION_VALUES).src(PX4_GEOFENCE),
     real("GF_MAX_HOR_DIST", Failsafe, "m", 0.0, 10000.0, Fixed(0.0),
         "Geofence: largest horizontal distance from home before the breach action; 0 = off (PX4's meaning, range and default).")

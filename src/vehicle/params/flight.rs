@@ -34,6 +34,8 @@ pub enum DatalinkLossAction {
     Hold,
     /// 2: Return mode, AUTO.RTL.
     Return,
+    /// 3: Land mode, AUTO.LAND.
+    Land,
 }
 
 /// Failsafe settings.
@@ -260,6 +262,7 @@ impl ParamStore {
             datalink_loss_action: match self.i("NAV_DLL_ACT") {
                 1 => DatalinkLossAction::Hold,
                 2 => DatalinkLossAction::Return,
+                3 => DatalinkLossAction::Land,
                 _ => DatalinkLossAction::Disabled,
             },
         }

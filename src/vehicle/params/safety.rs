@@ -13,8 +13,10 @@ pub enum FenceAction {
     Warn,
     /// 2: Hold mode, AUTO.LOITER where the breach happened.
     Hold,
-    /// 3 (and 5, Land, until a landing mode exists): AUTO.RTL.
+    /// 3: AUTO.RTL.
     Return,
+    /// 5: AUTO.LAND (onto the scenario's runway when it has one, else straight ahead).
+    Land,
 }
 
 /// What an offboard loss does (COM_OBL_RC_ACT).
@@ -22,8 +24,10 @@ pub enum FenceAction {
 pub enum OffboardLossAction {
     /// 0, 1, 5: AUTO.LOITER.
     Hold,
-    /// 3 (and 4, Land, until a landing mode exists): AUTO.RTL.
+    /// 3: AUTO.RTL.
     Return,
+    /// 4: AUTO.LAND.
+    Land,
 }
 
 /// Where AUTO.RTL goes (RTL_TYPE, PX4's values of src/modules/navigator/rtl_params.c).
@@ -72,14 +76,16 @@ impl ParamStore {
             fence_action: match self.i("GF_ACTION") {
                 0 => FenceAction::None,
                 2 => FenceAction::Hold,
-                3 | 5 => FenceAction::Return,
+                3 => FenceAction::Return,
+                5 => FenceAction::Land,
                 _ => FenceAction::Warn,
             },
             fence_max_hor_m: self.f("GF_MAX_HOR_DIST"),
             fence_max_ver_m: self.f("GF_MAX_VER_DIST"),
             offboard_loss_timeout_s: self.f("COM_OF_LOSS_T"),
             offboard_loss_action: match self.i("COM_OBL_RC_ACT") {
-                3 | 4 => OffboardLossAction::Return,
+                3 => OffboardLossAction::Return,
+                4 => OffboardLossAction::Land,
                 _ => OffboardLossAction::Hold,
             },
             rtl_type: match self.i("RTL_TYPE") {
@@ -109,7 +115,7 @@ mod tests {
             (0, FenceAction::None),
             (2, FenceAction::Hold),
             (3, FenceAction::Return),
-            (5, FenceAction::Return),
+            (5, FenceAction::Land),
         ] {
             s.set("GF_ACTION", ParamValue::Int32(v)).unwrap();
             assert_eq!(s.safety().fence_action, want);
@@ -121,7 +127,7 @@ mod tests {
         for (v, want) in [
             (1, OffboardLossAction::Hold),
             (3, OffboardLossAction::Return),
-            (4, OffboardLossAction::Return),
+            (4, OffboardLossAction::Land),
             (5, OffboardLossAction::Hold),
         ] {
             s.set("COM_OBL_RC_ACT", ParamValue::Int32(v)).unwrap();

@@ -484,8 +484,8 @@ mod tests {
         assert!(e.to_string().contains("p/q=9/9"), "{e}");
         let e = s.set("CTL_LAW", ParamValue::Int32(3)).unwrap_err();
         assert!(e.to_string().contains("range 0..2"), "{e}");
-        let e = s.set("NAV_DLL_ACT", ParamValue::Int32(3)).unwrap_err();
-        assert_eq!(e.to_string(), "NAV_DLL_ACT=3 refused: allowed 0,1,2");
+        let e = s.set("NAV_DLL_ACT", ParamValue::Int32(5)).unwrap_err();
+        assert_eq!(e.to_string(), "NAV_DLL_ACT=5 refused: allowed 0,1,2,3");
         let e = s.set("SYS_AUTOSTART", ParamValue::Int32(1)).unwrap_err();
         assert_eq!(
             e,
