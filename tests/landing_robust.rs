@@ -87,3 +87,59 @@ fn the_heaviest_least_lifting_draggy_draws_land_in_a_crosswind() {
         assert!(td.stopped_on_runway, "draw {k}: not stopped on the runway");
     }
 }
+
+/// The whole flight, runway to runway (`configs/sweeps/landings.toml`, light turbulence, NDSC),
+/// of the four draws that crashed before the flare was started from the aircraft's own height
+/// and the roll-out's brake, pitch and heading were eased in (docs/RUNWAY.md): draws 78 and 129
+/// flew the glide slope 2 m below the profile and touched down at 3.3-3.6 m/s; draws 0 and 176
+/// touched down crabbed into the crosswind and struck a wing tip on the roll-out. Judged as
+/// above, and the first contact on the main wheels.
+#[test]
+fn the_draws_that_crashed_at_the_flare_or_on_the_roll_out_land_and_stop() {
+    let (cfg, _) = SweepConfig::load(&root().join("configs/sweeps/landings.toml"))
+        .expect("the landing sweep loads");
+    let mc = cfg.monte_carlo.clone().expect("a Monte Carlo sweep");
+    let samples = [0u32, 78, 129, 176];
+    for k in [0u32, 176] {
+        // The premise: a strong crosswind (the draws' largest is 8 m/s).
+        let p = Perturbation::draw(&mc, k);
+        let w = p.wind_ned_mps;
+        assert!(
+            (w[0] * w[0] + w[1] * w[1]).sqrt() >= 5.0,
+            "draw {k}: wind {w:?}"
+        );
+    }
+    let cases: Vec<_> = cfg
+        .cases()
+        .unwrap()
+        .into_iter()
+        .filter(|c| {
+            c.controller == ndscd::control::LawKind::Ndsc
+                && c.turbulence == Some(Turbulence::Light)
+                && c.mc_sample.is_some_and(|k| samples.contains(&k))
+        })
+        .collect();
+    assert_eq!(cases.len(), samples.len());
+    let out = scratch("landing_robust_full");
+    std::fs::create_dir_all(out.join("runs")).unwrap();
+    let results = run_cases(&cfg, &cases, &out, 0.0, 2, false).unwrap();
+    for r in &results {
+        let k = r.case.mc_sample.unwrap();
+        assert!(!r.figures.crashed, "draw {k} crashed");
+        let TouchdownOutcome::Touchdown(td) = r.touchdown else {
+            panic!("draw {k}: no touchdown ({:?})", r.touchdown);
+        };
+        assert!(
+            td.sink_mps <= SINK_LIMIT_MPS,
+            "draw {k}: touchdown sink {} m/s",
+            td.sink_mps
+        );
+        assert!(!td.nose_first, "draw {k}: nose wheel first");
+        assert!(
+            (-50.0..=250.0).contains(&td.along_m),
+            "draw {k}: touchdown {} m from the NAV_LAND",
+            td.along_m
+        );
+        assert!(td.stopped_on_runway, "draw {k}: not stopped on the runway");
+    }
+}

@@ -68,6 +68,12 @@ pub const APPROACH_ALONG_HOLD_M: f64 = 20.0;
 /// ... and its speed within this of the aircraft's ground speed [m/s] (the speed error the
 /// position loop sees: enough to accelerate out of an underspeed, too little to saturate it).
 pub const APPROACH_SPEED_HOLD_MPS: f64 = 5.0;
+/// The flare starts at most this many times FW_LND_FLALT up when the aircraft sinks faster
+/// than the glide slope ([`Landing`]'s flare height) [-]. Our choice, measured on the landing
+/// Monte Carlo (NDSC, light turbulence): 1.3 took the worst mean sink over the last metre from
+/// 3.24 to 2.70 m/s with all 200 draws still landed (moderate: 174 against 175, the same within
+/// a draw); 3 lost a draw whose flare began during a gust's sink well above the runway.
+pub const FLARE_RAISE_MAX: f64 = 1.3;
 /// Largest `r = w_td / (V tan(gamma))` of the flare (a glide slope already gentler than the
 /// touchdown sink needs almost no flare) [-].
 const FLARE_R_MAX: f64 = 0.9;
@@ -412,6 +418,21 @@ impl Landing {
         self.approach.ground_up_m + self.params.gear_height_m
     }
 
+    /// The flare starts at this height above resting on the gear [m] for a sink rate of
+    /// `sink_mps` [m/s] (down positive): FW_LND_FLALT, raised for a sink faster than the glide
+    /// slope's at the approach speed so that the flare's first vertical acceleration,
+    /// `w_0^2 / (h_0 + h_c)`, stays the planned flare's, by at most [`FLARE_RAISE_MAX`]. PX4
+    /// raises its flare height with the sink rate too (`max(FW_LND_FLALT, FW_LND_FL_TIME *
+    /// sink)`).
+    fn flare_height_m(&self, sink_mps: f64) -> f64 {
+        let h_f = self.profile.flare_height_m();
+        let w_p = self.profile.tan_glide() * self.params.approach_speed_mps;
+        if !(sink_mps.is_finite() && w_p > 0.0) || sink_mps <= w_p {
+            return h_f;
+        }
+        (h_f * (sink_mps / w_p).powi(2)).min(FLARE_RAISE_MAX * h_f)
+    }
+
     /// The flare flown, once it has started.
     pub fn flare(&self) -> Option<&FlareCurve> {
         self.flare.as_ref()
@@ -427,7 +448,7 @@ impl Landing {
         match self.phase {
             LandPhase::Final
                 if s_v >= self.profile.flare_start_s()
-                    || (height <= self.profile.flare_height_m()
+                    || (height <= self.flare_height_m(vehicle.vel_ned_mps.z)
                         && s_v >= self.profile.glide_start_s()) =>
             {
                 self.phase = LandPhase::Flare;
@@ -971,6 +992,45 @@ mod tests {
         );
         assert!(land.flare().is_some());
         assert_eq!(st.since_touchdown_s, None);
+    }
+
+    #[test]
+    fn a_faster_sink_raises_the_flare_height_within_its_bound() {
+        let p = params();
+        let lim = LeaderLimits::new(20f64.to_radians(), 4.0, 6.0);
+        let approach = Approach {
+            land_ne_m: Vector2::new(0.0, 300.0),
+            course: Vector2::new(0.0, 1.0),
+            ground_up_m: 0.0,
+        };
+        let start = Reference {
+            pos_ned_m: Vector3::new(0.0, -900.0, -60.0),
+            vel_ned_mps: Vector3::new(0.0, 42.0, 0.0),
+            ..Reference::default()
+        };
+        let fresh = Landing::new(&start, 0.0, approach, p, lim);
+        let tan_g = fresh.profile().tan_glide();
+        let w_p = tan_g * p.approach_speed_mps;
+        let h_f = p.flare_alt_m;
+        // Well before the planned flare (s = -400 m), sinking 1.5 x the glide slope's rate:
+        // the raise (2.25 x) is cut to FLARE_RAISE_MAX.
+        let at = |h: f64| PosVel {
+            pos_ned_m: Vector3::new(0.0, -100.0, -h),
+            vel_ned_mps: Vector3::new(0.0, 42.0, 1.5 * w_p),
+        };
+        let mut l = fresh;
+        let (_, st) = l.step(1.0, &at((FLARE_RAISE_MAX + 0.05) * h_f));
+        assert_eq!(st.phase, LandPhase::Final);
+        let (_, st) = l.step(1.1, &at((FLARE_RAISE_MAX - 0.05) * h_f));
+        assert_eq!(st.phase, LandPhase::Flare);
+        // At the glide slope's own sink, FW_LND_FLALT.
+        let mut l = fresh;
+        let slow = |h: f64| PosVel {
+            vel_ned_mps: Vector3::new(0.0, 42.0, w_p),
+            ..at(h)
+        };
+        assert_eq!(l.step(1.0, &slow(1.05 * h_f)).1.phase, LandPhase::Final);
+        assert_eq!(l.step(1.1, &slow(0.95 * h_f)).1.phase, LandPhase::Flare);
     }
 
     #[test]
