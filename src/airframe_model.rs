@@ -66,6 +66,9 @@ impl AircraftModel for NominalAirframe {
     fn lift_coefficient(&self, alpha_rad: f64) -> f64 {
         model::cl(&self.af, alpha_rad)
     }
+    fn lift_coefficient_trig(&self, alpha_rad: f64, sin_alpha: f64, cos_alpha: f64) -> f64 {
+        model::cl_trig(&self.af, alpha_rad, sin_alpha, cos_alpha)
+    }
     fn lift_curve_slope_per_rad(&self) -> f64 {
         self.af.aero.c_l_alpha
     }

@@ -70,7 +70,13 @@ pub fn sigma(a: &AeroCoefficients, alpha: f64) -> f64 {
 /// `(1 - sigma)(C_L_0 + C_L_alpha alpha) + sigma 2 sign(alpha) sin^2(alpha) cos(alpha)`.
 pub fn c_l_alpha(a: &AeroCoefficients, alpha: f64) -> f64 {
     let (sa, ca) = alpha.sin_cos();
-    c_l_blended(a, alpha, sigma(a, alpha), sa, ca)
+    c_l_alpha_trig(a, alpha, sa, ca)
+}
+
+/// [`c_l_alpha`] given `(sin alpha, cos alpha)` = `alpha.sin_cos()` by a caller that needs them
+/// too: the same number.
+pub fn c_l_alpha_trig(a: &AeroCoefficients, alpha: f64, sin_alpha: f64, cos_alpha: f64) -> f64 {
+    c_l_blended(a, alpha, sigma(a, alpha), sin_alpha, cos_alpha)
 }
 
 /// [`c_l_alpha`] from sigma(alpha), sin(alpha) and cos(alpha) computed once for the step's

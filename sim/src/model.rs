@@ -27,8 +27,28 @@ pub fn forces_moments(
     surfaces: &SurfaceDeflections,
     throttle: f64,
 ) -> (Vector3<f64>, Vector3<f64>) {
-    let ad = AirData::from_body(v_air_body);
-    let (mut f, mut m) = aero::forces_moments(af, rho, &ad, omega_body, surfaces);
+    forces_moments_air(
+        af,
+        rho,
+        &AirData::from_body(v_air_body),
+        omega_body,
+        surfaces,
+        throttle,
+    )
+}
+
+/// [`forces_moments`] from the air data `ad` of the air-relative body velocity (what
+/// `AirData::from_body` gives for it), for a caller that already has them: the same numbers
+/// without a second atan2/asin.
+pub fn forces_moments_air(
+    af: &Airframe,
+    rho: f64,
+    ad: &AirData,
+    omega_body: &Vector3<f64>,
+    surfaces: &SurfaceDeflections,
+    throttle: f64,
+) -> (Vector3<f64>, Vector3<f64>) {
+    let (mut f, mut m) = aero::forces_moments(af, rho, ad, omega_body, surfaces);
     let (t, q) = propulsion::thrust_torque(&af.propulsion, rho, ad.airspeed_mps, throttle);
     f.x += t;
     // The airframe feels the reaction of the propeller's torque (Beard, mavsim: Mx -= Q_p).
@@ -68,8 +88,8 @@ pub fn control_effectiveness(
     throttle: f64,
 ) -> ControlEffectiveness {
     let zero = SurfaceDeflections::default();
-    let (_, m0) = forces_moments(af, rho, v_air_body, omega_body, &zero, throttle);
     let ad = AirData::from_body(v_air_body);
+    let (_, m0) = forces_moments_air(af, rho, &ad, omega_body, &zero, throttle);
     let va = ad.airspeed_mps;
     if va < aero::MIN_AIRSPEED_MPS {
         return ControlEffectiveness {
@@ -161,6 +181,11 @@ pub fn cl(af: &Airframe, alpha_rad: f64) -> f64 {
     aero::c_l_alpha(&af.aero, alpha_rad)
 }
 
+/// [`cl`] given `(sin alpha, cos alpha)` = `alpha_rad.sin_cos()`: the same number.
+pub fn cl_trig(af: &Airframe, alpha_rad: f64, sin_alpha: f64, cos_alpha: f64) -> f64 {
+    aero::c_l_alpha_trig(&af.aero, alpha_rad, sin_alpha, cos_alpha)
+}
+
 /// Angle of attack [rad] for a lift coefficient on the linear part of the curve,
 /// `(C_L - C_L_0) / C_L_alpha` (valid for |alpha| well below `alpha_stall_rad`).
 pub fn alpha_for_cl(af: &Airframe, cl: f64) -> f64 {
@@ -215,6 +240,24 @@ pub fn state_derivative(
     wind_body_mps: &Vector3<f64>,
 ) -> crate::rigid_body::StateVec {
     let r_nb = crate::rigid_body::rotation_nb(x);
+    state_derivative_rotated(af, inertia, rho, x, &r_nb, surfaces, throttle, wind_body_mps)
+}
+
+/// [`state_derivative`] with `r_nb = rigid_body::rotation_nb(x)` given by a caller that has it
+/// (the integrator's stage, which needs it for the wind): the same numbers, one rotation
+/// matrix built per stage instead of two.
+#[allow(clippy::too_many_arguments)]
+pub fn state_derivative_rotated(
+    af: &Airframe,
+    inertia: &crate::rigid_body::Inertia,
+    rho: f64,
+    x: &crate::rigid_body::StateVec,
+    r_nb: &Matrix3<f64>,
+    surfaces: &SurfaceDeflections,
+    throttle: f64,
+    wind_body_mps: &Vector3<f64>,
+) -> crate::rigid_body::StateVec {
+    let r_nb = *r_nb;
     let v = Vector3::new(x[3], x[4], x[5]);
     let w = Vector3::new(x[10], x[11], x[12]);
     let (mut f, m) = forces_moments(af, rho, &(v - wind_body_mps), &w, surfaces, throttle);

@@ -100,6 +100,10 @@ pub struct Simulator {
     trim: TrimResult,
     trim_cmd: ActuatorCommand,
     state: SimState,
+    /// The last ISA density computed and the altitude it is for ([m], [kg/m^3]; NaN before the
+    /// first): the outputs after a step and the next step's start read the same altitude, so
+    /// one `powf` serves both.
+    density_memo: (f64, f64),
 }
 
 impl Simulator {
@@ -235,6 +239,7 @@ impl Simulator {
             trim,
             trim_cmd,
             state: placeholder_state(),
+            density_memo: (f64::NAN, f64::NAN),
         }
     }
 
@@ -320,7 +325,7 @@ impl Simulator {
         }
         let alt = -self.x[2];
         // Density once per step: altitude changes by decimetres in 4 ms.
-        let rho = atmosphere::density_kgpm3(alt);
+        let rho = self.density_kgpm3(alt);
         match self.gust_h_s {
             None => {
                 let g = self.dryden.step(h, alt, self.state.airspeed_mps);
@@ -353,11 +358,12 @@ impl Simulator {
             };
             let r_nb = rigid_body::rotation_nb(x);
             let wind_body = r_nb.transpose() * wind_ned + gust;
-            let mut d = model::state_derivative(
+            let mut d = model::state_derivative_rotated(
                 af,
                 inertia,
                 rho,
                 x,
+                &r_nb,
                 &act.surfaces,
                 act.throttle,
                 &wind_body,
@@ -401,17 +407,28 @@ impl Simulator {
         }
     }
 
+    /// `atmosphere::density_kgpm3(alt_m)`, remembered for the last altitude asked.
+    fn density_kgpm3(&mut self, alt_m: f64) -> f64 {
+        let (alt, rho) = self.density_memo;
+        if alt.to_bits() == alt_m.to_bits() {
+            return rho;
+        }
+        let rho = atmosphere::density_kgpm3(alt_m);
+        self.density_memo = (alt_m, rho);
+        rho
+    }
+
     fn update_outputs(&mut self) {
         let body = rigid_body::unpack(&self.x);
         let r_nb = rigid_body::rotation_nb(&self.x);
         let wind_body = r_nb.transpose() * self.steady_wind_ned + self.gust_body;
         let v_air = body.vel_body_mps - wind_body;
         let ad = AirData::from_body(&v_air);
-        let rho = atmosphere::density_kgpm3(-self.x[2]);
-        let (mut f, _) = model::forces_moments(
+        let rho = self.density_kgpm3(-self.x[2]);
+        let (mut f, _) = model::forces_moments_air(
             &self.af,
             rho,
-            &v_air,
+            &ad,
             &body.omega_body_radps,
             &self.act.surfaces,
             self.act.throttle,

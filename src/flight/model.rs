@@ -51,6 +51,13 @@ pub trait AircraftModel {
     fn wing_area_m2(&self) -> f64;
     /// Quasi-steady lift coefficient at `alpha_rad` (zero rates, zero deflections) [-].
     fn lift_coefficient(&self, alpha_rad: f64) -> f64;
+    /// [`lift_coefficient`](Self::lift_coefficient) given `(sin_alpha, cos_alpha)` =
+    /// `alpha_rad.sin_cos()` by a caller that needs them too; must return the same number (a
+    /// model whose curve uses the trigonometry can skip computing it again).
+    fn lift_coefficient_trig(&self, alpha_rad: f64, sin_alpha: f64, cos_alpha: f64) -> f64 {
+        let _ = (sin_alpha, cos_alpha);
+        self.lift_coefficient(alpha_rad)
+    }
     /// Quasi-steady drag coefficient at `alpha_rad` [-].
     fn drag_coefficient(&self, alpha_rad: f64) -> f64;
     /// The moment as an affine function of the surfaces at `state` and `throttle`:

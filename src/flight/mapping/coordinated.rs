@@ -46,6 +46,21 @@ pub(crate) fn alpha_rotation(alpha_rad: f64) -> UnitQuaternion<f64> {
     UnitQuaternion::from_axis_angle(&Vector3::y_axis(), alpha_rad)
 }
 
+/// The normal-force balance at one angle of attack (see [`coordinated_solve`]).
+#[derive(Clone, Copy)]
+struct Balance {
+    /// Angle of attack [rad].
+    alpha: f64,
+    /// `g(alpha)`: lift plus the thrust's normal share minus the normal force needed [N].
+    g: f64,
+    /// `qbar S C_L(alpha)` [N].
+    lift: f64,
+    /// Thrust that balances the along-track force at alpha [N].
+    thrust: f64,
+    /// `sin(alpha)`.
+    sin_alpha: f64,
+}
+
 /// One evaluation of the coordinated mapping's force balance, without filter state.
 #[derive(Clone, Copy, Debug, PartialEq)]
 pub struct CoordinatedSolution {
@@ -116,19 +131,32 @@ pub fn coordinated_solve<M: AircraftModel + ?Sized>(
     // T(alpha) = (m f_par + qbar S C_D(alpha)) / cos(alpha): start from the lift-only alpha,
     // then secant steps (the thrust's share is ~1 % of N, so two or three steps reach 1e-6 N).
     let lim_alpha = |x: f64| x.clamp(lim.min_alpha_rad, lim.max_alpha_rad);
-    let thrust_at = |alpha: f64| (m * f_along + qs * model.drag_coefficient(alpha)) / alpha.cos();
-    let g = |alpha: f64| {
-        qs * model.lift_coefficient(alpha) + thrust_at(alpha).max(0.0) * alpha.sin() - normal_n
+    // One evaluation at alpha: g(alpha), the lift, the thrust T(alpha) and sin(alpha), with
+    // sin and cos taken once for the lift curve, the thrust and the balance.
+    let eval = |alpha: f64| {
+        let (sa, ca) = alpha.sin_cos();
+        let lift = qs * model.lift_coefficient_trig(alpha, sa, ca);
+        let thrust = (m * f_along + qs * model.drag_coefficient(alpha)) / ca;
+        let g = lift + thrust.max(0.0) * sa - normal_n;
+        Balance {
+            alpha,
+            g,
+            lift,
+            thrust,
+            sin_alpha: sa,
+        }
     };
     let slope0 = qs * model.lift_curve_slope_per_rad();
     let mut a_prev = model.alpha_for_lift_coefficient(normal_n / qs);
-    let mut g_prev = g(a_prev);
+    let mut last = eval(a_prev); // always the evaluation at a_prev
+    let mut g_prev = last.g;
     let mut alpha = lim_alpha(a_prev - g_prev / slope0);
     for _ in 0..8 {
         if g_prev.abs() < NORMAL_FORCE_TOL_N || alpha == a_prev {
             break;
         }
-        let g_new = g(alpha);
+        last = eval(alpha);
+        let g_new = last.g;
         let secant = (g_new - g_prev) / (alpha - a_prev);
         let slope = if secant.is_finite() && secant > 0.0 {
             secant
@@ -143,13 +171,18 @@ pub fn coordinated_solve<M: AircraftModel + ?Sized>(
         // Converged at a_prev (alpha only moved by a negligible last step).
         alpha = a_prev;
     }
-    let thrust = thrust_at(alpha);
-    let lift = qs * model.lift_coefficient(alpha);
-    if (lift + thrust.max(0.0) * alpha.sin() - normal_n).abs() > 1e-3 * (1.0 + normal_n) {
+    let at = if last.alpha.to_bits() == alpha.to_bits() {
+        last
+    } else {
+        eval(alpha)
+    };
+    let (thrust, lift) = (at.thrust, at.lift);
+    let normal_made = lift + thrust.max(0.0) * at.sin_alpha;
+    if (normal_made - normal_n).abs() > 1e-3 * (1.0 + normal_n) {
         // The alpha limit (or zero dynamic pressure) cut the lift.
         limited = true;
     }
-    let a_normal = lift_dir * ((lift + thrust.max(0.0) * alpha.sin()) / m)
+    let a_normal = lift_dir * (normal_made / m)
         + (gravity_ned() - x_w * G0_MPS2 * x_w.z);
     CoordinatedSolution {
         r_nw,
