@@ -155,6 +155,51 @@ pub fn forces_moments(
             + a.c_y_r * br
             + a.c_y_delta_a * da
             + a.c_y_delta_r * dr);
+    (
+        Vector3::new(fx, fy, fz),
+        moment_terms(af, qbar_s, alpha, beta, cq, bp, br, s),
+    )
+}
+
+/// The moment of [`forces_moments`] alone (the same number, without the lift and drag's
+/// stall blending and trigonometry): what a controller's moment model needs.
+pub fn moments(
+    af: &Airframe,
+    rho: f64,
+    ad: &AirData,
+    omega: &Vector3<f64>,
+    s: &SurfaceDeflections,
+) -> Vector3<f64> {
+    let va = ad.airspeed_mps;
+    if va < MIN_AIRSPEED_MPS {
+        return Vector3::zeros();
+    }
+    let g = &af.geometry;
+    let (p, q, r) = (omega.x, omega.y, omega.z);
+    let qbar_s = 0.5 * rho * va * va * g.s_m2;
+    let cq = g.c_m / (2.0 * va) * q;
+    let bp = g.b_m / (2.0 * va) * p;
+    let br = g.b_m / (2.0 * va) * r;
+    moment_terms(af, qbar_s, ad.alpha_rad, ad.beta_rad, cq, bp, br, s)
+}
+
+/// Roll, pitch and yaw moments [N m] from `qbar S` [N], alpha and beta [rad] and the
+/// normalised rates `c q / 2V`, `b p / 2V`, `b r / 2V`.
+#[inline]
+#[allow(clippy::too_many_arguments)]
+fn moment_terms(
+    af: &Airframe,
+    qbar_s: f64,
+    alpha: f64,
+    beta: f64,
+    cq: f64,
+    bp: f64,
+    br: f64,
+    s: &SurfaceDeflections,
+) -> Vector3<f64> {
+    let a = &af.aero;
+    let g = &af.geometry;
+    let (de, da, dr) = (s.elevator_rad, s.aileron_rad, s.rudder_rad);
     let mx = qbar_s
         * g.b_m
         * (a.c_ell_0
@@ -172,7 +217,7 @@ pub fn forces_moments(
             + a.c_n_r * br
             + a.c_n_delta_a * da
             + a.c_n_delta_r * dr);
-    (Vector3::new(fx, fy, fz), Vector3::new(mx, my, mz))
+    Vector3::new(mx, my, mz)
 }
 
 #[cfg(test)]
@@ -180,6 +225,39 @@ pub fn forces_moments(
 mod tests {
     use super::*;
     use std::f64::consts::{FRAC_PI_2, PI};
+
+    #[test]
+    fn moments_alone_are_the_moments_of_forces_moments() {
+        // The controller's moment model uses `moments`; the physics `forces_moments`: the
+        // two must give the same bits, in and beyond the stall and below the airspeed floor.
+        let path = std::path::Path::new(env!("CARGO_MANIFEST_DIR"))
+            .join("../configs/airframes/cessna182.toml");
+        let af = Airframe::load(&path).unwrap();
+        let s = SurfaceDeflections {
+            aileron_rad: 0.1,
+            elevator_rad: -0.05,
+            rudder_rad: 0.02,
+        };
+        for va in [0.05, 20.0, 60.0] {
+            for alpha in [-0.4, -0.05, 0.0, 0.04, 0.3, 1.2] {
+                for beta in [-0.1, 0.0, 0.2] {
+                    let ad = AirData {
+                        airspeed_mps: va,
+                        alpha_rad: alpha,
+                        beta_rad: beta,
+                    };
+                    let w = Vector3::new(0.3, -0.2, 0.1);
+                    let m = moments(&af, 1.1, &ad, &w, &s);
+                    assert_eq!(
+                        m,
+                        forces_moments(&af, 1.1, &ad, &w, &s).1,
+                        "{va} {alpha} {beta}"
+                    );
+                    assert_eq!(m == Vector3::zeros(), va < MIN_AIRSPEED_MPS);
+                }
+            }
+        }
+    }
 
     #[test]
     fn drag_is_the_polar_below_the_stall_and_a_flat_plate_beyond() {

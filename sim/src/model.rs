@@ -89,7 +89,10 @@ pub fn control_effectiveness(
 ) -> ControlEffectiveness {
     let zero = SurfaceDeflections::default();
     let ad = AirData::from_body(v_air_body);
-    let (_, m0) = forces_moments_air(af, rho, &ad, omega_body, &zero, throttle);
+    // The moment of forces_moments_air at zero deflection (its force is not needed).
+    let mut m0 = aero::moments(af, rho, &ad, omega_body, &zero);
+    let (_, q) = propulsion::thrust_torque(&af.propulsion, rho, ad.airspeed_mps, throttle);
+    m0.x -= q;
     let va = ad.airspeed_mps;
     if va < aero::MIN_AIRSPEED_MPS {
         return ControlEffectiveness {
@@ -240,7 +243,16 @@ pub fn state_derivative(
     wind_body_mps: &Vector3<f64>,
 ) -> crate::rigid_body::StateVec {
     let r_nb = crate::rigid_body::rotation_nb(x);
-    state_derivative_rotated(af, inertia, rho, x, &r_nb, surfaces, throttle, wind_body_mps)
+    state_derivative_rotated(
+        af,
+        inertia,
+        rho,
+        x,
+        &r_nb,
+        surfaces,
+        throttle,
+        wind_body_mps,
+    )
 }
 
 /// [`state_derivative`] with `r_nb = rigid_body::rotation_nb(x)` given by a caller that has it

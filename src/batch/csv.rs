@@ -68,6 +68,12 @@ fn may_tie(v: f64) -> bool {
     bits_m - 1.0 + (-e) as f64 * LOG2_5 < 63.2
 }
 
+/// Magnitudes that `ryu` surely prints without an exponent: it does for shortest digits
+/// `d_1.d_2... 10^(kk-1)` with `-5 < kk <= 16`, i.e. from 1e-5 (a value just below may round
+/// up to it, hence the margin) to below 1e16.
+const PLAIN_MIN: f64 = 1.1e-5;
+const PLAIN_MAX: f64 = 9e15;
+
 /// Appends `v` exactly as `format!("{v}")` prints it (Rust's `Display` for f64: the shortest
 /// digits that read back as `v`, never an exponent; `NaN`, `inf`, `-inf`, `-0`), built from
 /// the digits of `ryu` (the same shortest round-trip digits, found about four times faster
@@ -92,6 +98,13 @@ pub fn push_f64(out: &mut Vec<u8>, v: f64) {
     }
     let mut buf = ryu::Buffer::new();
     let text = buf.format_finite(v).as_bytes();
+    let a = v.abs();
+    if (PLAIN_MIN..PLAIN_MAX).contains(&a) {
+        // ryu's plain form (its decimal exponent k of the shortest digits has -5 < k <= 16):
+        // `Display`'s but for the `.0` of an integral value.
+        out.extend_from_slice(text.strip_suffix(b".0").unwrap_or(text));
+        return;
+    }
     let digits_and_exp = match text.split_first() {
         Some((b'-', rest)) => {
             out.push(b'-');
@@ -305,6 +318,25 @@ mod tests {
             std::f64::consts::PI,
         ] {
             assert_eq!(shown(v), format!("{v}"), "{v:e}");
+        }
+    }
+
+    #[test]
+    fn floats_at_the_plain_forms_edges_print_as_display_does() {
+        // ryu switches to its exponent form at 1e-5 and 1e16; the fast path's bounds sit
+        // inside: every value within a few thousand ulps of either edge, and of the bounds.
+        for edge in [1e-5, PLAIN_MIN, PLAIN_MAX, 1e16, 1e-4, 1e15] {
+            for sign in [1.0, -1.0] {
+                let mut v = f64::from_bits(edge.to_bits() - 2000) * sign;
+                for _ in 0..4000 {
+                    assert_eq!(shown(v), format!("{v}"), "{v:e}");
+                    v = if sign > 0.0 {
+                        v.next_up()
+                    } else {
+                        v.next_down()
+                    };
+                }
+            }
         }
     }
 

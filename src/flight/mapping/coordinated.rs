@@ -182,8 +182,7 @@ pub fn coordinated_solve<M: AircraftModel + ?Sized>(
         // The alpha limit (or zero dynamic pressure) cut the lift.
         limited = true;
     }
-    let a_normal = lift_dir * (normal_made / m)
-        + (gravity_ned() - x_w * G0_MPS2 * x_w.z);
+    let a_normal = lift_dir * (normal_made / m) + (gravity_ned() - x_w * G0_MPS2 * x_w.z);
     CoordinatedSolution {
         r_nw,
         bank_rad: bank,
