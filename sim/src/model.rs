@@ -269,12 +269,25 @@ pub fn state_derivative_rotated(
     throttle: f64,
     wind_body_mps: &Vector3<f64>,
 ) -> crate::rigid_body::StateVec {
-    let r_nb = *r_nb;
     let v = Vector3::new(x[3], x[4], x[5]);
     let w = Vector3::new(x[10], x[11], x[12]);
-    let (mut f, m) = forces_moments(af, rho, &(v - wind_body_mps), &w, surfaces, throttle);
-    f += crate::rigid_body::gravity_body(&r_nb, inertia.mass_kg, af.gravity_mps2);
-    crate::rigid_body::derivative(x, &r_nb, &f, &m, inertia)
+    let (f, m) = forces_moments(af, rho, &(v - wind_body_mps), &w, surfaces, throttle);
+    state_derivative_from_forces(af, inertia, x, r_nb, &f, &m)
+}
+
+/// The state derivative for the aerodynamic plus propulsive force [N] and moment [N m] in
+/// body axes that [`forces_moments`] gives at `x` (gravity added here): the rest of
+/// [`state_derivative_rotated`], for a caller that has them.
+pub fn state_derivative_from_forces(
+    af: &Airframe,
+    inertia: &crate::rigid_body::Inertia,
+    x: &crate::rigid_body::StateVec,
+    r_nb: &Matrix3<f64>,
+    f_aero_n: &Vector3<f64>,
+    m_aero_nm: &Vector3<f64>,
+) -> crate::rigid_body::StateVec {
+    let f = f_aero_n + crate::rigid_body::gravity_body(r_nb, inertia.mass_kg, af.gravity_mps2);
+    crate::rigid_body::derivative(x, r_nb, &f, m_aero_nm, inertia)
 }
 
 /// The rigid-body mass properties of an airframe.

@@ -104,6 +104,46 @@ pub struct Simulator {
     /// first): the outputs after a step and the next step's start read the same altitude, so
     /// one `powf` serves both.
     density_memo: (f64, f64),
+    /// The aerodynamic plus propulsive force and moment the outputs computed, with their
+    /// inputs: the next step's first RK4 stage asks for them at the same state, actuators and
+    /// wind when the gust does not change (no turbulence), and then takes them from here.
+    forces_memo: Option<ForcesMemo>,
+}
+
+/// [`model::forces_moments`]'s inputs (air-relative body velocity [m/s], body rates [rad/s],
+/// density [kg/m^3], surfaces [rad], throttle) and its force [N] and moment [N m].
+#[derive(Clone, Copy, Debug)]
+struct ForcesMemo {
+    v_air_body_mps: Vector3<f64>,
+    omega_body_radps: Vector3<f64>,
+    rho_kgpm3: f64,
+    surfaces: crate::SurfaceDeflections,
+    throttle: f64,
+    force_n: Vector3<f64>,
+    moment_nm: Vector3<f64>,
+}
+
+impl ForcesMemo {
+    /// The remembered force and moment if the inputs are these, bit for bit.
+    fn get(
+        &self,
+        v_air_body_mps: &Vector3<f64>,
+        omega_body_radps: &Vector3<f64>,
+        rho_kgpm3: f64,
+        act: &ActuatorState,
+    ) -> Option<(Vector3<f64>, Vector3<f64>)> {
+        let same = |a: f64, b: f64| a.to_bits() == b.to_bits();
+        let s = &act.surfaces;
+        let hit = (0..3).all(|i| {
+            same(self.v_air_body_mps[i], v_air_body_mps[i])
+                && same(self.omega_body_radps[i], omega_body_radps[i])
+        }) && same(self.rho_kgpm3, rho_kgpm3)
+            && same(self.surfaces.aileron_rad, s.aileron_rad)
+            && same(self.surfaces.elevator_rad, s.elevator_rad)
+            && same(self.surfaces.rudder_rad, s.rudder_rad)
+            && same(self.throttle, act.throttle);
+        hit.then_some((self.force_n, self.moment_nm))
+    }
 }
 
 impl Simulator {
@@ -240,6 +280,7 @@ impl Simulator {
             trim_cmd,
             state: placeholder_state(),
             density_memo: (f64::NAN, f64::NAN),
+            forces_memo: None,
         }
     }
 
@@ -341,7 +382,7 @@ impl Simulator {
                 }
             }
         }
-        let (af, inertia, act_end, wind_ned, gust, gear, g_in) = (
+        let (af, inertia, act_end, wind_ned, gust, gear, g_in, memo) = (
             &self.af,
             &self.inertia,
             &self.act,
@@ -349,6 +390,7 @@ impl Simulator {
             self.gust_body,
             &self.gear,
             self.ground_in,
+            self.forces_memo.take(),
         );
         let next = rk4_staged(&self.x, h, |stage, x| {
             let act = match stage {
@@ -358,16 +400,18 @@ impl Simulator {
             };
             let r_nb = rigid_body::rotation_nb(x);
             let wind_body = r_nb.transpose() * wind_ned + gust;
-            let mut d = model::state_derivative_rotated(
-                af,
-                inertia,
-                rho,
-                x,
-                &r_nb,
-                &act.surfaces,
-                act.throttle,
-                &wind_body,
-            );
+            // model::state_derivative_rotated, the force and moment from the memo if they are
+            // in it (the first stage only: the others are at new states).
+            let v_air = Vector3::new(x[3], x[4], x[5]) - wind_body;
+            let w = Vector3::new(x[10], x[11], x[12]);
+            let remembered = match (stage, &memo) {
+                (Stage::Start, Some(mm)) => mm.get(&v_air, &w, rho, act),
+                _ => None,
+            };
+            let (f, m) = remembered.unwrap_or_else(|| {
+                model::forces_moments(af, rho, &v_air, &w, &act.surfaces, act.throttle)
+            });
+            let mut d = model::state_derivative_from_forces(af, inertia, x, &r_nb, &f, &m);
             if let Some(g) = gear.as_ref().filter(|g| g.near(x)) {
                 // The rigid-body equations are linear in force and moment: add the ground's.
                 let (f, m) = g.state.forces(&g.params, x, &r_nb, &g_in);
@@ -425,7 +469,7 @@ impl Simulator {
         let v_air = body.vel_body_mps - wind_body;
         let ad = AirData::from_body(&v_air);
         let rho = self.density_kgpm3(-self.x[2]);
-        let (mut f, _) = model::forces_moments_air(
+        let (mut f, m) = model::forces_moments_air(
             &self.af,
             rho,
             &ad,
@@ -433,6 +477,15 @@ impl Simulator {
             &self.act.surfaces,
             self.act.throttle,
         );
+        self.forces_memo = Some(ForcesMemo {
+            v_air_body_mps: v_air,
+            omega_body_radps: body.omega_body_radps,
+            rho_kgpm3: rho,
+            surfaces: self.act.surfaces,
+            throttle: self.act.throttle,
+            force_n: f,
+            moment_nm: m,
+        });
         let mut on_ground = false;
         if let Some(g) = self.gear.as_ref().filter(|g| g.near(&self.x)) {
             // The ground's reaction is a non-gravitational force: the accelerometer feels it.
@@ -540,5 +593,60 @@ fn placeholder_state() -> SimState {
         throttle: 0.0,
         on_ground: false,
         crashed: false,
+    }
+}
+
+#[cfg(test)]
+#[allow(clippy::unwrap_used)]
+mod tests {
+    use super::*;
+
+    fn helix() -> (Airframe, Scenario) {
+        let root = std::path::Path::new(env!("CARGO_MANIFEST_DIR")).join("..");
+        let sc = Scenario::load(&root.join("configs/scenarios/helix.toml")).unwrap();
+        let af = Airframe::load(&root.join("configs/airframes/cessna182.toml")).unwrap();
+        (af, sc)
+    }
+
+    #[test]
+    fn the_remembered_forces_fly_the_same_bits_as_computing_them() {
+        // The first RK4 stage takes the outputs' force and moment when its inputs are the
+        // same bits: a simulator that forgets them before every step must fly identically,
+        // with the memo hit on every step (no turbulence, so the wind is unchanged).
+        let (af, sc) = helix();
+        let mut a = Simulator::new(af.clone(), &sc).unwrap();
+        let mut b = Simulator::new(af, &sc).unwrap();
+        for k in 0..2000 {
+            let t = k as f64 * 0.004;
+            let cmd = ActuatorCommand {
+                roll: 0.3 * (0.7 * t).sin(),
+                pitch: 0.1 * (1.3 * t).cos(),
+                yaw: 0.05,
+                throttle: 0.5 + 0.2 * (0.5 * t).sin(),
+                brake: 0.0,
+            };
+            // What the first stage will ask for, computed as the stage computes it.
+            let r_nb = rigid_body::rotation_nb(&a.x);
+            let wind_body = r_nb.transpose() * a.steady_wind_ned + a.gust_body;
+            let v_air = Vector3::new(a.x[3], a.x[4], a.x[5]) - wind_body;
+            let w = Vector3::new(a.x[10], a.x[11], a.x[12]);
+            let rho = atmosphere::density_kgpm3(-a.x[2]);
+            if k > 0 {
+                let hit = a.forces_memo.as_ref().unwrap().get(&v_air, &w, rho, &a.act);
+                assert!(hit.is_some(), "tick {k}: memo missed");
+            }
+            b.forces_memo = None;
+            a.step(&cmd, 0.004);
+            b.step(&cmd, 0.004);
+            assert_eq!(a.x, b.x, "tick {k}");
+            assert_eq!(a.state(), b.state(), "tick {k}");
+        }
+        // A different input is a miss, not a stale answer.
+        let mut act = a.act;
+        act.throttle = f64::from_bits(act.throttle.to_bits() ^ 1);
+        let mm = a.forces_memo.as_ref().unwrap();
+        assert!(mm
+            .get(&mm.v_air_body_mps, &mm.omega_body_radps, mm.rho_kgpm3, &act)
+            .is_none());
     }
 }
