@@ -9,14 +9,25 @@ use crate::flight::model::AircraftModel;
 use ndsc_geo::G0_MPS2;
 
 /// The wind frame with bank `bank_rad` about the unit air-velocity direction `x_w`, as a rotation
-/// wind-to-NED. Bank is measured from the "level" frame whose y axis is horizontal
-/// (`y_l = d x x_w / |d x x_w|`, `d` = NED down); when `x_w` is vertical, `y_ref` (a horizontal
-/// or body y axis) replaces `d x x_w`. Returns the rotation and the level frame's z axis.
-pub(crate) fn wind_frame(
+/// wind-to-NED, from the level frame's axes `y_l`, `z_l` of [`level_frame`]: bank is measured
+/// from that frame.
+fn banked(
     x_w: &Vector3<f64>,
+    y_l: &Vector3<f64>,
+    z_l: &Vector3<f64>,
     bank_rad: f64,
-    y_ref: &Vector3<f64>,
-) -> (Matrix3<f64>, Vector3<f64>, Vector3<f64>, bool) {
+) -> Matrix3<f64> {
+    let (sp, cp) = bank_rad.sin_cos();
+    let y_w = cp * y_l + sp * z_l;
+    let z_w = -sp * y_l + cp * z_l;
+    Matrix3::from_columns(&[*x_w, y_w, z_w])
+}
+
+/// The "level" frame about the unit air-velocity direction `x_w`, whose y axis is horizontal
+/// (`y_l = d x x_w / |d x x_w|`, `d` = NED down); when `x_w` is vertical, `y_ref` (a horizontal
+/// or body y axis) replaces `d x x_w`. Returns `y_l`, `z_l = x_w x y_l` and whether `x_w` was
+/// vertical.
+fn level_frame(x_w: &Vector3<f64>, y_ref: &Vector3<f64>) -> (Vector3<f64>, Vector3<f64>, bool) {
     let d = Vector3::z();
     let mut y_l = d.cross(x_w);
     let mut degenerate = false;
@@ -29,15 +40,7 @@ pub(crate) fn wind_frame(
     }
     let y_l = y_l.normalize();
     let z_l = x_w.cross(&y_l);
-    let (sp, cp) = bank_rad.sin_cos();
-    let y_w = cp * y_l + sp * z_l;
-    let z_w = -sp * y_l + cp * z_l;
-    (
-        Matrix3::from_columns(&[*x_w, y_w, z_w]),
-        y_l,
-        z_l,
-        degenerate,
-    )
+    (y_l, z_l, degenerate)
 }
 
 /// Rotation of the body from the wind frame by angle of attack alpha about the wind y axis
@@ -101,7 +104,7 @@ pub fn coordinated_solve<M: AircraftModel + ?Sized>(
     let f = u_n_mps2 - gravity_ned();
     let f_along = f.dot(x_w);
     let f_perp = f - x_w * f_along;
-    let (_, y_l, z_l, degenerate) = wind_frame(x_w, 0.0, y_ref);
+    let (y_l, z_l, degenerate) = level_frame(x_w, y_ref);
     // Lift direction -z_w = sin(phi) y_l - cos(phi) z_l.
     let mut bank = if f_perp.norm() > 1e-9 {
         f_perp.dot(&y_l).atan2(-f_perp.dot(&z_l))
@@ -113,7 +116,7 @@ pub fn coordinated_solve<M: AircraftModel + ?Sized>(
         bank = bank.clamp(-lim.max_bank_rad, lim.max_bank_rad);
         limited = true;
     }
-    let (r_nw, _, _, _) = wind_frame(x_w, bank, y_ref);
+    let r_nw = banked(x_w, &y_l, &z_l, bank);
     let lift_dir = -r_nw.column(2).into_owned();
     // Normal force needed along the (possibly clamped) lift direction.
     let mut normal_n = m * f_perp.dot(&lift_dir);
