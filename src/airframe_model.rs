@@ -45,12 +45,6 @@ impl NominalAirframe {
     pub fn airframe(&self) -> &Airframe {
         &self.af
     }
-
-    fn air_velocity_body(state: &VehicleState) -> Vector3<f64> {
-        let (sa, ca) = state.alpha_rad.sin_cos();
-        let (sb, cb) = state.beta_rad.sin_cos();
-        state.airspeed_mps * Vector3::new(ca * cb, sb, sa * cb)
-    }
 }
 
 impl AircraftModel for NominalAirframe {
@@ -107,11 +101,18 @@ impl AircraftModel for NominalAirframe {
         aero::c_d_alpha(&self.af, alpha_rad)
     }
     fn moment_model(&self, state: &VehicleState, throttle: f64) -> MomentModel {
-        let v = Self::air_velocity_body(state);
+        self.moment_model_air(state, &state.air_velocity_body_mps(), throttle)
+    }
+    fn moment_model_air(
+        &self,
+        state: &VehicleState,
+        v_air_body_mps: &Vector3<f64>,
+        throttle: f64,
+    ) -> MomentModel {
         let ce = model::control_effectiveness(
             &self.af,
             state.air_density_kgpm3,
-            &v,
+            v_air_body_mps,
             &state.omega_body_radps,
             throttle.clamp(0.0, 1.0),
         );

@@ -189,7 +189,11 @@ impl<M: AircraftModel> Cascade<M> {
             .pos_filter
             .step(&state.pos_ned_m, &state.vel_ned_mps, dt_s);
         let pos = self.position.step(&p, &state.vel_ned_mps, reference, dt_s);
-        let sp = self.mapping.map(&self.model, state, &pos.u_n_mps2, dt_s);
+        // The air velocity in body axes, for the mapping and the moment model alike.
+        let v_air_b = state.air_velocity_body_mps();
+        let sp = self
+            .mapping
+            .map_air(&self.model, state, &v_air_b, &pos.u_n_mps2, dt_s);
         let v_hat = {
             let v = state.vel_ned_mps;
             let n = v.norm();
@@ -206,7 +210,7 @@ impl<M: AircraftModel> Cascade<M> {
             pos.u_n_mps2.dot(&v_hat),
             dt_s,
         );
-        let mm = self.model.moment_model(state, thr.throttle);
+        let mm = self.model.moment_model_air(state, &v_air_b, thr.throttle);
         let att = self.attitude.step(&mm.m0_nm, state, &sp, dt_s);
         let alloc = allocate(&mm.b, &att.torque_nm, &self.model.surface_limits_rad());
         let [roll, pitch, yaw] = self.model.command_from_surfaces(&alloc.surfaces);

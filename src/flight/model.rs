@@ -64,6 +64,17 @@ pub trait AircraftModel {
     /// `M = m0 + B [aileron, elevator, rudder]` (one evaluation serves the attitude loop's
     /// `f_2` and the allocation).
     fn moment_model(&self, state: &VehicleState, throttle: f64) -> MomentModel;
+    /// [`moment_model`](Self::moment_model) given `v_air_body_mps` =
+    /// `state.air_velocity_body_mps()` by a caller that has it; must return the same.
+    fn moment_model_air(
+        &self,
+        state: &VehicleState,
+        v_air_body_mps: &Vector3<f64>,
+        throttle: f64,
+    ) -> MomentModel {
+        let _ = v_air_body_mps;
+        self.moment_model(state, throttle)
+    }
     /// Propeller thrust along body x [N].
     fn thrust_n(&self, throttle: f64, airspeed_mps: f64, air_density_kgpm3: f64) -> f64;
     /// Throttle in [0, 1] that gives `thrust_n` (clamped to the reachable range).

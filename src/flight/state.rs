@@ -47,9 +47,15 @@ impl VehicleState {
     /// Velocity relative to the air, NED [m/s], from airspeed, alpha and beta
     /// (`v_air^b = V [cos a cos b, sin b, sin a cos b]`, Beard & McLain eq. 2.7).
     pub fn air_velocity_ned_mps(&self) -> Vector3<f64> {
+        self.q_nb * self.air_velocity_body_mps()
+    }
+
+    /// Velocity relative to the air in body axes [m/s]: the `v_air^b` of
+    /// [`air_velocity_ned_mps`](Self::air_velocity_ned_mps).
+    pub fn air_velocity_body_mps(&self) -> Vector3<f64> {
         let (sa, ca) = self.alpha_rad.sin_cos();
         let (sb, cb) = self.beta_rad.sin_cos();
-        self.q_nb * (self.airspeed_mps * Vector3::new(ca * cb, sb, sa * cb))
+        self.airspeed_mps * Vector3::new(ca * cb, sb, sa * cb)
     }
 }
 

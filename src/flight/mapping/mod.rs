@@ -116,9 +116,24 @@ impl Mapping {
         u_n_mps2: &Vector3<f64>,
         dt_s: f64,
     ) -> AttitudeSetpoint {
+        self.map_air(model, state, &state.air_velocity_body_mps(), u_n_mps2, dt_s)
+    }
+
+    /// [`map`](Self::map) given `v_air_body_mps` = `state.air_velocity_body_mps()` by a
+    /// caller that has it.
+    pub fn map_air<M: AircraftModel + ?Sized>(
+        &mut self,
+        model: &M,
+        state: &VehicleState,
+        v_air_body_mps: &Vector3<f64>,
+        u_n_mps2: &Vector3<f64>,
+        dt_s: f64,
+    ) -> AttitudeSetpoint {
         match self.kind {
             MappingKind::Paper => self.map_paper(model, state, u_n_mps2),
-            MappingKind::Coordinated => self.map_coordinated(model, state, u_n_mps2, dt_s),
+            MappingKind::Coordinated => {
+                self.map_coordinated(model, state, v_air_body_mps, u_n_mps2, dt_s)
+            }
         }
     }
 
@@ -153,10 +168,11 @@ impl Mapping {
         &mut self,
         model: &M,
         state: &VehicleState,
+        v_air_body: &Vector3<f64>,
         u_n: &Vector3<f64>,
         dt_s: f64,
     ) -> AttitudeSetpoint {
-        let mut v_air = state.air_velocity_ned_mps();
+        let mut v_air = state.q_nb * v_air_body;
         if state.airspeed_mps.is_nan() || state.airspeed_mps < MIN_SPEED_MPS {
             v_air = state.vel_ned_mps;
         }
