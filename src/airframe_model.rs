@@ -45,12 +45,6 @@ impl NominalAirframe {
     pub fn airframe(&self) -> &Airframe {
         &self.af
     }
-
-    fn air_velocity_body(state: &VehicleState) -> Vector3<f64> {
-        let (sa, ca) = state.alpha_rad.sin_cos();
-        let (sb, cb) = state.beta_rad.sin_cos();
-        state.airspeed_mps * Vector3::new(ca * cb, sb, sa * cb)
-    }
 }
 
 impl AircraftModel for NominalAirframe {
@@ -65,6 +59,9 @@ impl AircraftModel for NominalAirframe {
     }
     fn lift_coefficient(&self, alpha_rad: f64) -> f64 {
         model::cl(&self.af, alpha_rad)
+    }
+    fn lift_coefficient_trig(&self, alpha_rad: f64, sin_alpha: f64, cos_alpha: f64) -> f64 {
+        model::cl_trig(&self.af, alpha_rad, sin_alpha, cos_alpha)
     }
     fn lift_curve_slope_per_rad(&self) -> f64 {
         self.af.aero.c_l_alpha
@@ -104,11 +101,18 @@ impl AircraftModel for NominalAirframe {
         aero::c_d_alpha(&self.af, alpha_rad)
     }
     fn moment_model(&self, state: &VehicleState, throttle: f64) -> MomentModel {
-        let v = Self::air_velocity_body(state);
+        self.moment_model_air(state, &state.air_velocity_body_mps(), throttle)
+    }
+    fn moment_model_air(
+        &self,
+        state: &VehicleState,
+        v_air_body_mps: &Vector3<f64>,
+        throttle: f64,
+    ) -> MomentModel {
         let ce = model::control_effectiveness(
             &self.af,
             state.air_density_kgpm3,
-            &v,
+            v_air_body_mps,
             &state.omega_body_radps,
             throttle.clamp(0.0, 1.0),
         );

@@ -27,8 +27,28 @@ pub fn forces_moments(
     surfaces: &SurfaceDeflections,
     throttle: f64,
 ) -> (Vector3<f64>, Vector3<f64>) {
-    let ad = AirData::from_body(v_air_body);
-    let (mut f, mut m) = aero::forces_moments(af, rho, &ad, omega_body, surfaces);
+    forces_moments_air(
+        af,
+        rho,
+        &AirData::from_body(v_air_body),
+        omega_body,
+        surfaces,
+        throttle,
+    )
+}
+
+/// [`forces_moments`] from the air data `ad` of the air-relative body velocity (what
+/// `AirData::from_body` gives for it), for a caller that already has them: the same numbers
+/// without a second atan2/asin.
+pub fn forces_moments_air(
+    af: &Airframe,
+    rho: f64,
+    ad: &AirData,
+    omega_body: &Vector3<f64>,
+    surfaces: &SurfaceDeflections,
+    throttle: f64,
+) -> (Vector3<f64>, Vector3<f64>) {
+    let (mut f, mut m) = aero::forces_moments(af, rho, ad, omega_body, surfaces);
     let (t, q) = propulsion::thrust_torque(&af.propulsion, rho, ad.airspeed_mps, throttle);
     f.x += t;
     // The airframe feels the reaction of the propeller's torque (Beard, mavsim: Mx -= Q_p).
@@ -68,8 +88,11 @@ pub fn control_effectiveness(
     throttle: f64,
 ) -> ControlEffectiveness {
     let zero = SurfaceDeflections::default();
-    let (_, m0) = forces_moments(af, rho, v_air_body, omega_body, &zero, throttle);
     let ad = AirData::from_body(v_air_body);
+    // The moment of forces_moments_air at zero deflection (its force is not needed).
+    let mut m0 = aero::moments(af, rho, &ad, omega_body, &zero);
+    let (_, q) = propulsion::thrust_torque(&af.propulsion, rho, ad.airspeed_mps, throttle);
+    m0.x -= q;
     let va = ad.airspeed_mps;
     if va < aero::MIN_AIRSPEED_MPS {
         return ControlEffectiveness {
@@ -161,6 +184,11 @@ pub fn cl(af: &Airframe, alpha_rad: f64) -> f64 {
     aero::c_l_alpha(&af.aero, alpha_rad)
 }
 
+/// [`cl`] given `(sin alpha, cos alpha)` = `alpha_rad.sin_cos()`: the same number.
+pub fn cl_trig(af: &Airframe, alpha_rad: f64, sin_alpha: f64, cos_alpha: f64) -> f64 {
+    aero::c_l_alpha_trig(&af.aero, alpha_rad, sin_alpha, cos_alpha)
+}
+
 /// Angle of attack [rad] for a lift coefficient on the linear part of the curve,
 /// `(C_L - C_L_0) / C_L_alpha` (valid for |alpha| well below `alpha_stall_rad`).
 pub fn alpha_for_cl(af: &Airframe, cl: f64) -> f64 {
@@ -215,11 +243,51 @@ pub fn state_derivative(
     wind_body_mps: &Vector3<f64>,
 ) -> crate::rigid_body::StateVec {
     let r_nb = crate::rigid_body::rotation_nb(x);
+    state_derivative_rotated(
+        af,
+        inertia,
+        rho,
+        x,
+        &r_nb,
+        surfaces,
+        throttle,
+        wind_body_mps,
+    )
+}
+
+/// [`state_derivative`] with `r_nb = rigid_body::rotation_nb(x)` given by a caller that has it
+/// (the integrator's stage, which needs it for the wind): the same numbers, one rotation
+/// matrix built per stage instead of two.
+#[allow(clippy::too_many_arguments)]
+pub fn state_derivative_rotated(
+    af: &Airframe,
+    inertia: &crate::rigid_body::Inertia,
+    rho: f64,
+    x: &crate::rigid_body::StateVec,
+    r_nb: &Matrix3<f64>,
+    surfaces: &SurfaceDeflections,
+    throttle: f64,
+    wind_body_mps: &Vector3<f64>,
+) -> crate::rigid_body::StateVec {
     let v = Vector3::new(x[3], x[4], x[5]);
     let w = Vector3::new(x[10], x[11], x[12]);
-    let (mut f, m) = forces_moments(af, rho, &(v - wind_body_mps), &w, surfaces, throttle);
-    f += crate::rigid_body::gravity_body(&r_nb, inertia.mass_kg, af.gravity_mps2);
-    crate::rigid_body::derivative(x, &r_nb, &f, &m, inertia)
+    let (f, m) = forces_moments(af, rho, &(v - wind_body_mps), &w, surfaces, throttle);
+    state_derivative_from_forces(af, inertia, x, r_nb, &f, &m)
+}
+
+/// The state derivative for the aerodynamic plus propulsive force [N] and moment [N m] in
+/// body axes that [`forces_moments`] gives at `x` (gravity added here): the rest of
+/// [`state_derivative_rotated`], for a caller that has them.
+pub fn state_derivative_from_forces(
+    af: &Airframe,
+    inertia: &crate::rigid_body::Inertia,
+    x: &crate::rigid_body::StateVec,
+    r_nb: &Matrix3<f64>,
+    f_aero_n: &Vector3<f64>,
+    m_aero_nm: &Vector3<f64>,
+) -> crate::rigid_body::StateVec {
+    let f = f_aero_n + crate::rigid_body::gravity_body(r_nb, inertia.mass_kg, af.gravity_mps2);
+    crate::rigid_body::derivative(x, r_nb, &f, m_aero_nm, inertia)
 }
 
 /// The rigid-body mass properties of an airframe.

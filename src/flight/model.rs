@@ -51,12 +51,30 @@ pub trait AircraftModel {
     fn wing_area_m2(&self) -> f64;
     /// Quasi-steady lift coefficient at `alpha_rad` (zero rates, zero deflections) [-].
     fn lift_coefficient(&self, alpha_rad: f64) -> f64;
+    /// [`lift_coefficient`](Self::lift_coefficient) given `(sin_alpha, cos_alpha)` =
+    /// `alpha_rad.sin_cos()` by a caller that needs them too; must return the same number (a
+    /// model whose curve uses the trigonometry can skip computing it again).
+    fn lift_coefficient_trig(&self, alpha_rad: f64, sin_alpha: f64, cos_alpha: f64) -> f64 {
+        let _ = (sin_alpha, cos_alpha);
+        self.lift_coefficient(alpha_rad)
+    }
     /// Quasi-steady drag coefficient at `alpha_rad` [-].
     fn drag_coefficient(&self, alpha_rad: f64) -> f64;
     /// The moment as an affine function of the surfaces at `state` and `throttle`:
     /// `M = m0 + B [aileron, elevator, rudder]` (one evaluation serves the attitude loop's
     /// `f_2` and the allocation).
     fn moment_model(&self, state: &VehicleState, throttle: f64) -> MomentModel;
+    /// [`moment_model`](Self::moment_model) given `v_air_body_mps` =
+    /// `state.air_velocity_body_mps()` by a caller that has it; must return the same.
+    fn moment_model_air(
+        &self,
+        state: &VehicleState,
+        v_air_body_mps: &Vector3<f64>,
+        throttle: f64,
+    ) -> MomentModel {
+        let _ = v_air_body_mps;
+        self.moment_model(state, throttle)
+    }
     /// Propeller thrust along body x [N].
     fn thrust_n(&self, throttle: f64, airspeed_mps: f64, air_density_kgpm3: f64) -> f64;
     /// Throttle in [0, 1] that gives `thrust_n` (clamped to the reachable range).
