@@ -154,11 +154,8 @@ fn loop_ticks_once_per_period_and_decodes_the_simulators_state() {
     // The same commands (as float32, what MAVLink carried) into an in-process simulator give
     // the same states, to float32 rounding of what MAVLink carries.
     let seen = seen.lock().unwrap();
-    // At the simulator's `--physics-rate-hz` (default 1 kHz), not the scenario's step.
-    let mut reference = Simulator::new(airframe, &scenario)
-        .unwrap()
-        .with_step(1e-3)
-        .unwrap();
+    // At the scenario's own physics steps (`[physics]`), as `ndscd batch` flies them.
+    let mut reference = Simulator::new(airframe, &scenario).unwrap();
     for (k, (t, got, cmd)) in seen.iter().enumerate() {
         let truth = reference.state();
         assert!((t - k as f64 * 0.004).abs() < 1e-12, "tick {k} at t = {t}");
@@ -494,11 +491,8 @@ fn lost_datagrams_are_recovered_without_double_steps_even_under_a_garbage_flood(
     // Every period exactly once, and the physics saw each command exactly once.
     assert_eq!(stats.ticks, 501);
     let seen = seen.lock().unwrap();
-    // At the simulator's `--physics-rate-hz` (default 1 kHz), not the scenario's step.
-    let mut reference = Simulator::new(airframe, &scenario)
-        .unwrap()
-        .with_step(1e-3)
-        .unwrap();
+    // At the scenario's own physics steps (`[physics]`), as `ndscd batch` flies them.
+    let mut reference = Simulator::new(airframe, &scenario).unwrap();
     for (k, (t, got, cmd)) in seen.iter().enumerate() {
         assert!((t - k as f64 * 0.004).abs() < 1e-12);
         assert_eq!(

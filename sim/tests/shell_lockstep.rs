@@ -76,11 +76,8 @@ fn lockstep_steps_once_per_command_and_matches_in_process_physics() {
     assert_eq!(s0.t_us, 0);
 
     let (scenario, airframe) = helix();
-    // The shell's physics rate (`--physics-rate-hz`, default 1 kHz), not the scenario's step.
-    let mut reference = Simulator::new(airframe, &scenario)
-        .unwrap()
-        .with_step(1e-3)
-        .unwrap();
+    // The scenario's own physics steps (`[physics]`), as `ndscd batch` flies them.
+    let mut reference = Simulator::new(airframe, &scenario).unwrap();
     let trim = reference.trim_command();
     let mut last = s0;
     let n = 500;

@@ -8,8 +8,12 @@
 //! - In: HIL_ACTUATOR_CONTROLS, PX4 convention: `controls[0..4]` = roll, pitch, yaw, throttle;
 //!   `controls[4]` = wheel brake [0, 1]; `flags` bit 0 = lockstep. Out-of-range channels are clamped (and non-finite ones made
 //!   neutral), counted and reported (STATUSTEXT + stderr).
-//! - `realtime`: physics on the wall clock at the physics rate (default 1 kHz), state out at the
-//!   scenario's `state_rate_hz`, delayed by `latency_s`, sampling the latest actuator command.
+//! - Physics at the scenario's `[physics]` steps (`step_s`, with `ground_step_s` near the ground
+//!   and `turbulence_step_s`), exactly as `ndscd batch` flies them, unless `--physics-rate-hz`
+//!   overrides the step.
+//! - `realtime`: physics on the wall clock in steps of at most the physics step that divide the
+//!   state period (one 4 ms step per state at the defaults), state out at the scenario's
+//!   `state_rate_hz`, delayed by `latency_s`, sampling the latest actuator command.
 //! - `lockstep`: a HIL_ACTUATOR_CONTROLS with the lockstep flag whose `time_usec` equals the
 //!   `time_usec` of the last state sent advances exactly one control period and the next state
 //!   goes out; one with an older time (a retransmit after a lost datagram) only gets the last
@@ -80,9 +84,10 @@ pub struct RunArgs {
     /// Control rate the daemon declares [Hz]: the lockstep period is 1 / rate.
     #[arg(long, default_value_t = 250.0)]
     pub control_rate_hz: f64,
-    /// Physics (RK4) rate [Hz].
-    #[arg(long, default_value_t = 1000.0)]
-    pub physics_rate_hz: f64,
+    /// Physics (RK4) rate [Hz]: overrides the scenario's `[physics] step_s` (default: the
+    /// scenario's step, 4 ms unless it says otherwise, the step `ndscd batch` flies).
+    #[arg(long)]
+    pub physics_rate_hz: Option<f64>,
     /// Lockstep pacing, multiple of real time (0 = as fast as possible).
     #[arg(long, default_value_t = 1.0)]
     pub speed: f64,
@@ -126,11 +131,12 @@ pub fn run(args: RunArgs) -> anyhow::Result<()> {
         "--control-rate-hz must be in [1, 10000], got {}",
         args.control_rate_hz
     );
-    anyhow::ensure!(
-        args.physics_rate_hz.is_finite() && args.physics_rate_hz >= 10.0,
-        "--physics-rate-hz must be >= 10, got {}",
-        args.physics_rate_hz
-    );
+    if let Some(r) = args.physics_rate_hz {
+        anyhow::ensure!(
+            r.is_finite() && r >= 10.0,
+            "--physics-rate-hz must be >= 10, got {r}"
+        );
+    }
     anyhow::ensure!(
         args.speed.is_finite() && args.speed >= 0.0,
         "--speed must be >= 0"
@@ -146,10 +152,11 @@ pub fn run(args: RunArgs) -> anyhow::Result<()> {
     let mut crafts = Vec::with_capacity(usize::from(args.vehicles));
     for i in 1..=args.vehicles {
         let placed = crate::fleet::placed(&scenario, i);
-        let sim = Simulator::new(airframe.clone(), &placed)
-            .with_context(|| format!("building the simulator (vehicle {i})"))?
-            .with_step(1.0 / args.physics_rate_hz)
-            .context("physics step")?;
+        let mut sim = Simulator::new(airframe.clone(), &placed)
+            .with_context(|| format!("building the simulator (vehicle {i})"))?;
+        if let Some(r) = args.physics_rate_hz {
+            sim.set_physics_step(1.0 / r).context("physics step")?;
+        }
         crafts.push(Craft::new(sim, &placed, i, args.compid));
     }
     let sock = MavSocket::bind(args.bind, args.sysid, args.compid)

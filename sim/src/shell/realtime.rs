@@ -36,7 +36,12 @@ const SPIN: Duration = Duration::from_micros(100);
 
 impl Shell {
     pub(super) fn realtime(&mut self, stop: &AtomicBool) -> anyhow::Result<()> {
-        let h = self.crafts.first().map_or(1e-3, |c| c.sim.physics_step_s());
+        let h = wall_step_s(
+            self.crafts
+                .first()
+                .map_or(crate::simulator::DEFAULT_STEP_S, |c| c.sim.physics_step_s()),
+            self.state_period_s,
+        );
         // Timer slack of 1 us instead of 50 us: the state's deadline is the stream's jitter.
         if let Err(e) = rt::set_timer_slack_ns(1_000) {
             tracing::debug!("timer slack: {e}");
@@ -134,6 +139,38 @@ impl Shell {
                     return;
                 }
             }
+        }
+    }
+}
+
+/// The real-time loop's step [s]: the state period split into equal steps of at most the
+/// physics step `h_s`, so each state is sampled at its own time. At the defaults (4 ms physics,
+/// 250 Hz states) one physics step per state period, the step `ndscd batch` takes per control
+/// period; a 1 kHz stream at 4 ms physics steps at 1 ms (every state its own time).
+fn wall_step_s(h_s: f64, state_period_s: f64) -> f64 {
+    let n = ((state_period_s / h_s) - 1e-9).ceil().max(1.0);
+    state_period_s / n
+}
+
+#[cfg(test)]
+mod tests {
+    use super::wall_step_s;
+
+    #[test]
+    fn the_wall_step_divides_the_state_period_within_the_physics_step() {
+        // (physics step, state period) -> step: the scenario's step where it divides the
+        // period, the period itself when shorter, else the period's equal split.
+        for (h, p, want) in [
+            (4e-3, 4e-3, 4e-3),
+            (1e-3, 4e-3, 1e-3),
+            (4e-3, 1e-3, 1e-3),
+            (4e-3, 10e-3, 10e-3 / 3.0),
+            (4e-3, 20e-3, 4e-3),
+            (3e-3, 4e-3, 2e-3),
+        ] {
+            let got = wall_step_s(h, p);
+            assert!((got - want).abs() < 1e-15, "h {h} p {p}: {got}");
+            assert!(got <= h + 1e-15);
         }
     }
 }
