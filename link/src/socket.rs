@@ -349,6 +349,10 @@ pub struct AsyncMavSocket {
 struct Pace {
     /// Least time between two wake-ups under load (None: pacing off).
     gap: Option<Duration>,
+    /// How long a parked socket waits for its own timer: `gap`, or longer when its owner reads
+    /// it on wake-ups of its own ([`AsyncMavSocket::read_parked`]) and the timer is only the
+    /// backstop.
+    park_for: Duration,
     /// The last two wake-ups that found datagrams, newest first.
     wakes: [Option<tokio::time::Instant>; 2],
     /// The last read, found datagrams or not.
@@ -378,14 +382,15 @@ impl Pace {
     /// so a caller that re-creates the receive more often than `gap` still gets there).
     fn park_until(&self) -> Option<tokio::time::Instant> {
         let gap = self.gap?;
+        let park_for = self.park_for.max(gap);
         if self.poll_only {
             return Some(
                 self.last_read
-                    .map_or_else(tokio::time::Instant::now, |l| l + gap),
+                    .map_or_else(tokio::time::Instant::now, |l| l + park_for),
             );
         }
         match self.wakes {
-            [Some(last), Some(prev)] if last - prev < gap + gap / 2 => Some(last + gap),
+            [Some(last), Some(prev)] if last - prev < park_for + gap / 2 => Some(last + park_for),
             _ => None,
         }
     }
@@ -457,6 +462,7 @@ impl AsyncMavSocket {
                 self.raw = Some(std::net::UdpSocket::from(s.as_fd().try_clone_to_owned()?));
             }
             self.pace.gap = Some(gap);
+            self.pace.park_for = self.pace.park_for.max(gap);
             Ok(())
         }
         #[cfg(not(target_os = "linux"))]
@@ -464,6 +470,58 @@ impl AsyncMavSocket {
             let _ = gap;
             Err(io::ErrorKind::Unsupported.into())
         }
+    }
+
+    /// [`AsyncMavSocket::pace_wake_ups`] for an owner that also reads the parked socket on
+    /// wake-ups of its own, at least once per `gap` while it runs
+    /// ([`AsyncMavSocket::read_parked`]; the ground links on each tick's outgoing batch): the
+    /// socket's own timer then waits `backstop` (at least `gap`) after the last read, so under
+    /// load the owner's wake-ups are the only ones and the timer fires only when the owner
+    /// stops reading. Linux only (elsewhere an `Unsupported` error, nothing changed).
+    pub fn pace_wake_ups_read_by_owner(
+        &mut self,
+        gap: Duration,
+        backstop: Duration,
+    ) -> io::Result<()> {
+        self.pace_wake_ups(gap)?;
+        #[cfg(target_os = "linux")]
+        {
+            self.pace.park_for = backstop.max(gap);
+        }
+        #[cfg(not(target_os = "linux"))]
+        let _ = backstop;
+        Ok(())
+    }
+
+    /// A parked socket ([`AsyncMavSocket::pace_wake_ups`]) read now, on its owner's wake-up
+    /// instead of its own timer's: the first datagram of what queued since the last read, the
+    /// rest from [`AsyncMavSocket::try_recv_into`] as after any receive; the read counts for the
+    /// pacing as a timer's would (one that finds nothing puts the socket back into the
+    /// reactor on its next [`AsyncMavSocket::recv_into`]). `None` when the socket is not
+    /// parked (the reactor wakes for its datagrams), when datagrams of an earlier read are
+    /// still to be handed out, or when nothing queued.
+    pub fn read_parked(&mut self, frames: &mut Vec<FrameAt>) -> Option<io::Result<RecvInfo>> {
+        frames.clear();
+        #[cfg(target_os = "linux")]
+        {
+            if self.sock.is_some() || self.pace.gap.is_none() || !self.batch.is_drained() {
+                return None;
+            }
+            let got = self.batch.fill(self.fd(), &mut self.rx.buf);
+            self.pace
+                .read(tokio::time::Instant::now(), !self.batch.is_drained());
+            if let Err(e) = got {
+                if e.kind() != io::ErrorKind::WouldBlock {
+                    self.rx.start = 0;
+                    return Some(self.rx.take(Err(e), frames));
+                }
+            }
+            let (start, n, from) = self.batch.pop()?;
+            self.rx.start = start;
+            Some(self.rx.take(Ok((n, from)), frames))
+        }
+        #[cfg(not(target_os = "linux"))]
+        None
     }
 
     /// The socket is parked (paced and out of the reactor until its next read).
@@ -823,6 +881,75 @@ mod tests {
             assert_eq!(st.malformed, 0, "{}", st.summary());
             assert_eq!(st.bad_crc, 1, "{}", st.summary());
             assert_eq!(st.kernel_dropped, 20, "{}", st.summary());
+        });
+    }
+
+    #[test]
+    #[cfg(target_os = "linux")]
+    fn a_parked_socket_is_read_on_its_owners_wake_up_in_order_and_unparks_when_quiet() {
+        let rt = tokio::runtime::Builder::new_current_thread()
+            .enable_all()
+            .build()
+            .unwrap();
+        rt.block_on(async {
+            let mut a = AsyncMavSocket::bind("127.0.0.1:0".parse().unwrap(), 1, 1)
+                .await
+                .unwrap();
+            // A backstop far beyond the test: only the owner's reads can take what queues.
+            a.pace_wake_ups_read_by_owner(Duration::from_secs(2), Duration::from_secs(600))
+                .unwrap();
+            let to = a.local_addr().unwrap();
+            let mut b = MavSocket::bind("127.0.0.1:0", 255, 190).unwrap();
+            let mut frames = Vec::new();
+            let wait = Duration::from_secs(10);
+            let mut seq: Vec<u8> = Vec::new();
+            // Not parked: nothing for the owner to read, the reactor wakes for datagrams.
+            b.send_to(&[heartbeat()], to).unwrap();
+            assert!(a.read_parked(&mut frames).is_none());
+            for k in 0..2 {
+                if k > 0 {
+                    b.send_to(&[heartbeat()], to).unwrap();
+                }
+                tokio::time::timeout(wait, a.recv_into(&mut frames))
+                    .await
+                    .expect("datagram")
+                    .unwrap();
+                seq.extend(frames.iter().map(|f| f.header.sequence));
+            }
+            tokio::select! {
+                biased;
+                _ = a.recv_into(&mut frames) => panic!("nothing was sent"),
+                _ = std::future::ready(()) => {}
+            }
+            assert!(a.is_parked());
+            // 40 datagrams queue while parked (more than one batch); the owner's read takes
+            // them all, in order, without the socket's own timer.
+            for _ in 0..40 {
+                b.send_to(&[heartbeat()], to).unwrap();
+            }
+            let deadline = std::time::Instant::now() + wait;
+            while seq.len() < 42 && std::time::Instant::now() < deadline {
+                let mut next = a.read_parked(&mut frames);
+                while let Some(r) = next {
+                    r.unwrap();
+                    seq.extend(frames.iter().map(|f| f.header.sequence));
+                    next = a.try_recv_into(&mut frames);
+                }
+                tokio::time::sleep(Duration::from_millis(5)).await;
+            }
+            assert_eq!(seq, (0..42).collect::<Vec<u8>>());
+            // Still parked after a read that found datagrams; a read that finds none leaves it
+            // to the reactor again, which then hands out a datagram on arrival.
+            assert!(a.is_parked());
+            assert!(a.read_parked(&mut frames).is_none());
+            b.send_to(&[heartbeat()], to).unwrap();
+            tokio::time::timeout(wait, a.recv_into(&mut frames))
+                .await
+                .expect("read on arrival, not after the backstop")
+                .unwrap();
+            assert_eq!(frames[0].header.sequence, 42);
+            assert!(!a.is_parked());
+            assert_eq!(a.stats().datagrams, 43);
         });
     }
 

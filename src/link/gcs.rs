@@ -9,8 +9,10 @@
 //! counted. Every datagram is decoded on its own ([`AsyncMavSocket`]: malformed, bad-CRC and
 //! unknown frames counted and dropped; on Linux a datagram whose first frame is not even framed
 //! is dropped by the kernel before it is queued, counted as `kernel_drop`); MAVLink 1 input is
-//! accepted, output is always MAVLink 2 from sysid 1, compid 1. Under a flood a link wakes at
-//! most once per [`GROUND_WAKE_GAP`] and reads what queued meanwhile.
+//! accepted, output is always MAVLink 2 from sysid 1, compid 1. Under a flood a link leaves the
+//! reactor and what queued is read when the task wakes for the loop's next batch (a tick's
+//! messages; [`GROUND_BACKSTOP`] when none comes), so the flood costs no wake-ups of its own
+//! (the fleet's links, [`start_fleet`], are neither paced nor filtered).
 //!
 //! With a [`GroundTlog`] every frame the GCS link sends or receives is logged as it goes
 //! (the API link is not logged: it carries the same telemetry).
@@ -59,6 +61,11 @@ pub const DATAGRAM_BUDGET: usize = 1400;
 /// ([`AsyncMavSocket::pace_wake_ups`]): one control period at the default 250 Hz, the most
 /// a message then waits beyond its tick.
 pub const GROUND_WAKE_GAP: Duration = Duration::from_millis(4);
+/// A parked ground link is read when the loop's batch of a tick arrives (the task is awake
+/// then anyway), so under a flood the links cost no wake-up of their own; its own timer
+/// ([`AsyncMavSocket::pace_wake_ups_read_by_owner`]) waits this long after the last read, for
+/// when no batches come (a loop that stalled or has nothing to send).
+pub const GROUND_BACKSTOP: Duration = Duration::from_millis(8);
 
 /// Addresses of the ground links.
 #[derive(Clone, Copy, Debug, PartialEq)]
@@ -356,7 +363,7 @@ pub async fn start_logged(
         }
         // The loop takes the ground's messages once per tick: under a flood, one wake-up per
         // GROUND_WAKE_GAP rather than per burst.
-        if let Err(e) = sock.pace_wake_ups(GROUND_WAKE_GAP) {
+        if let Err(e) = sock.pace_wake_ups_read_by_owner(GROUND_WAKE_GAP, GROUND_BACKSTOP) {
             tracing::debug!("ground link {id}: no wake-up pacing ({e})");
         }
         Link {
@@ -376,24 +383,88 @@ pub async fn start_logged(
     Ok(handle)
 }
 
+/// What the single vehicle's task keeps between wake-ups, besides the links.
+struct RxState {
+    in_tx: mpsc::Sender<Inbound>,
+    geo: Geo,
+    verifier: Option<super::signing::Verifier>,
+    unsigned_refused: u64,
+    inbound_dropped: u64,
+    /// Wall time of the last ground-station heartbeat (any link), for link-loss timing.
+    last_gcs_hb: Option<Instant>,
+}
+
+impl RxState {
+    /// Takes in `first` and every further datagram the link's last read brought (one pass for
+    /// all of them, not one `select!` pass each), each frame decoded and queued for the loop.
+    fn take_all(&mut self, l: &mut Link, first: io::Result<ndsc_link::RecvInfo>) {
+        let id = l.id;
+        let mut next = Some(first);
+        while let Some(r) = next.take() {
+            match r {
+                Ok(info) => {
+                    let (geo, in_tx) = (&self.geo, &self.in_tx);
+                    let (last_gcs_hb, inbound_dropped) =
+                        (&mut self.last_gcs_hb, &mut self.inbound_dropped);
+                    l.receive(
+                        info,
+                        self.verifier.as_ref(),
+                        &mut self.unsigned_refused,
+                        |d| {
+                            let decoded = match d {
+                                Decoded::Frame(h, m) => translate::decode(h, m, geo),
+                                Decoded::Extra(from, msg) => Some((from, msg)),
+                            };
+                            let Some((from, msg)) = decoded else { return };
+                            if msg == GroundIn::Heartbeat {
+                                *last_gcs_hb = Some(Instant::now());
+                            }
+                            if in_tx
+                                .try_send(Inbound {
+                                    link: id,
+                                    from,
+                                    msg,
+                                })
+                                .is_err()
+                            {
+                                *inbound_dropped += 1;
+                            }
+                        },
+                    );
+                }
+                Err(e) => {
+                    // ICMP port unreachable from a remote not listening, etc.: counted by the
+                    // socket, go on.
+                    tracing::debug!("ground link {id}: {e}");
+                }
+            }
+            next = l.sock.try_recv_into(&mut l.frames);
+        }
+    }
+}
+
 async fn run(
     mut links: [Link; 2],
     in_tx: mpsc::Sender<Inbound>,
     mut out_rx: mpsc::Receiver<OutBatch>,
     stats: Arc<Mutex<GcsStats>>,
     first: HeartbeatInfo,
-    mut geo: Geo,
+    geo: Geo,
     verifier: Option<super::signing::Verifier>,
 ) {
-    let mut unsigned_refused = 0u64;
+    let mut rx = RxState {
+        in_tx,
+        geo,
+        verifier,
+        unsigned_refused: 0,
+        inbound_dropped: 0,
+        last_gcs_hb: None,
+    };
     let mut hb = first;
     let mut last_hb = Instant::now() - Duration::from_secs(2);
     let mut tick = tokio::time::interval(Duration::from_millis(250));
     tick.set_missed_tick_behavior(tokio::time::MissedTickBehavior::Skip);
-    let mut inbound_dropped = 0u64;
     let mut wall_heartbeats = 0u64;
-    // Wall time of the last ground-station heartbeat (any link), for link-loss timing.
-    let mut last_gcs_hb: Option<Instant> = None;
     loop {
         let [a, b] = &mut links;
         let received = tokio::select! {
@@ -401,10 +472,17 @@ async fn run(
             r = b.sock.recv_into(&mut b.frames) => Some((API, r)),
             batch = out_rx.recv() => {
                 let Some(batch) = batch else { break };
-                geo = batch.geo;
+                rx.geo = batch.geo;
                 let per_link = route_batch(&batch, &mut hb, &mut last_hb);
                 for (l, w) in links.iter_mut().zip(per_link.iter()) {
                     l.send_frames(w);
+                }
+                // Awake for the tick anyway: read what queued on a parked link now, instead
+                // of on a wake-up of its own (GROUND_BACKSTOP).
+                for l in links.iter_mut() {
+                    if let Some(r) = l.sock.read_parked(&mut l.frames) {
+                        rx.take_all(l, r);
+                    }
                 }
                 None
             }
@@ -414,11 +492,11 @@ async fn run(
                         t.flush_if_due();
                     }
                 }
-                if let Some(t) = last_gcs_hb {
+                if let Some(t) = rx.last_gcs_hb {
                     let msg = GroundIn::LinkSilence { wall_s: t.elapsed().as_secs_f64() };
                     let from = Endpoint { system_id: 0, component_id: 0 };
-                    if in_tx.try_send(Inbound { link: GCS, from, msg }).is_err() {
-                        inbound_dropped += 1;
+                    if rx.in_tx.try_send(Inbound { link: GCS, from, msg }).is_err() {
+                        rx.inbound_dropped += 1;
                     }
                 }
                 if last_hb.elapsed() >= Duration::from_secs(1) {
@@ -435,50 +513,22 @@ async fn run(
         if let Some((l, first)) =
             received.and_then(|(id, r)| Some((links.get_mut(id as usize)?, r)))
         {
-            let id = l.id;
-            // Every datagram this wake-up brought, in one go (not one `select!` pass each).
-            let mut next = Some(first);
-            while let Some(r) = next.take() {
-                match r {
-                    Ok(info) => {
-                        let link = l.id;
-                        l.receive(info, verifier.as_ref(), &mut unsigned_refused, |d| {
-                            let decoded = match d {
-                                Decoded::Frame(h, m) => translate::decode(h, m, &geo),
-                                Decoded::Extra(from, msg) => Some((from, msg)),
-                            };
-                            let Some((from, msg)) = decoded else { return };
-                            if msg == GroundIn::Heartbeat {
-                                last_gcs_hb = Some(Instant::now());
-                            }
-                            if in_tx.try_send(Inbound { link, from, msg }).is_err() {
-                                inbound_dropped += 1;
-                            }
-                        });
-                    }
-                    Err(e) => {
-                        // ICMP port unreachable from a remote not listening, etc.: counted by the
-                        // socket, go on.
-                        tracing::debug!("ground link {id}: {e}");
-                    }
-                }
-                next = l.sock.try_recv_into(&mut l.frames);
-            }
+            rx.take_all(l, first);
         }
         if let Ok(mut s) = stats.try_lock() {
             s.gcs = links[0].sock.stats();
             s.api = links[1].sock.stats();
-            s.inbound_dropped = inbound_dropped;
+            s.inbound_dropped = rx.inbound_dropped;
             s.wall_heartbeats = wall_heartbeats;
-            s.unsigned_refused = unsigned_refused;
+            s.unsigned_refused = rx.unsigned_refused;
         }
     }
     if let Ok(mut s) = stats.lock() {
         s.gcs = links[0].sock.stats();
         s.api = links[1].sock.stats();
-        s.inbound_dropped = inbound_dropped;
+        s.inbound_dropped = rx.inbound_dropped;
         s.wall_heartbeats = wall_heartbeats;
-        s.unsigned_refused = unsigned_refused;
+        s.unsigned_refused = rx.unsigned_refused;
     }
 }
 

@@ -384,6 +384,7 @@ def flood_cpu_run(tmp, flood_s, ndscd, idle_s=5.0, burst_ms=1.0):
             text=True,
         )
         f0 = at(1.0 + idle_s + 0.5, "the flood window")
+        load1 = os.getloadavg()[0]
         f1 = at(1.0 + idle_s + 0.5 + flood_s, "the end of the flood")
         fo, _ = flooder.communicate(timeout=30)
         out, err = p.communicate(timeout=60)
@@ -397,6 +398,11 @@ def flood_cpu_run(tmp, flood_s, ndscd, idle_s=5.0, burst_ms=1.0):
     return {
         "idle_cpu_pct": 100.0 * (i1[1] - i0[1]) / (i1[0] - i0[0]),
         "flood_cpu_pct": 100.0 * (f1[1] - f0[1]) / (f1[0] - f0[0]),
+        # The CPU time itself and the window's wall time: on a shared machine the share of a
+        # core is of wall time others also used.
+        "flood_cpu_s": f1[1] - f0[1],
+        "flood_wall_s": f1[0] - f0[0],
+        "loadavg_1min": load1,
         "flood": json.loads(fo.strip().splitlines()[-1]),
         "gcs_line": gcs.group(0) if gcs else "",
     }
@@ -424,13 +430,16 @@ def only_flood(tmp, repeats, flood_s, binaries, burst_ms=1.0):
             res[b].append(r)
             say(
                 f"   round {k + 1} {b}: idle {r['idle_cpu_pct']:.2f} %, flooded "
-                f"{r['flood_cpu_pct']:.2f} %; {r['gcs_line']}"
+                f"{r['flood_cpu_pct']:.2f} % ({r['flood_cpu_s']:.2f} s CPU in "
+                f"{r['flood_wall_s']:.1f} s), load {r['loadavg_1min']:.2f}; {r['gcs_line']}"
             )
     for b, rs in res.items():
         fm, flo, fhi = spread([r["flood_cpu_pct"] for r in rs])
         im, ilo, ihi = spread([r["idle_cpu_pct"] for r in rs])
+        cm, clo, chi = spread([r["flood_cpu_s"] for r in rs])
         say(
-            f"   {b}: flooded median {fm:.2f} % ({flo:.2f} to {fhi:.2f}), idle median "
+            f"   {b}: flooded median {fm:.2f} % ({flo:.2f} to {fhi:.2f}), CPU {cm:.2f} s "
+            f"({clo:.2f} to {chi:.2f}) per {flood_s:.0f} s of flood, idle median "
             f"{im:.2f} % ({ilo:.2f} to {ihi:.2f})"
         )
     return res
