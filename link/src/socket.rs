@@ -324,11 +324,94 @@ impl std::os::fd::AsRawFd for MavSocket {
     }
 }
 
+/// The socket as the reactor knows it, and the few calls the async socket makes on it.
+///
+/// On Linux the socket is registered for readability only: tokio's `UdpSocket` also registers
+/// for writability, edge-triggered, and a UDP socket raises a new write edge each time a sent
+/// datagram's buffer is released, so every datagram sent woke the runtime once more for nothing
+/// (an `epoll_wait` returning at once after each tick, and after each lockstep command:
+/// docs/PERFORMANCE.md). Sends never wait for writability here: a UDP send that finds the
+/// socket's send buffer full is retried a few times after a short sleep, then counted as an
+/// error (on loopback and for the links' datagram sizes it does not happen).
+#[cfg(target_os = "linux")]
+mod registered {
+    use std::io;
+    use std::net::SocketAddr;
+    use std::time::Duration;
+
+    pub(super) type Registered = tokio::io::unix::AsyncFd<std::net::UdpSocket>;
+
+    /// Sends that find the send buffer full: retries, and the wait before each.
+    const SEND_RETRIES: u32 = 20;
+    const SEND_RETRY_WAIT: Duration = Duration::from_micros(250);
+
+    /// Registers `s` (made non-blocking) for readability.
+    pub(super) fn register(s: std::net::UdpSocket) -> io::Result<Registered> {
+        s.set_nonblocking(true)?;
+        // SAFETY: the `AsyncFd` owns the socket, whose descriptor stays open and the same
+        // until the `AsyncFd` is dropped (a `std::net::UdpSocket` closes it only on drop).
+        let r = unsafe {
+            tokio::io::unix::AsyncFd::register_with_interest(s, tokio::io::Interest::READABLE)
+        };
+        Ok(r?)
+    }
+
+    pub(super) fn from_tokio(s: tokio::net::UdpSocket) -> io::Result<Registered> {
+        register(s.into_std()?)
+    }
+
+    pub(super) fn local_addr(r: &Registered) -> io::Result<SocketAddr> {
+        r.get_ref().local_addr()
+    }
+
+    /// One datagram now, or after the buffer drained (bounded).
+    pub(super) async fn send_to(r: &Registered, d: &[u8], to: SocketAddr) -> io::Result<usize> {
+        for _ in 0..SEND_RETRIES {
+            match r.get_ref().send_to(d, to) {
+                Err(e) if e.kind() == io::ErrorKind::WouldBlock => {
+                    tokio::time::sleep(SEND_RETRY_WAIT).await;
+                }
+                sent => return sent,
+            }
+        }
+        r.get_ref().send_to(d, to)
+    }
+
+    pub(super) fn try_send_to(r: &Registered, d: &[u8], to: SocketAddr) -> io::Result<usize> {
+        r.get_ref().send_to(d, to)
+    }
+}
+
+/// Elsewhere tokio's socket as it is.
+#[cfg(not(target_os = "linux"))]
+mod registered {
+    use std::io;
+    use std::net::SocketAddr;
+
+    pub(super) type Registered = tokio::net::UdpSocket;
+
+    pub(super) fn from_tokio(s: tokio::net::UdpSocket) -> io::Result<Registered> {
+        Ok(s)
+    }
+
+    pub(super) fn local_addr(r: &Registered) -> io::Result<SocketAddr> {
+        r.local_addr()
+    }
+
+    pub(super) async fn send_to(r: &Registered, d: &[u8], to: SocketAddr) -> io::Result<usize> {
+        r.send_to(d, to).await
+    }
+
+    pub(super) fn try_send_to(r: &Registered, d: &[u8], to: SocketAddr) -> io::Result<usize> {
+        r.try_send_to(d, to)
+    }
+}
+
 /// The same codec around a tokio socket (the daemon's links).
 pub struct AsyncMavSocket {
     /// The socket as tokio's reactor knows it; `None` only while a paced socket is parked
     /// ([`AsyncMavSocket::pace_wake_ups`]).
-    sock: Option<tokio::net::UdpSocket>,
+    sock: Option<registered::Registered>,
     /// A second descriptor of the same socket, kept open while the tokio one is dropped
     /// (paced sockets only).
     raw: Option<std::net::UdpSocket>,
@@ -400,16 +483,22 @@ impl AsyncMavSocket {
     /// Binds `addr` (e.g. `127.0.0.1:0`). Needs a tokio runtime with I/O enabled.
     pub async fn bind(addr: SocketAddr, system_id: u8, component_id: u8) -> io::Result<Self> {
         let sock = tokio::net::UdpSocket::bind(addr).await?;
-        Ok(Self::from_socket(sock, system_id, component_id))
+        Self::from_socket(sock, system_id, component_id)
     }
 
-    /// Wraps a socket already bound.
-    pub fn from_socket(sock: tokio::net::UdpSocket, system_id: u8, component_id: u8) -> Self {
+    /// Wraps a socket already bound (re-registered with the reactor: on Linux for readability
+    /// only). Needs a tokio runtime with I/O enabled.
+    pub fn from_socket(
+        sock: tokio::net::UdpSocket,
+        system_id: u8,
+        component_id: u8,
+    ) -> io::Result<Self> {
+        let sock = registered::from_tokio(sock)?;
         #[cfg(target_os = "linux")]
         let rx = Rx::with_buffer(crate::mmsg::Batch::buffer_len());
         #[cfg(not(target_os = "linux"))]
         let rx = Rx::new();
-        Self {
+        Ok(Self {
             sock: Some(sock),
             raw: None,
             encoder: Encoder::new(system_id, component_id),
@@ -419,13 +508,13 @@ impl AsyncMavSocket {
             batch: crate::mmsg::Batch::new(),
             #[cfg(target_os = "linux")]
             pace: Pace::default(),
-        }
+        })
     }
 
     /// The bound address.
     pub fn local_addr(&self) -> io::Result<SocketAddr> {
         match (&self.sock, &self.raw) {
-            (Some(s), _) => s.local_addr(),
+            (Some(s), _) => registered::local_addr(s),
             (None, Some(r)) => r.local_addr(),
             (None, None) => Err(io::ErrorKind::NotConnected.into()),
         }
@@ -458,8 +547,7 @@ impl AsyncMavSocket {
                 let Some(s) = &self.sock else {
                     return Err(io::ErrorKind::NotConnected.into());
                 };
-                use std::os::fd::AsFd;
-                self.raw = Some(std::net::UdpSocket::from(s.as_fd().try_clone_to_owned()?));
+                self.raw = Some(s.get_ref().try_clone()?);
             }
             self.pace.gap = Some(gap);
             self.pace.park_for = self.pace.park_for.max(gap);
@@ -614,7 +702,7 @@ impl AsyncMavSocket {
                 match self
                     .raw
                     .as_ref()
-                    .map(|r| r.try_clone().and_then(tokio::net::UdpSocket::from_std))
+                    .map(|r| r.try_clone().and_then(registered::register))
                 {
                     Some(Ok(s)) => self.sock = Some(s),
                     _ => self.pace.poll_only = true,
@@ -624,10 +712,14 @@ impl AsyncMavSocket {
                 // only polling is left (re-registering failed)
                 continue;
             };
-            let ready = sock.readable().await;
             let (batch, buf) = (&mut self.batch, &mut self.rx.buf);
-            let got = ready
-                .and_then(|()| sock.try_io(tokio::io::Interest::READABLE, || batch.fill(fd, buf)));
+            // A `WouldBlock` from the read clears the readiness (the guard's `try_io`).
+            let got = match sock.readable().await {
+                Ok(mut ready) => ready
+                    .try_io(|_| batch.fill(fd, buf))
+                    .unwrap_or_else(|_| Err(io::ErrorKind::WouldBlock.into())),
+                Err(e) => Err(e),
+            };
             if !self.batch.is_drained() {
                 self.pace.read(tokio::time::Instant::now(), true);
             }
@@ -666,7 +758,7 @@ impl AsyncMavSocket {
                 let fd = self.fd();
                 let (batch, buf) = (&mut self.batch, &mut self.rx.buf);
                 let got = match &self.sock {
-                    Some(s) => s.try_io(tokio::io::Interest::READABLE, || batch.fill(fd, buf)),
+                    Some(s) => s.try_io(tokio::io::Interest::READABLE, |_| batch.fill(fd, buf)),
                     None => batch.fill(fd, buf),
                 };
                 match got {
@@ -691,7 +783,7 @@ impl AsyncMavSocket {
     pub async fn send_to(&mut self, msgs: &[MavMessage], to: SocketAddr) -> io::Result<&[u8]> {
         encode_all(&mut self.encoder, msgs, &mut self.out);
         let sent = match (&self.sock, &self.raw) {
-            (Some(s), _) => s.send_to(&self.out, to).await,
+            (Some(s), _) => registered::send_to(s, &self.out, to).await,
             (None, Some(r)) => r.send_to(&self.out, to),
             (None, None) => Err(io::ErrorKind::NotConnected.into()),
         };
@@ -708,11 +800,10 @@ impl AsyncMavSocket {
         frames: usize,
         to: SocketAddr,
     ) -> io::Result<()> {
-        // A paced socket sends on its own descriptor: tokio's `try_send_to` says `WouldBlock`
-        // without trying while a fresh registration waits for its first readiness event.
+        // A paced socket sends on its own descriptor, registered or parked.
         let sent = match (&self.sock, &self.raw) {
             (_, Some(r)) => r.send_to(dgram, to),
-            (Some(s), None) => s.try_send_to(dgram, to),
+            (Some(s), None) => registered::try_send_to(s, dgram, to),
             (None, None) => Err(io::ErrorKind::NotConnected.into()),
         };
         count_sent(&mut self.rx.stats, sent, frames)

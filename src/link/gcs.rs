@@ -354,8 +354,8 @@ pub async fn start_logged(
         api_addr: api.local_addr()?,
         stats: stats.clone(),
     };
-    let mk = |id, sock, remote, tlog| {
-        let mut sock = AsyncMavSocket::from_socket(sock, OURS.system_id, OURS.component_id);
+    let mk = |id, sock, remote, tlog| -> io::Result<Link> {
+        let mut sock = AsyncMavSocket::from_socket(sock, OURS.system_id, OURS.component_id)?;
         // Open to any sender: unframed datagrams are dropped (and counted) by the kernel,
         // not woken for and read (docs/PERFORMANCE.md, the ground-link flood).
         if let Err(e) = sock.drop_unframed_in_kernel() {
@@ -366,17 +366,17 @@ pub async fn start_logged(
         if let Err(e) = sock.pace_wake_ups_read_by_owner(GROUND_WAKE_GAP, GROUND_BACKSTOP) {
             tracing::debug!("ground link {id}: no wake-up pacing ({e})");
         }
-        Link {
+        Ok(Link {
             id,
             sock,
             remote,
             frames: Vec::new(),
             tlog,
-        }
+        })
     };
     let links = [
-        mk(GCS, gcs, addrs.gcs_remote, tlog),
-        mk(API, api, addrs.api_remote, None),
+        mk(GCS, gcs, addrs.gcs_remote, tlog)?,
+        mk(API, api, addrs.api_remote, None)?,
     ];
     let verifier = addrs.signing_key.map(super::signing::Verifier::new);
     tokio::spawn(run(links, in_tx, out_rx, stats, first, geo, verifier));
@@ -601,7 +601,7 @@ pub async fn start_fleet(
         let system_id = (k + 1) as u8;
         let link = Link {
             id: API,
-            sock: AsyncMavSocket::from_socket(api, system_id, OURS.component_id),
+            sock: AsyncMavSocket::from_socket(api, system_id, OURS.component_id)?,
             remote: addrs.api_remotes.get(k).copied().flatten(),
             frames: Vec::new(),
             tlog: None,
@@ -626,7 +626,7 @@ pub async fn start_fleet(
     let g = FleetGcs {
         link: Link {
             id: GCS,
-            sock: AsyncMavSocket::from_socket(gcs, OURS.system_id, OURS.component_id),
+            sock: AsyncMavSocket::from_socket(gcs, OURS.system_id, OURS.component_id)?,
             remote: addrs.gcs_remote,
             frames: Vec::new(),
             tlog,
