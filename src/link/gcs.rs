@@ -361,8 +361,8 @@ pub async fn start_logged(
         if let Err(e) = sock.drop_unframed_in_kernel() {
             tracing::debug!("ground link {id}: no socket filter ({e}); the decoder drops them");
         }
-        // The loop takes the ground's messages once per tick: under a flood, one wake-up per
-        // GROUND_WAKE_GAP rather than per burst.
+        // The loop takes the ground's messages once per tick: under a flood, read when the
+        // tick's batch comes (`run`) rather than on a wake-up per burst.
         if let Err(e) = sock.pace_wake_ups_read_by_owner(GROUND_WAKE_GAP, GROUND_BACKSTOP) {
             tracing::debug!("ground link {id}: no wake-up pacing ({e})");
         }
