@@ -64,28 +64,36 @@ fn the_heaviest_least_lifting_draggy_draws_land_in_a_crosswind() {
     std::fs::create_dir_all(out.join("runs")).unwrap();
     let results = run_cases(&cfg, &cases, &out, 0.0, 2, false).unwrap();
     for r in &results {
+        let td = landed(r);
         let k = r.case.mc_sample.unwrap();
-        assert!(!r.figures.crashed, "draw {k} crashed");
-        let TouchdownOutcome::Touchdown(td) = r.touchdown else {
-            panic!("draw {k}: no touchdown ({:?})", r.touchdown);
-        };
-        assert!(
-            td.sink_mps <= SINK_LIMIT_MPS,
-            "draw {k}: touchdown sink {} m/s",
-            td.sink_mps
-        );
-        assert!(
-            (-50.0..=250.0).contains(&td.along_m),
-            "draw {k}: touchdown {} m from the NAV_LAND",
-            td.along_m
-        );
         assert!(
             td.cross_m.abs() <= 5.0,
             "draw {k}: touchdown {} m off the centre line",
             td.cross_m
         );
-        assert!(td.stopped_on_runway, "draw {k}: not stopped on the runway");
     }
+}
+
+/// The touchdown of `r`, asserting what every landing here must meet: no crash, a touchdown
+/// within the gear's sink limit 50 m short to 250 m long of the NAV_LAND, stopped on the runway.
+fn landed(r: &ndscd::sweep::CaseResult) -> ndscd::metrics::TouchdownFigures {
+    let k = r.case.mc_sample.unwrap();
+    assert!(!r.figures.crashed, "draw {k} crashed");
+    let TouchdownOutcome::Touchdown(td) = r.touchdown else {
+        panic!("draw {k}: no touchdown ({:?})", r.touchdown);
+    };
+    assert!(
+        td.sink_mps <= SINK_LIMIT_MPS,
+        "draw {k}: touchdown sink {} m/s",
+        td.sink_mps
+    );
+    assert!(
+        (-50.0..=250.0).contains(&td.along_m),
+        "draw {k}: touchdown {} m from the NAV_LAND",
+        td.along_m
+    );
+    assert!(td.stopped_on_runway, "draw {k}: not stopped on the runway");
+    td
 }
 
 /// The whole flight, runway to runway (`configs/sweeps/landings.toml`, light turbulence, NDSC),
@@ -124,22 +132,8 @@ fn the_draws_that_crashed_at_the_flare_or_on_the_roll_out_land_and_stop() {
     std::fs::create_dir_all(out.join("runs")).unwrap();
     let results = run_cases(&cfg, &cases, &out, 0.0, 2, false).unwrap();
     for r in &results {
+        let td = landed(r);
         let k = r.case.mc_sample.unwrap();
-        assert!(!r.figures.crashed, "draw {k} crashed");
-        let TouchdownOutcome::Touchdown(td) = r.touchdown else {
-            panic!("draw {k}: no touchdown ({:?})", r.touchdown);
-        };
-        assert!(
-            td.sink_mps <= SINK_LIMIT_MPS,
-            "draw {k}: touchdown sink {} m/s",
-            td.sink_mps
-        );
         assert!(!td.nose_first, "draw {k}: nose wheel first");
-        assert!(
-            (-50.0..=250.0).contains(&td.along_m),
-            "draw {k}: touchdown {} m from the NAV_LAND",
-            td.along_m
-        );
-        assert!(td.stopped_on_runway, "draw {k}: not stopped on the runway");
     }
 }

@@ -923,6 +923,23 @@ mod tests {
         }
     }
 
+    /// A landing with `p` on a runway heading east, the touchdown point 300 m along it, the
+    /// final from 1200 m before it at 60 m and 42 m/s.
+    fn east_final(p: LandingParams) -> Landing {
+        let lim = LeaderLimits::new(20f64.to_radians(), 4.0, 6.0);
+        let approach = Approach {
+            land_ne_m: Vector2::new(0.0, 300.0),
+            course: Vector2::new(0.0, 1.0),
+            ground_up_m: 0.0,
+        };
+        let start = Reference {
+            pos_ned_m: Vector3::new(0.0, -900.0, -60.0),
+            vel_ned_mps: Vector3::new(0.0, 42.0, 0.0),
+            ..Reference::default()
+        };
+        Landing::new(&start, 0.0, approach, p, lim)
+    }
+
     #[test]
     fn the_flown_flare_starts_on_the_aircraft_and_touches_down_at_the_target_sink() {
         // Below and sinking faster than the profile (a heavy draw): 4.9 m up, 3.3 m/s down at
@@ -950,18 +967,7 @@ mod tests {
     #[test]
     fn an_aircraft_below_the_glide_slope_flares_at_its_own_height_from_its_own_state() {
         let p = params();
-        let lim = LeaderLimits::new(20f64.to_radians(), 4.0, 6.0);
-        let approach = Approach {
-            land_ne_m: Vector2::new(0.0, 300.0),
-            course: Vector2::new(0.0, 1.0),
-            ground_up_m: 0.0,
-        };
-        let start = Reference {
-            pos_ned_m: Vector3::new(0.0, -900.0, -60.0),
-            vel_ned_mps: Vector3::new(0.0, 42.0, 0.0),
-            ..Reference::default()
-        };
-        let mut land = Landing::new(&start, 0.0, approach, p, lim);
+        let mut land = east_final(p);
         let sf = land.profile().flare_start_s();
         let tan_g = land.profile().tan_glide();
         // On the glide slope but 2 m below it, sinking at the slope's rate: still flying the
@@ -997,18 +1003,7 @@ mod tests {
     #[test]
     fn a_faster_sink_raises_the_flare_height_within_its_bound() {
         let p = params();
-        let lim = LeaderLimits::new(20f64.to_radians(), 4.0, 6.0);
-        let approach = Approach {
-            land_ne_m: Vector2::new(0.0, 300.0),
-            course: Vector2::new(0.0, 1.0),
-            ground_up_m: 0.0,
-        };
-        let start = Reference {
-            pos_ned_m: Vector3::new(0.0, -900.0, -60.0),
-            vel_ned_mps: Vector3::new(0.0, 42.0, 0.0),
-            ..Reference::default()
-        };
-        let fresh = Landing::new(&start, 0.0, approach, p, lim);
+        let fresh = east_final(p);
         let tan_g = fresh.profile().tan_glide();
         let w_p = tan_g * p.approach_speed_mps;
         let h_f = p.flare_alt_m;
