@@ -598,18 +598,38 @@ impl AsyncMavSocket {
             let got = self.batch.fill(self.fd(), &mut self.rx.buf);
             self.pace
                 .read(tokio::time::Instant::now(), !self.batch.is_drained());
-            if let Err(e) = got {
-                if e.kind() != io::ErrorKind::WouldBlock {
-                    self.rx.start = 0;
-                    return Some(self.rx.take(Err(e), frames));
-                }
+            if let Some(failed) = self.read_failed(got, frames) {
+                return Some(failed);
             }
-            let (start, n, from) = self.batch.pop()?;
-            self.rx.start = start;
-            Some(self.rx.take(Ok((n, from)), frames))
+            self.next_of_batch(frames)
         }
         #[cfg(not(target_os = "linux"))]
         None
+    }
+
+    /// The next datagram of the last batch read, decoded into `frames` (`None`: drained).
+    #[cfg(target_os = "linux")]
+    fn next_of_batch(&mut self, frames: &mut Vec<FrameAt>) -> Option<io::Result<RecvInfo>> {
+        let (start, n, from) = self.batch.pop()?;
+        self.rx.start = start;
+        Some(self.rx.take(Ok((n, from)), frames))
+    }
+
+    /// A batch read's error, counted and handed out; `None` for success and for `WouldBlock`
+    /// (it only says that nothing was queued).
+    #[cfg(target_os = "linux")]
+    fn read_failed(
+        &mut self,
+        got: io::Result<usize>,
+        frames: &mut Vec<FrameAt>,
+    ) -> Option<io::Result<RecvInfo>> {
+        match got {
+            Err(e) if e.kind() != io::ErrorKind::WouldBlock => {
+                self.rx.start = 0;
+                Some(self.rx.take(Err(e), frames))
+            }
+            _ => None,
+        }
     }
 
     /// The socket is parked (paced and out of the reactor until its next read).
@@ -672,9 +692,8 @@ impl AsyncMavSocket {
             // Up to `mmsg::BATCH` datagrams per system call. Still cancel safe: a batch, once
             // received, is kept in `self` and handed out by later calls; the only await is on
             // readiness.
-            if let Some((start, n, from)) = self.batch.pop() {
-                self.rx.start = start;
-                return self.rx.take(Ok((n, from)), frames);
+            if let Some(got) = self.next_of_batch(frames) {
+                return got;
             }
             let fd = self.fd();
             if let Some(at) = self.pace.park_until() {
@@ -686,12 +705,8 @@ impl AsyncMavSocket {
                 let got = self.batch.fill(fd, &mut self.rx.buf);
                 let found = !self.batch.is_drained();
                 self.pace.read(tokio::time::Instant::now(), found);
-                match got {
-                    Err(e) if e.kind() != io::ErrorKind::WouldBlock => {
-                        self.rx.start = 0;
-                        return self.rx.take(Err(e), frames);
-                    }
-                    _ => {}
+                if let Some(failed) = self.read_failed(got, frames) {
+                    return failed;
                 }
                 if found {
                     continue;
@@ -723,16 +738,11 @@ impl AsyncMavSocket {
             if !self.batch.is_drained() {
                 self.pace.read(tokio::time::Instant::now(), true);
             }
-            match got {
-                // `WouldBlock` also when a short batch drained the queue: that clears the
-                // readiness, saving the call that would only have said so (tokio keeps a
-                // readiness that arrived since).
-                Ok(_) => {}
-                Err(e) if e.kind() == io::ErrorKind::WouldBlock => {}
-                Err(e) => {
-                    self.rx.start = 0;
-                    return self.rx.take(Err(e), frames);
-                }
+            // `WouldBlock` also when a short batch drained the queue: that clears the
+            // readiness, saving the call that would only have said so (tokio keeps a
+            // readiness that arrived since).
+            if let Some(failed) = self.read_failed(got, frames) {
+                return failed;
             }
         }
         #[cfg(not(target_os = "linux"))]
@@ -761,18 +771,11 @@ impl AsyncMavSocket {
                     Some(s) => s.try_io(tokio::io::Interest::READABLE, |_| batch.fill(fd, buf)),
                     None => batch.fill(fd, buf),
                 };
-                match got {
-                    Ok(_) => {}
-                    Err(e) if e.kind() == io::ErrorKind::WouldBlock => {}
-                    Err(e) => {
-                        self.rx.start = 0;
-                        return Some(self.rx.take(Err(e), frames));
-                    }
+                if let Some(failed) = self.read_failed(got, frames) {
+                    return Some(failed);
                 }
             }
-            let (start, n, from) = self.batch.pop()?;
-            self.rx.start = start;
-            Some(self.rx.take(Ok((n, from)), frames))
+            self.next_of_batch(frames)
         }
         #[cfg(not(target_os = "linux"))]
         None

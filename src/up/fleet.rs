@@ -108,26 +108,19 @@ async fn controllers(
         autopilots.push((ap, router));
     }
     let g = &cfg.gcs_link;
+    let api_binds = (0..n)
+        .map(|k| offset_port(g.api_bind, k))
+        .collect::<anyhow::Result<_>>()?;
+    let api_remotes = (0..n)
+        .map(|k| offset_port(g.api_address, k).map(Some))
+        .collect::<anyhow::Result<_>>()?;
+    let (signing_key, tlog) = super::flight::ground_link_files(cfg, gcs_tlog)?;
     let addrs = FleetAddrs {
         gcs_bind: g.gcs_bind,
         gcs_remote: Some(g.gcs_address),
-        api_binds: (0..n)
-            .map(|k| offset_port(g.api_bind, k))
-            .collect::<anyhow::Result<_>>()?,
-        api_remotes: (0..n)
-            .map(|k| offset_port(g.api_address, k).map(Some))
-            .collect::<anyhow::Result<_>>()?,
-        signing_key: match &cfg.signing.key_file {
-            Some(p) => Some(crate::link::signing::load_key(p)?),
-            None => None,
-        },
-    };
-    let tlog = match gcs_tlog {
-        Some(p) => Some(
-            crate::logs::GroundTlog::create(p)
-                .with_context(|| format!("creating {}", p.display()))?,
-        ),
-        None => None,
+        api_binds,
+        api_remotes,
+        signing_key,
     };
     let handles = gcs::start_fleet(addrs, first, tlog)
         .await
@@ -166,8 +159,7 @@ pub(super) fn fly_fleet(f: FleetFlight) -> anyhow::Result<(StopReason, LoopStats
         .build()
         .context("tokio runtime")?;
     let stem = super::flight::log_stem(cfg, &f.log_dir, &f.scenario.name, n)?;
-    let gcs_tlog = (cfg.logs.gcs_tlog && cfg.gcs_link.enabled)
-        .then(|| f.log_dir.join(format!("{stem}.gcs.tlog")));
+    let gcs_tlog = super::flight::gcs_tlog_path(cfg, &f.log_dir, &stem);
     let (mut ctls, links) = rt.block_on(controllers(&f, gcs_tlog.as_deref()))?;
     let api = links.as_ref().map(|l| l.api.clone());
     let gcs_addr = links

@@ -114,17 +114,7 @@ async fn ground_controller(
         )?));
     }
     let g = &cfg.gcs_link;
-    let signing_key = match &cfg.signing.key_file {
-        Some(p) => Some(crate::link::signing::load_key(p)?),
-        None => None,
-    };
-    let tlog = match gcs_tlog {
-        Some(p) => Some(
-            crate::logs::GroundTlog::create(p)
-                .with_context(|| format!("creating {}", p.display()))?,
-        ),
-        None => None,
-    };
+    let (signing_key, tlog) = ground_link_files(cfg, gcs_tlog)?;
     let handle = gcs::start_logged(
         GcsAddrs {
             gcs_bind: g.gcs_bind,
@@ -184,6 +174,31 @@ pub fn scenario_origin(scenario: &Scenario) -> GeoOrigin {
     }
 }
 
+/// Where the ground links' `.tlog` goes for logs named `stem` (`None`: not logged).
+pub(super) fn gcs_tlog_path(cfg: &DaemonConfig, log_dir: &Path, stem: &str) -> Option<PathBuf> {
+    (cfg.logs.gcs_tlog && cfg.gcs_link.enabled).then(|| log_dir.join(format!("{stem}.gcs.tlog")))
+}
+
+/// What the ground links read and write besides their sockets: the signing key and the
+/// ground `.tlog` at `gcs_tlog`, both optional.
+pub(super) fn ground_link_files(
+    cfg: &DaemonConfig,
+    gcs_tlog: Option<&Path>,
+) -> anyhow::Result<(Option<[u8; 32]>, Option<crate::logs::GroundTlog>)> {
+    let key = match &cfg.signing.key_file {
+        Some(p) => Some(crate::link::signing::load_key(p)?),
+        None => None,
+    };
+    let tlog = match gcs_tlog {
+        Some(p) => Some(
+            crate::logs::GroundTlog::create(p)
+                .with_context(|| format!("creating {}", p.display()))?,
+        ),
+        None => None,
+    };
+    Ok((key, tlog))
+}
+
 /// Runs the loop for one flight; returns why it stopped and its figures.
 pub(super) fn fly(f: Flight) -> anyhow::Result<(StopReason, LoopStats)> {
     let cfg = f.config;
@@ -193,8 +208,7 @@ pub(super) fn fly(f: Flight) -> anyhow::Result<(StopReason, LoopStats)> {
         .context("tokio runtime")?;
     let stem = log_stem(cfg, &f.log_dir, &f.scenario.name, 1)?;
     let mut paths = Vec::new();
-    let gcs_tlog = (cfg.logs.gcs_tlog && cfg.gcs_link.enabled)
-        .then(|| f.log_dir.join(format!("{stem}.gcs.tlog")));
+    let gcs_tlog = gcs_tlog_path(cfg, &f.log_dir, &stem);
     let ground = rt.block_on(ground_controller(
         cfg,
         f.scenario,

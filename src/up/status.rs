@@ -10,34 +10,79 @@ use crate::record::{TickRecord, TickSink};
 /// The live status line: about once per wall second; one updating line on a TTY, plain
 /// lines otherwise. Also the run's error figures for the closing summary.
 pub struct StatusLine {
+    term: Terminal,
+    label: String,
+    controller: &'static str,
+    err: ErrorStats,
+}
+
+/// Where a status line is shown: stdout, about once per wall second (never when quiet), one
+/// updating line on a TTY and plain lines otherwise.
+struct Terminal {
     tty: bool,
     quiet: bool,
     last: Option<Instant>,
-    label: String,
-    controller: &'static str,
+    /// A TTY line is shown without its newline.
     open_line: bool,
-    err: ErrorStats,
+}
+
+impl Terminal {
+    fn new(quiet: bool) -> Self {
+        Self {
+            tty: std::io::stdout().is_terminal(),
+            quiet,
+            last: None,
+            open_line: false,
+        }
+    }
+
+    /// A second has passed since the last line shown (and not quiet): the next one is due,
+    /// counted from now.
+    fn due(&mut self) -> bool {
+        if self.quiet
+            || self
+                .last
+                .is_some_and(|t| t.elapsed() < Duration::from_secs(1))
+        {
+            return false;
+        }
+        self.last = Some(Instant::now());
+        true
+    }
+
+    fn show(&mut self, line: &str) -> std::io::Result<()> {
+        let mut out = std::io::stdout().lock();
+        if self.tty {
+            write!(out, "\r{line}\x1b[K")?;
+            self.open_line = true;
+        } else {
+            writeln!(out, "{line}")?;
+        }
+        out.flush()
+    }
+
+    /// Ends an open TTY line, so that other output starts on a line of its own.
+    fn end_line(&mut self) {
+        if self.open_line {
+            println!();
+            self.open_line = false;
+        }
+    }
 }
 
 impl StatusLine {
     /// `label` says the time mode and speed, e.g. `lockstep x1`.
     pub fn new(label: String, controller: &'static str, quiet: bool) -> Self {
         Self {
-            tty: std::io::stdout().is_terminal(),
-            quiet,
-            last: None,
+            term: Terminal::new(quiet),
             label,
             controller,
-            open_line: false,
             err: ErrorStats::default(),
         }
     }
 
     fn end_line(&mut self) {
-        if self.open_line {
-            println!();
-            self.open_line = false;
-        }
+        self.term.end_line();
     }
 }
 
@@ -48,14 +93,9 @@ impl TickSink for StatusLine {
         let Some(v) = rec.vehicle else {
             return Ok(());
         };
-        if self.quiet
-            || self
-                .last
-                .is_some_and(|t| t.elapsed() < Duration::from_secs(1))
-        {
+        if !self.term.due() {
             return Ok(());
         }
-        self.last = Some(Instant::now());
         let line = format!(
             "[{}] t={:7.1}s {}{}{} ({}) alt={:6.1} m pos err={:7.2} m airspeed={:5.1} m/s{}",
             self.label,
@@ -73,14 +113,7 @@ impl TickSink for StatusLine {
             v.state.airspeed_mps,
             if rec.crashed { " CRASHED" } else { "" }
         );
-        let mut out = std::io::stdout().lock();
-        if self.tty {
-            write!(out, "\r{line}\x1b[K")?;
-            self.open_line = true;
-        } else {
-            writeln!(out, "{line}")?;
-        }
-        out.flush()?;
+        self.term.show(&line)?;
         Ok(())
     }
 
@@ -121,11 +154,8 @@ struct VehicleLine {
 /// about once per wall second, on the last vehicle's tick.
 pub struct FleetStatus {
     label: String,
-    quiet: bool,
-    tty: bool,
-    last: Option<Instant>,
+    term: Terminal,
     vehicles: Vec<VehicleLine>,
-    open_line: bool,
 }
 
 /// One vehicle's end of a [`FleetStatus`].
@@ -139,11 +169,8 @@ impl FleetStatus {
     pub fn new(label: String, n: usize, quiet: bool) -> std::rc::Rc<std::cell::RefCell<Self>> {
         std::rc::Rc::new(std::cell::RefCell::new(Self {
             label,
-            quiet,
-            tty: std::io::stdout().is_terminal(),
-            last: None,
+            term: Terminal::new(quiet),
             vehicles: vec![VehicleLine::default(); n],
-            open_line: false,
         }))
     }
 
@@ -204,31 +231,16 @@ impl FleetStatus {
     }
 
     fn print(&mut self) -> anyhow::Result<()> {
-        if self.quiet
-            || self
-                .last
-                .is_some_and(|t| t.elapsed() < Duration::from_secs(1))
-        {
+        if !self.term.due() {
             return Ok(());
         }
-        self.last = Some(Instant::now());
         let line = self.line();
-        let mut out = std::io::stdout().lock();
-        if self.tty {
-            write!(out, "\r{line}\x1b[K")?;
-            self.open_line = true;
-        } else {
-            writeln!(out, "{line}")?;
-        }
-        out.flush()?;
+        self.term.show(&line)?;
         Ok(())
     }
 
     fn end_line(&mut self) {
-        if self.open_line {
-            println!();
-            self.open_line = false;
-        }
+        self.term.end_line();
     }
 }
 

@@ -238,13 +238,11 @@ def realtime_config(tmp, trigger="state", rt_priority=0):
     return path
 
 
-def bench_realtime(tmp, seconds, flood, prefix=(), trigger="state", rt_priority=0):
-    cfg = realtime_config(tmp, trigger, rt_priority)
-    logs = tempfile.mkdtemp(dir=tmp, prefix="rt")
-    port = free_port()
-    cmd = [
-        *prefix,
-        NDSCD,
+def realtime_up(ndscd, cfg, seconds, logs, port):
+    """argv of a real-time `ndscd up` run with config `cfg` for `seconds`, its ground link
+    bound to `port` (the flood's target), logs and state under `logs`."""
+    return [
+        ndscd,
         "up",
         "--config",
         cfg,
@@ -260,23 +258,34 @@ def bench_realtime(tmp, seconds, flood, prefix=(), trigger="state", rt_priority=
         "--api-bind",
         "127.0.0.1:0",
     ]
+
+
+def start_flood(port, seconds, *extra):
+    """tools/bench/flood.py sending 10 000 datagrams/s to `port` for `seconds`."""
+    return subprocess.Popen(
+        [
+            sys.executable,
+            "tools/bench/flood.py",
+            "--target",
+            f"127.0.0.1:{port}",
+            "--rate",
+            "10000",
+            "--seconds",
+            str(seconds),
+            *extra,
+        ],
+        stdout=subprocess.PIPE,
+        text=True,
+    )
+
+
+def bench_realtime(tmp, seconds, flood, prefix=(), trigger="state", rt_priority=0):
+    cfg = realtime_config(tmp, trigger, rt_priority)
+    logs = tempfile.mkdtemp(dir=tmp, prefix="rt")
+    port = free_port()
+    cmd = [*prefix, *realtime_up(NDSCD, cfg, seconds, logs, port)]
     p = subprocess.Popen(cmd, stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True)
-    flooder = None
-    if flood:
-        flooder = subprocess.Popen(
-            [
-                sys.executable,
-                "tools/bench/flood.py",
-                "--target",
-                f"127.0.0.1:{port}",
-                "--rate",
-                "10000",
-                "--seconds",
-                str(seconds + 2),
-            ],
-            stdout=subprocess.PIPE,
-            text=True,
-        )
+    flooder = start_flood(port, seconds + 2) if flood else None
     first = {}
     last = {}
     sim_pid = None
@@ -337,23 +346,7 @@ def flood_cpu_run(tmp, flood_s, ndscd, idle_s=5.0, burst_ms=1.0):
     logs = tempfile.mkdtemp(dir=tmp, prefix="flood")
     port = free_port()
     total = 1.0 + idle_s + 0.5 + flood_s + 1.0
-    cmd = [
-        ndscd,
-        "up",
-        "--config",
-        cfg,
-        "--duration",
-        str(total),
-        "--quiet",
-        "--log-dir",
-        logs,
-        "--state-dir",
-        f"{logs}/state",
-        "--gcs-bind",
-        f"127.0.0.1:{port}",
-        "--api-bind",
-        "127.0.0.1:0",
-    ]
+    cmd = realtime_up(ndscd, cfg, total, logs, port)
     p = subprocess.Popen(cmd, stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True)
     try:
         t_start = time.monotonic()
@@ -367,22 +360,7 @@ def flood_cpu_run(tmp, flood_s, ndscd, idle_s=5.0, burst_ms=1.0):
 
         i0 = at(1.0, "the idle window")
         i1 = at(1.0 + idle_s, "the flood")
-        flooder = subprocess.Popen(
-            [
-                sys.executable,
-                "tools/bench/flood.py",
-                "--target",
-                f"127.0.0.1:{port}",
-                "--rate",
-                "10000",
-                "--seconds",
-                str(flood_s + 0.5),
-                "--burst-ms",
-                str(burst_ms),
-            ],
-            stdout=subprocess.PIPE,
-            text=True,
-        )
+        flooder = start_flood(port, flood_s + 0.5, "--burst-ms", str(burst_ms))
         f0 = at(1.0 + idle_s + 0.5, "the flood window")
         load1 = os.getloadavg()[0]
         f1 = at(1.0 + idle_s + 0.5 + flood_s, "the end of the flood")
