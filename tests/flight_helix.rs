@@ -32,7 +32,8 @@ fn run_from(law: LawKind, duration_s: f64, shift_ned_m: [f64; 3]) -> AircraftSum
         plan_geo: Default::default(),
         params: Vec::new(),
     };
-    simulate::<std::io::Sink>(&scenario, airframe, &run, None).unwrap()
+    simulate::<ndscd::batch::csv::CsvWriter<std::io::Sink>>(&scenario, airframe, &run, None)
+        .unwrap()
 }
 
 /// 40 s (about 2 s of a debug build): the capture part of the acceptance.

@@ -46,7 +46,8 @@ fn run(law: LawKind, mismatch: bool) -> AircraftSummary {
         plan_geo: Default::default(),
         params: Vec::new(),
     };
-    simulate::<std::io::Sink>(&scenario, airframe, &run, None).unwrap()
+    simulate::<ndscd::batch::csv::CsvWriter<std::io::Sink>>(&scenario, airframe, &run, None)
+        .unwrap()
 }
 
 #[test]

@@ -22,7 +22,7 @@ use crate::vehicle::mission::MissionItem;
 use crate::vehicle::params::{ParamStore, ParamValue};
 use crate::vehicle::{Event, Observation, Pilot};
 
-use super::csv::{BaseRow, Cell, CsvWriter};
+use super::csv::{BackgroundCsv, BaseRow, Cell, CsvWriter, RowSink};
 use crate::metrics::{AircraftMetrics, RunwayBox, TouchdownMetrics, TouchdownOutcome};
 pub use crate::metrics::{AircraftSummary, CAPTURE_BAND_M, STEADY_FROM_S};
 use crate::record::{NoSink, TickRecord, TickSink};
@@ -110,22 +110,22 @@ pub fn observation(s: &SimState) -> Observation {
 }
 
 /// Runs one aircraft batch; logs to `csv` when given. Returns the summary.
-pub fn simulate<W: Write>(
+pub fn simulate<S: RowSink + ?Sized>(
     scenario: &Scenario,
     airframe: Airframe,
     run: &AircraftRun,
-    csv: Option<&mut CsvWriter<W>>,
+    csv: Option<&mut S>,
 ) -> anyhow::Result<AircraftSummary> {
     simulate_observed(scenario, airframe, run, csv, LOG_RATE_HZ, &mut NoSink)
 }
 
 /// As [`simulate`], logging to `csv` at `log_rate_hz` (at most the control rate) and showing
 /// every control tick to `observer` (`ndscd sweep`). `airframe` is the simulated (true) one.
-pub fn simulate_observed<W: Write>(
+pub fn simulate_observed<S: RowSink + ?Sized>(
     scenario: &Scenario,
     airframe: Airframe,
     run: &AircraftRun,
-    mut csv: Option<&mut CsvWriter<W>>,
+    mut csv: Option<&mut S>,
     log_rate_hz: f64,
     observer: &mut dyn TickSink,
 ) -> anyhow::Result<AircraftSummary> {
@@ -347,8 +347,8 @@ struct Progress {
     landed_state: &'static str,
 }
 
-fn log_row<W: Write>(
-    w: &mut CsvWriter<W>,
+fn log_row<S: RowSink + ?Sized>(
+    w: &mut S,
     s: &SimState,
     r: &crate::guidance::Reference,
     cmd: &ActuatorSetpoint,
@@ -497,7 +497,7 @@ pub fn run_cli(args: &super::BatchArgs, scenario: &Scenario) -> anyhow::Result<(
     }
     if args.no_csv {
         let wall = std::time::Instant::now();
-        let s = simulate::<std::io::Sink>(&scenario, airframe, &run, None)?;
+        let s = simulate::<CsvWriter<std::io::Sink>>(&scenario, airframe, &run, None)?;
         let wall_s = wall.elapsed().as_secs_f64();
         println!("{}", summary_line(&run, &s, wall_s, Path::new("none")));
         return Ok(());
@@ -507,10 +507,13 @@ pub fn run_cli(args: &super::BatchArgs, scenario: &Scenario) -> anyhow::Result<(
         .clone()
         .unwrap_or_else(|| PathBuf::from(format!("batch_aircraft_{}.csv", args.controller)));
     let file = File::create(&out).with_context(|| format!("creating {}", out.display()))?;
-    let mut csv = csv_writer(BufWriter::with_capacity(1 << 16, file))?;
+    // The rows are formatted and written on a thread of their own: the run's thread only copies
+    // each row's values (the file is the same bytes).
+    let mut csv = BackgroundCsv::spawn(csv_writer(BufWriter::with_capacity(1 << 16, file))?)?;
     let wall = std::time::Instant::now();
     let s = simulate(&scenario, airframe, &run, Some(&mut csv))?;
-    csv.finish()?;
+    csv.finish()
+        .with_context(|| format!("writing {}", out.display()))?;
     let wall_s = wall.elapsed().as_secs_f64();
     println!("{}", summary_line(&run, &s, wall_s, &out));
     Ok(())

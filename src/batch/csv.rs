@@ -222,28 +222,7 @@ impl<W: Write> CsvWriter<W> {
         n_text: usize,
         cells: impl Iterator<Item = Cell<'a>> + Clone,
     ) -> io::Result<()> {
-        if extra.len() != self.extra || n_text != self.text {
-            return Err(io::Error::new(
-                io::ErrorKind::InvalidInput,
-                format!(
-                    "csv row has {} extra values and {} text cells, header has {} and {}",
-                    extra.len(),
-                    n_text,
-                    self.extra,
-                    self.text
-                ),
-            ));
-        }
-        let needs_quoting = |c: &Cell<'_>| match c {
-            Cell::Text(t) => t.contains([',', '"', '\n', '\r']),
-            Cell::Num(_) => false,
-        };
-        if let Some(Cell::Text(bad)) = cells.clone().find(needs_quoting) {
-            return Err(io::Error::new(
-                io::ErrorKind::InvalidInput,
-                format!("csv text cell {bad:?} needs quoting"),
-            ));
-        }
+        check_row(self.extra, self.text, extra.len(), n_text, cells.clone())?;
         let line = &mut self.line;
         line.clear();
         push_f64(line, base.t_s);
@@ -279,6 +258,294 @@ impl<W: Write> CsvWriter<W> {
         self.out.flush()?;
         Ok(self.out)
     }
+}
+
+/// Where a batch's rows go: a [`CsvWriter`] that formats each row as it comes, or a
+/// [`BackgroundCsv`] that formats them on a thread of its own. Both write the same bytes.
+pub trait RowSink {
+    /// One row with text-column cells that may be numbers; as many as the header has of each.
+    fn row_with_cells(
+        &mut self,
+        base: &BaseRow,
+        extra: &[f64],
+        cells: &[Cell<'_>],
+    ) -> io::Result<()>;
+}
+
+impl<W: Write> RowSink for CsvWriter<W> {
+    fn row_with_cells(
+        &mut self,
+        base: &BaseRow,
+        extra: &[f64],
+        cells: &[Cell<'_>],
+    ) -> io::Result<()> {
+        CsvWriter::row_with_cells(self, base, extra, cells)
+    }
+}
+
+/// Rows handed to the writer thread at a time: a hand-over (and the writer's wake-up) per
+/// `CHUNK_ROWS` rows, not per row.
+const CHUNK_ROWS: usize = 256;
+/// Chunks in circulation: one filled by the caller while the writer formats the others. All are
+/// made up front and recycled, so rows allocate nothing.
+const CHUNKS: usize = 3;
+/// Bytes of text cells reserved per row (mode names are under 20 bytes, three cells a row).
+const CHUNK_TEXT_PER_ROW: usize = 96;
+
+/// A text cell in a [`Chunk`]: its bytes' range in `Chunk::text`.
+#[derive(Clone, Copy, Debug)]
+enum ChunkCell {
+    Num(f64),
+    Text { start: u32, end: u32 },
+}
+
+/// Rows copied for the writer thread: every row's base columns and extras in `nums`
+/// (`BASE_COLUMNS.len() + extra` values each), its cells in `cells`, their text in `text`.
+#[derive(Debug, Default)]
+struct Chunk {
+    nums: Vec<f64>,
+    cells: Vec<ChunkCell>,
+    text: Vec<u8>,
+    rows: usize,
+}
+
+impl Chunk {
+    fn with_capacity(per_row_nums: usize, per_row_cells: usize) -> Self {
+        Self {
+            nums: Vec::with_capacity(CHUNK_ROWS * per_row_nums),
+            cells: Vec::with_capacity(CHUNK_ROWS * per_row_cells),
+            text: Vec::with_capacity(CHUNK_ROWS * CHUNK_TEXT_PER_ROW),
+            rows: 0,
+        }
+    }
+
+    fn clear(&mut self) {
+        self.nums.clear();
+        self.cells.clear();
+        self.text.clear();
+        self.rows = 0;
+    }
+
+    /// Formats the rows with `w`, in order.
+    fn write_to<W: Write>(&self, w: &mut CsvWriter<W>) -> io::Result<()> {
+        let per_row = BASE_COLUMNS.len() + w.extra;
+        let n_text = w.text;
+        for i in 0..self.rows {
+            let nums = self
+                .nums
+                .get(i * per_row..(i + 1) * per_row)
+                .ok_or_else(|| io::Error::other("csv chunk: row values missing"))?;
+            let (b, extra) = nums.split_at(BASE_COLUMNS.len());
+            let v3 = |j: usize| Vector3::new(b[j], b[j + 1], b[j + 2]);
+            let base = BaseRow {
+                t_s: b[0],
+                pos_ned_m: v3(1),
+                pos_ref_ned_m: v3(4),
+                vel_ned_mps: v3(7),
+                vel_ref_ned_mps: v3(10),
+                u_n_ned_mps2: v3(13),
+            };
+            let cells = self
+                .cells
+                .get(i * n_text..(i + 1) * n_text)
+                .ok_or_else(|| io::Error::other("csv chunk: row cells missing"))?;
+            let cell = |c: &ChunkCell| match *c {
+                ChunkCell::Num(v) => Cell::Num(v),
+                ChunkCell::Text { start, end } => Cell::Text(
+                    self.text
+                        .get(start as usize..end as usize)
+                        .and_then(|t| std::str::from_utf8(t).ok())
+                        .unwrap_or_default(),
+                ),
+            };
+            w.row_cells(&base, extra, n_text, cells.iter().map(cell))?;
+        }
+        Ok(())
+    }
+}
+
+/// A [`CsvWriter`] whose formatting and writes run on a thread of their own, as PX4's logger
+/// runs in a task of its own: a row is checked and copied (about 50 values) into a chunk, and
+/// full chunks go to the thread, which formats them with the same [`CsvWriter`], so the file is
+/// byte for byte the one the writer would have written in place. A write error ends the thread;
+/// the next row (or [`BackgroundCsv::finish`]) returns it.
+pub struct BackgroundCsv<W: Write + Send + 'static> {
+    extra: usize,
+    text: usize,
+    chunk: Chunk,
+    full: Option<std::sync::mpsc::SyncSender<Chunk>>,
+    empty: std::sync::mpsc::Receiver<Chunk>,
+    thread: Option<std::thread::JoinHandle<io::Result<CsvWriter<W>>>>,
+}
+
+impl<W: Write + Send + 'static> BackgroundCsv<W> {
+    /// Moves `w` (its header already written) to a writer thread.
+    pub fn spawn(mut w: CsvWriter<W>) -> io::Result<Self> {
+        let (extra, text) = (w.extra, w.text);
+        let per_row_nums = BASE_COLUMNS.len() + extra;
+        let (full_tx, full_rx) = std::sync::mpsc::sync_channel::<Chunk>(CHUNKS);
+        let (empty_tx, empty_rx) = std::sync::mpsc::sync_channel::<Chunk>(CHUNKS);
+        for _ in 1..CHUNKS {
+            empty_tx
+                .send(Chunk::with_capacity(per_row_nums, text))
+                .map_err(|_| io::Error::other("csv writer: chunk pool"))?;
+        }
+        let thread = std::thread::Builder::new()
+            .name("csv-writer".into())
+            .spawn(move || {
+                for mut chunk in full_rx {
+                    chunk.write_to(&mut w)?;
+                    chunk.clear();
+                    // The caller may be gone (it stopped on an error of its own): nothing to do.
+                    let _ = empty_tx.send(chunk);
+                }
+                w.out.flush()?;
+                Ok(w)
+            })?;
+        Ok(Self {
+            extra,
+            text,
+            chunk: Chunk::with_capacity(per_row_nums, text),
+            full: Some(full_tx),
+            empty: empty_rx,
+            thread: Some(thread),
+        })
+    }
+
+    /// The writer thread's error once it has stopped (it stops only on one).
+    fn stopped(&mut self) -> io::Error {
+        self.full = None;
+        match self.thread.take().map(|t| t.join()) {
+            Some(Ok(Err(e))) => e,
+            Some(Err(_)) => io::Error::other("csv writer thread panicked"),
+            _ => io::Error::other("csv writer thread stopped"),
+        }
+    }
+
+    fn hand_over(&mut self) -> io::Result<()> {
+        let next = match self.empty.recv() {
+            Ok(c) => c,
+            Err(_) => return Err(self.stopped()),
+        };
+        let full = std::mem::replace(&mut self.chunk, next);
+        let sent = self.full.as_ref().map(|tx| tx.send(full).is_ok());
+        if sent == Some(true) {
+            Ok(())
+        } else {
+            Err(self.stopped())
+        }
+    }
+
+    /// Writes the rows still held, waits for the thread and returns the writer's output,
+    /// flushed.
+    pub fn finish(mut self) -> io::Result<W> {
+        if self.chunk.rows > 0 {
+            let full = std::mem::take(&mut self.chunk);
+            if let Some(tx) = &self.full {
+                // A send fails only if the thread stopped; its error comes from the join.
+                let _ = tx.send(full);
+            }
+        }
+        self.full = None;
+        match self.thread.take().map(|t| t.join()) {
+            Some(Ok(r)) => r.map(|w| w.out),
+            Some(Err(_)) => Err(io::Error::other("csv writer thread panicked")),
+            None => Err(io::Error::other("csv writer thread stopped")),
+        }
+    }
+}
+
+impl<W: Write + Send + 'static> RowSink for BackgroundCsv<W> {
+    fn row_with_cells(
+        &mut self,
+        base: &BaseRow,
+        extra: &[f64],
+        cells: &[Cell<'_>],
+    ) -> io::Result<()> {
+        check_row(
+            self.extra,
+            self.text,
+            extra.len(),
+            cells.len(),
+            cells.iter().copied(),
+        )?;
+        let c = &mut self.chunk;
+        c.nums.push(base.t_s);
+        for v in [
+            &base.pos_ned_m,
+            &base.pos_ref_ned_m,
+            &base.vel_ned_mps,
+            &base.vel_ref_ned_mps,
+            &base.u_n_ned_mps2,
+        ] {
+            c.nums.extend_from_slice(v.as_slice());
+        }
+        c.nums.extend_from_slice(extra);
+        for cell in cells {
+            c.cells.push(match *cell {
+                Cell::Num(v) => ChunkCell::Num(v),
+                Cell::Text(t) => {
+                    let start = c.text.len();
+                    c.text.extend_from_slice(t.as_bytes());
+                    let end = c.text.len();
+                    match (u32::try_from(start), u32::try_from(end)) {
+                        (Ok(start), Ok(end)) => ChunkCell::Text { start, end },
+                        _ => {
+                            return Err(io::Error::new(
+                                io::ErrorKind::InvalidInput,
+                                "csv text cells too long",
+                            ))
+                        }
+                    }
+                }
+            });
+        }
+        c.rows += 1;
+        if c.rows >= CHUNK_ROWS {
+            self.hand_over()?;
+        }
+        Ok(())
+    }
+}
+
+impl<W: Write + Send + 'static> Drop for BackgroundCsv<W> {
+    fn drop(&mut self) {
+        // Dropped without finish (the run stopped on an error): let the thread end.
+        self.full = None;
+        if let Some(t) = self.thread.take() {
+            let _ = t.join();
+        }
+    }
+}
+
+/// The checks of a row against the header: counts, and text that would need quoting.
+fn check_row<'a>(
+    want_extra: usize,
+    want_text: usize,
+    n_extra: usize,
+    n_text: usize,
+    mut cells: impl Iterator<Item = Cell<'a>>,
+) -> io::Result<()> {
+    if n_extra != want_extra || n_text != want_text {
+        return Err(io::Error::new(
+            io::ErrorKind::InvalidInput,
+            format!(
+                "csv row has {n_extra} extra values and {n_text} text cells, header has \
+                 {want_extra} and {want_text}"
+            ),
+        ));
+    }
+    let needs_quoting = |c: &Cell<'_>| match c {
+        Cell::Text(t) => t.contains([',', '"', '\n', '\r']),
+        Cell::Num(_) => false,
+    };
+    if let Some(Cell::Text(bad)) = cells.find(needs_quoting) {
+        return Err(io::Error::new(
+            io::ErrorKind::InvalidInput,
+            format!("csv text cell {bad:?} needs quoting"),
+        ));
+    }
+    Ok(())
 }
 
 #[cfg(test)]
@@ -441,5 +708,112 @@ mod tests {
         assert!(lines[0].ends_with(",x,mode,seq"), "{}", lines[0]);
         assert!(lines[1].ends_with(",1,AUTO.MISSION,3"), "{}", lines[1]);
         assert_eq!(lines.len(), 2);
+    }
+
+    /// Row `i` of the background-writer tests: every column different, text and number cells.
+    fn nth_row(i: usize) -> (BaseRow, [f64; 2], [Cell<'static>; 3]) {
+        let x = i as f64;
+        let v = |k: f64| Vector3::new(x * 0.1 + k, -x / 3.0 - k, x.sqrt() + k);
+        let base = BaseRow {
+            t_s: x * 0.004,
+            pos_ned_m: v(1.0),
+            pos_ref_ned_m: v(2.0),
+            vel_ned_mps: v(3.0),
+            vel_ref_ned_mps: v(4.0),
+            u_n_ned_mps2: v(5.0),
+        };
+        let mode = ["MANUAL", "AUTO.MISSION", "", "OFFBOARD"][i % 4];
+        (
+            base,
+            [x.sin(), 1e-9 * x],
+            [Cell::Text(mode), Cell::Num(x - 7.0), Cell::Text("1")],
+        )
+    }
+
+    #[test]
+    fn background_writer_writes_the_bytes_the_writer_writes() {
+        // Several chunks' worth, the last one partial, and an empty run.
+        for rows in [
+            0,
+            1,
+            CHUNK_ROWS - 1,
+            CHUNK_ROWS,
+            CHUNKS * CHUNK_ROWS * 3 + 17,
+        ] {
+            let header = |out| CsvWriter::with_text(out, &["a", "b"], &["mode", "n", "g"]);
+            let mut inline = header(Vec::new()).unwrap();
+            let mut bg = BackgroundCsv::spawn(header(Vec::new()).unwrap()).unwrap();
+            for i in 0..rows {
+                let (base, extra, cells) = nth_row(i);
+                RowSink::row_with_cells(&mut inline, &base, &extra, &cells).unwrap();
+                bg.row_with_cells(&base, &extra, &cells).unwrap();
+            }
+            let (a, b) = (inline.finish().unwrap(), bg.finish().unwrap());
+            assert_eq!(a.iter().filter(|&&c| c == b'\n').count(), rows + 1);
+            assert!(a == b, "{rows} rows: the background writer's bytes differ");
+        }
+    }
+
+    #[test]
+    fn background_writer_refuses_a_bad_row_and_writes_the_good_ones() {
+        let w = CsvWriter::with_text(Vec::new(), &["a", "b"], &["mode", "n", "g"]).unwrap();
+        let mut bg = BackgroundCsv::spawn(w).unwrap();
+        let (base, extra, cells) = nth_row(3);
+        bg.row_with_cells(&base, &extra, &cells).unwrap();
+        let e = bg.row_with_cells(&base, &extra[..1], &cells).unwrap_err();
+        assert_eq!(e.kind(), io::ErrorKind::InvalidInput);
+        let quoted = [Cell::Text("a,b"), Cell::Num(1.0), Cell::Text("1")];
+        let e = bg.row_with_cells(&base, &extra, &quoted).unwrap_err();
+        assert!(e.to_string().contains("needs quoting"), "{e}");
+        bg.row_with_cells(&base, &extra, &cells).unwrap();
+        let text = String::from_utf8(bg.finish().unwrap()).unwrap();
+        assert_eq!(text.lines().count(), 3, "{text}");
+    }
+
+    /// Accepts `left` bytes, then fails every write.
+    #[derive(Debug)]
+    struct FailAfter {
+        left: usize,
+    }
+
+    impl Write for FailAfter {
+        fn write(&mut self, buf: &[u8]) -> io::Result<usize> {
+            if buf.len() > self.left {
+                return Err(io::Error::new(io::ErrorKind::StorageFull, "disk full"));
+            }
+            self.left -= buf.len();
+            Ok(buf.len())
+        }
+        fn flush(&mut self) -> io::Result<()> {
+            Ok(())
+        }
+    }
+
+    #[test]
+    fn background_writer_reports_the_write_error() {
+        // Fails within the first chunk: a later row or finish reports it, whichever comes first.
+        let w = CsvWriter::with_text(FailAfter { left: 2000 }, &["a", "b"], &["mode", "n", "g"])
+            .unwrap();
+        let mut bg = BackgroundCsv::spawn(w).unwrap();
+        let mut err = None;
+        for i in 0..CHUNK_ROWS * (CHUNKS + 2) {
+            let (base, extra, cells) = nth_row(i);
+            if let Err(e) = bg.row_with_cells(&base, &extra, &cells) {
+                err = Some(e);
+                break;
+            }
+        }
+        let e = match err {
+            Some(e) => e,
+            None => bg.finish().expect_err("the write error"),
+        };
+        assert_eq!(e.kind(), io::ErrorKind::StorageFull, "{e}");
+        // Failing only at the end (in the last, partial chunk): finish reports it.
+        let w = CsvWriter::with_text(FailAfter { left: 100 }, &["a", "b"], &["mode", "n", "g"])
+            .unwrap();
+        let mut bg = BackgroundCsv::spawn(w).unwrap();
+        let (base, extra, cells) = nth_row(5);
+        bg.row_with_cells(&base, &extra, &cells).unwrap();
+        assert_eq!(bg.finish().unwrap_err().kind(), io::ErrorKind::StorageFull);
     }
 }
