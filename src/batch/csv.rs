@@ -412,13 +412,21 @@ impl<W: Write + Send + 'static> BackgroundCsv<W> {
         })
     }
 
-    /// The writer thread's error once it has stopped (it stops only on one).
-    fn stopped(&mut self) -> io::Error {
+    /// Closes the hand-over and waits for the thread: the writer, or the error it stopped on.
+    fn join(&mut self) -> io::Result<CsvWriter<W>> {
         self.full = None;
         match self.thread.take().map(|t| t.join()) {
-            Some(Ok(Err(e))) => e,
-            Some(Err(_)) => io::Error::other("csv writer thread panicked"),
-            _ => io::Error::other("csv writer thread stopped"),
+            Some(Ok(r)) => r,
+            Some(Err(_)) => Err(io::Error::other("csv writer thread panicked")),
+            None => Err(io::Error::other("csv writer thread stopped")),
+        }
+    }
+
+    /// The writer thread's error once it has stopped (it stops only on one).
+    fn stopped(&mut self) -> io::Error {
+        match self.join() {
+            Err(e) => e,
+            Ok(_) => io::Error::other("csv writer thread stopped"),
         }
     }
 
@@ -446,12 +454,7 @@ impl<W: Write + Send + 'static> BackgroundCsv<W> {
                 let _ = tx.send(full);
             }
         }
-        self.full = None;
-        match self.thread.take().map(|t| t.join()) {
-            Some(Ok(r)) => r.map(|w| w.out),
-            Some(Err(_)) => Err(io::Error::other("csv writer thread panicked")),
-            None => Err(io::Error::other("csv writer thread stopped")),
-        }
+        self.join().map(|w| w.out)
     }
 }
 
