@@ -400,7 +400,8 @@ fn log_row<S: RowSink + ?Sized>(
             Cell::Text(progress.landed_state),
             Cell::Num(cmd.brake),
         ],
-    )?;
+    )
+    .context("writing the run's CSV")?;
     Ok(())
 }
 
