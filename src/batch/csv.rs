@@ -364,6 +364,65 @@ impl Chunk {
     }
 }
 
+/// The chunks between the caller and the writer thread: filled ones for the writer, empty ones
+/// back. Both queues have room for every chunk from the start, and a mutex and a condition
+/// variable do the waiting, so a hand-over never allocates (a channel's blocking receive may, the
+/// first time a thread waits, which would make the count depend on timing).
+struct Handoff {
+    state: std::sync::Mutex<HandoffState>,
+    changed: std::sync::Condvar,
+}
+
+struct HandoffState {
+    full: std::collections::VecDeque<Chunk>,
+    empty: std::collections::VecDeque<Chunk>,
+    /// The caller has handed over its last chunk.
+    closed: bool,
+    /// The writer has stopped: at the end, or on an error (which its join returns).
+    stopped: bool,
+}
+
+impl Handoff {
+    fn lock(&self) -> std::sync::MutexGuard<'_, HandoffState> {
+        // A panic while holding the lock leaves plain queues behind: still usable.
+        self.state
+            .lock()
+            .unwrap_or_else(std::sync::PoisonError::into_inner)
+    }
+
+    fn wait<'a>(
+        &self,
+        guard: std::sync::MutexGuard<'a, HandoffState>,
+    ) -> std::sync::MutexGuard<'a, HandoffState> {
+        self.changed
+            .wait(guard)
+            .unwrap_or_else(std::sync::PoisonError::into_inner)
+    }
+
+    /// The writer thread: formats every chunk handed over, in order, until the caller closes.
+    fn serve<W: Write>(&self, w: &mut CsvWriter<W>) -> io::Result<()> {
+        loop {
+            let mut st = self.lock();
+            while st.full.is_empty() && !st.closed {
+                st = self.wait(st);
+            }
+            let Some(mut chunk) = st.full.pop_front() else {
+                return Ok(()); // closed, and nothing left
+            };
+            drop(st);
+            chunk.write_to(w)?;
+            chunk.clear();
+            self.lock().empty.push_back(chunk);
+            self.changed.notify_all();
+        }
+    }
+
+    fn stop(&self) {
+        self.lock().stopped = true;
+        self.changed.notify_all();
+    }
+}
+
 /// A [`CsvWriter`] whose formatting and writes run on a thread of their own, as PX4's logger
 /// runs in a task of its own: a row is checked and copied (about 50 values) into a chunk, and
 /// full chunks go to the thread, which formats them with the same [`CsvWriter`], so the file is
@@ -373,8 +432,7 @@ pub struct BackgroundCsv<W: Write + Send + 'static> {
     extra: usize,
     text: usize,
     chunk: Chunk,
-    full: Option<std::sync::mpsc::SyncSender<Chunk>>,
-    empty: std::sync::mpsc::Receiver<Chunk>,
+    handoff: std::sync::Arc<Handoff>,
     thread: Option<std::thread::JoinHandle<io::Result<CsvWriter<W>>>>,
 }
 
@@ -383,38 +441,40 @@ impl<W: Write + Send + 'static> BackgroundCsv<W> {
     pub fn spawn(mut w: CsvWriter<W>) -> io::Result<Self> {
         let (extra, text) = (w.extra, w.text);
         let per_row_nums = BASE_COLUMNS.len() + extra;
-        let (full_tx, full_rx) = std::sync::mpsc::sync_channel::<Chunk>(CHUNKS);
-        let (empty_tx, empty_rx) = std::sync::mpsc::sync_channel::<Chunk>(CHUNKS);
+        let mut empty = std::collections::VecDeque::with_capacity(CHUNKS);
         for _ in 1..CHUNKS {
-            empty_tx
-                .send(Chunk::with_capacity(per_row_nums, text))
-                .map_err(|_| io::Error::other("csv writer: chunk pool"))?;
+            empty.push_back(Chunk::with_capacity(per_row_nums, text));
         }
+        let handoff = std::sync::Arc::new(Handoff {
+            state: std::sync::Mutex::new(HandoffState {
+                full: std::collections::VecDeque::with_capacity(CHUNKS),
+                empty,
+                closed: false,
+                stopped: false,
+            }),
+            changed: std::sync::Condvar::new(),
+        });
+        let theirs = std::sync::Arc::clone(&handoff);
         let thread = std::thread::Builder::new()
             .name("csv-writer".into())
             .spawn(move || {
-                for mut chunk in full_rx {
-                    chunk.write_to(&mut w)?;
-                    chunk.clear();
-                    // The caller may be gone (it stopped on an error of its own): nothing to do.
-                    let _ = empty_tx.send(chunk);
-                }
-                w.out.flush()?;
-                Ok(w)
+                let served = theirs.serve(&mut w).and_then(|()| w.out.flush());
+                theirs.stop();
+                served.map(|()| w)
             })?;
         Ok(Self {
             extra,
             text,
             chunk: Chunk::with_capacity(per_row_nums, text),
-            full: Some(full_tx),
-            empty: empty_rx,
+            handoff,
             thread: Some(thread),
         })
     }
 
     /// Closes the hand-over and waits for the thread: the writer, or the error it stopped on.
     fn join(&mut self) -> io::Result<CsvWriter<W>> {
-        self.full = None;
+        self.handoff.lock().closed = true;
+        self.handoff.changed.notify_all();
         match self.thread.take().map(|t| t.join()) {
             Some(Ok(r)) => r,
             Some(Err(_)) => Err(io::Error::other("csv writer thread panicked")),
@@ -422,7 +482,7 @@ impl<W: Write + Send + 'static> BackgroundCsv<W> {
         }
     }
 
-    /// The writer thread's error once it has stopped (it stops only on one).
+    /// The writer thread's error once it has stopped (it stops early only on one).
     fn stopped(&mut self) -> io::Error {
         match self.join() {
             Err(e) => e,
@@ -430,29 +490,34 @@ impl<W: Write + Send + 'static> BackgroundCsv<W> {
         }
     }
 
+    /// Hands the full chunk over and takes an empty one, waiting for the writer if it has none.
     fn hand_over(&mut self) -> io::Result<()> {
-        let next = match self.empty.recv() {
-            Ok(c) => c,
-            Err(_) => return Err(self.stopped()),
+        let h = std::sync::Arc::clone(&self.handoff);
+        let mut st = h.lock();
+        if st.stopped {
+            drop(st);
+            return Err(self.stopped());
+        }
+        while st.empty.is_empty() && !st.stopped {
+            st = h.wait(st);
+        }
+        let Some(next) = st.empty.pop_front() else {
+            drop(st);
+            return Err(self.stopped());
         };
         let full = std::mem::replace(&mut self.chunk, next);
-        let sent = self.full.as_ref().map(|tx| tx.send(full).is_ok());
-        if sent == Some(true) {
-            Ok(())
-        } else {
-            Err(self.stopped())
-        }
+        st.full.push_back(full);
+        drop(st);
+        h.changed.notify_all();
+        Ok(())
     }
 
     /// Writes the rows still held, waits for the thread and returns the writer's output,
     /// flushed.
     pub fn finish(mut self) -> io::Result<W> {
         if self.chunk.rows > 0 {
-            let full = std::mem::take(&mut self.chunk);
-            if let Some(tx) = &self.full {
-                // A send fails only if the thread stopped; its error comes from the join.
-                let _ = tx.send(full);
-            }
+            let last = std::mem::take(&mut self.chunk);
+            self.handoff.lock().full.push_back(last);
         }
         self.join().map(|w| w.out)
     }
@@ -514,9 +579,8 @@ impl<W: Write + Send + 'static> RowSink for BackgroundCsv<W> {
 impl<W: Write + Send + 'static> Drop for BackgroundCsv<W> {
     fn drop(&mut self) {
         // Dropped without finish (the run stopped on an error): let the thread end.
-        self.full = None;
-        if let Some(t) = self.thread.take() {
-            let _ = t.join();
+        if self.thread.is_some() {
+            let _ = self.join();
         }
     }
 }
