@@ -8,7 +8,7 @@ Needs the `jsbsim` PyPI package (deliberately not in tools/requirements.txt):
 
 The aircraft starts in level cruise (3000 ft, 100 KCAS, engine running, JSBSim's own trim),
 then FGFDMExec::Run() is called in a loop; the timing covers only that loop. Each call from
-Python adds the binding's overhead (well under a microsecond; JSBSim's step costs tens), as
+Python adds the binding's overhead (about 0.03 us a call, measured; JSBSim's step about 5 us), as
 any Python user of the package pays it. Prints one JSON object.
 """
 
