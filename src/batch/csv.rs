@@ -204,17 +204,6 @@ impl<W: Write> CsvWriter<W> {
         self.row_cells(base, extra, text.len(), text.iter().map(|&t| Cell::Text(t)))
     }
 
-    /// One row with text-column cells that may be numbers ([`Cell`]); as many as the header
-    /// has of each.
-    pub fn row_with_cells(
-        &mut self,
-        base: &BaseRow,
-        extra: &[f64],
-        cells: &[Cell<'_>],
-    ) -> io::Result<()> {
-        self.row_cells(base, extra, cells.len(), cells.iter().copied())
-    }
-
     fn row_cells<'a>(
         &mut self,
         base: &BaseRow,
@@ -263,7 +252,8 @@ impl<W: Write> CsvWriter<W> {
 /// Where a batch's rows go: a [`CsvWriter`] that formats each row as it comes, or a
 /// [`BackgroundCsv`] that formats them on a thread of its own. Both write the same bytes.
 pub trait RowSink {
-    /// One row with text-column cells that may be numbers; as many as the header has of each.
+    /// One row with text-column cells that may be numbers ([`Cell`]); as many as the header has
+    /// of each.
     fn row_with_cells(
         &mut self,
         base: &BaseRow,
@@ -279,7 +269,7 @@ impl<W: Write> RowSink for CsvWriter<W> {
         extra: &[f64],
         cells: &[Cell<'_>],
     ) -> io::Result<()> {
-        CsvWriter::row_with_cells(self, base, extra, cells)
+        self.row_cells(base, extra, cells.len(), cells.iter().copied())
     }
 }
 
