@@ -35,7 +35,8 @@ fn bench(c: &mut Criterion) {
             )
         });
     }
-    // The facade as a shell calls it: one 4 ms control period (4 physics steps + outputs).
+    // The facade as a shell calls it: one 4 ms control period (the scenario's physics steps,
+    // one at its 4 ms step, and the outputs), in moderate turbulence.
     let sim = setup("moderate");
     let cmd = sim.trim_command();
     c.bench_function("step_4ms_control_period", |b| {
