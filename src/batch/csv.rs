@@ -28,6 +28,36 @@ pub struct BaseRow {
     pub u_n_ned_mps2: Vector3<f64>,
 }
 
+impl BaseRow {
+    /// The values in [`BASE_COLUMNS`]' order.
+    pub fn values(&self) -> [f64; BASE_COLUMNS.len()] {
+        let [p, pr, v, vr, u] = [
+            &self.pos_ned_m,
+            &self.pos_ref_ned_m,
+            &self.vel_ned_mps,
+            &self.vel_ref_ned_mps,
+            &self.u_n_ned_mps2,
+        ];
+        [
+            self.t_s, p.x, p.y, p.z, pr.x, pr.y, pr.z, v.x, v.y, v.z, vr.x, vr.y, vr.z, u.x, u.y,
+            u.z,
+        ]
+    }
+
+    /// The row whose [`BaseRow::values`] are `v`.
+    fn from_values(v: &[f64; BASE_COLUMNS.len()]) -> Self {
+        let v3 = |j: usize| Vector3::new(v[j], v[j + 1], v[j + 2]);
+        Self {
+            t_s: v[0],
+            pos_ned_m: v3(1),
+            pos_ref_ned_m: v3(4),
+            vel_ned_mps: v3(7),
+            vel_ref_ned_mps: v3(10),
+            u_n_ned_mps2: v3(13),
+        }
+    }
+}
+
 /// A cell of the text columns: text as given, or a number printed like the numeric columns.
 #[derive(Clone, Copy, Debug, PartialEq)]
 pub enum Cell<'a> {
@@ -214,18 +244,11 @@ impl<W: Write> CsvWriter<W> {
         check_row(self.extra, self.text, extra.len(), n_text, cells.clone())?;
         let line = &mut self.line;
         line.clear();
-        push_f64(line, base.t_s);
-        for v in [
-            &base.pos_ned_m,
-            &base.pos_ref_ned_m,
-            &base.vel_ned_mps,
-            &base.vel_ref_ned_mps,
-            &base.u_n_ned_mps2,
-        ] {
-            for x in v.iter() {
+        for (i, &v) in base.values().iter().enumerate() {
+            if i > 0 {
                 line.push(b',');
-                push_f64(line, *x);
             }
+            push_f64(line, v);
         }
         for &v in extra {
             line.push(b',');
@@ -286,7 +309,7 @@ const CHUNK_TEXT_PER_ROW: usize = 96;
 #[derive(Clone, Copy, Debug)]
 enum ChunkCell {
     Num(f64),
-    Text { start: u32, end: u32 },
+    Text { start: usize, end: usize },
 }
 
 /// Rows copied for the writer thread: every row's base columns and extras in `nums`
@@ -326,15 +349,10 @@ impl Chunk {
                 .get(i * per_row..(i + 1) * per_row)
                 .ok_or_else(|| io::Error::other("csv chunk: row values missing"))?;
             let (b, extra) = nums.split_at(BASE_COLUMNS.len());
-            let v3 = |j: usize| Vector3::new(b[j], b[j + 1], b[j + 2]);
-            let base = BaseRow {
-                t_s: b[0],
-                pos_ned_m: v3(1),
-                pos_ref_ned_m: v3(4),
-                vel_ned_mps: v3(7),
-                vel_ref_ned_mps: v3(10),
-                u_n_ned_mps2: v3(13),
-            };
+            let b: &[f64; BASE_COLUMNS.len()] = b
+                .try_into()
+                .map_err(|_| io::Error::other("csv chunk: row values missing"))?;
+            let base = BaseRow::from_values(b);
             let cells = self
                 .cells
                 .get(i * n_text..(i + 1) * n_text)
@@ -343,7 +361,7 @@ impl Chunk {
                 ChunkCell::Num(v) => Cell::Num(v),
                 ChunkCell::Text { start, end } => Cell::Text(
                     self.text
-                        .get(start as usize..end as usize)
+                        .get(start..end)
                         .and_then(|t| std::str::from_utf8(t).ok())
                         .unwrap_or_default(),
                 ),
@@ -484,14 +502,15 @@ impl<W: Write + Send + 'static> BackgroundCsv<W> {
     fn hand_over(&mut self) -> io::Result<()> {
         let h = std::sync::Arc::clone(&self.handoff);
         let mut st = h.lock();
-        if st.stopped {
-            drop(st);
-            return Err(self.stopped());
-        }
         while st.empty.is_empty() && !st.stopped {
             st = h.wait(st);
         }
-        let Some(next) = st.empty.pop_front() else {
+        let next = if st.stopped {
+            None
+        } else {
+            st.empty.pop_front()
+        };
+        let Some(next) = next else {
             drop(st);
             return Err(self.stopped());
         };
@@ -528,16 +547,7 @@ impl<W: Write + Send + 'static> RowSink for BackgroundCsv<W> {
             cells.iter().copied(),
         )?;
         let c = &mut self.chunk;
-        c.nums.push(base.t_s);
-        for v in [
-            &base.pos_ned_m,
-            &base.pos_ref_ned_m,
-            &base.vel_ned_mps,
-            &base.vel_ref_ned_mps,
-            &base.u_n_ned_mps2,
-        ] {
-            c.nums.extend_from_slice(v.as_slice());
-        }
+        c.nums.extend_from_slice(&base.values());
         c.nums.extend_from_slice(extra);
         for cell in cells {
             c.cells.push(match *cell {
@@ -545,15 +555,9 @@ impl<W: Write + Send + 'static> RowSink for BackgroundCsv<W> {
                 Cell::Text(t) => {
                     let start = c.text.len();
                     c.text.extend_from_slice(t.as_bytes());
-                    let end = c.text.len();
-                    match (u32::try_from(start), u32::try_from(end)) {
-                        (Ok(start), Ok(end)) => ChunkCell::Text { start, end },
-                        _ => {
-                            return Err(io::Error::new(
-                                io::ErrorKind::InvalidInput,
-                                "csv text cells too long",
-                            ))
-                        }
+                    ChunkCell::Text {
+                        start,
+                        end: c.text.len(),
                     }
                 }
             });
