@@ -21,20 +21,20 @@ use serde::Deserialize;
 #[derive(Debug, thiserror::Error)]
 pub enum DaemonConfigError {
     /// The file could not be read.
-    #[error("cannot read {path}: {source}")]
+    #[error("cannot read {path}: {cause}")]
     Io {
         /// File.
         path: PathBuf,
         /// Cause.
-        source: std::io::Error,
+        cause: std::io::Error,
     },
     /// Not valid TOML for this configuration.
-    #[error("{path}: {source}")]
+    #[error("{path}: {cause}")]
     Parse {
         /// File.
         path: PathBuf,
         /// Cause.
-        source: toml::de::Error,
+        cause: toml::de::Error,
     },
     /// A value outside its range.
     #[error("config field `{field}` is invalid: {rule}")]
@@ -286,9 +286,9 @@ impl Default for LogsConfig {
 impl DaemonConfig {
     /// Parses and checks configuration text.
     pub fn parse(text: &str) -> Result<Self, DaemonConfigError> {
-        let c: Self = toml::from_str(text).map_err(|source| DaemonConfigError::Parse {
+        let c: Self = toml::from_str(text).map_err(|cause| DaemonConfigError::Parse {
             path: PathBuf::new(),
-            source,
+            cause,
         })?;
         c.validate()?;
         Ok(c)
@@ -299,14 +299,14 @@ impl DaemonConfig {
     /// ([`ndsc_sim::paths`]); a field the file leaves out keeps its default, relative to the
     /// current directory.
     pub fn load(path: &Path) -> Result<Self, DaemonConfigError> {
-        let text = std::fs::read_to_string(path).map_err(|source| DaemonConfigError::Io {
+        let text = std::fs::read_to_string(path).map_err(|cause| DaemonConfigError::Io {
             path: path.to_path_buf(),
-            source,
+            cause,
         })?;
         let mut c = Self::parse(&text).map_err(|e| match e {
-            DaemonConfigError::Parse { source, .. } => DaemonConfigError::Parse {
+            DaemonConfigError::Parse { cause, .. } => DaemonConfigError::Parse {
                 path: path.to_path_buf(),
-                source,
+                cause,
             },
             other => other,
         })?;

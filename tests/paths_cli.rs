@@ -200,6 +200,91 @@ fn mission_flags_fly_the_file_and_refuse_a_bad_one() {
     std::fs::remove_dir_all(&dir).unwrap();
 }
 
+/// A refused file's report says each cause once: the error that quotes its cause does not also
+/// chain it (an unreadable file, a scenario and a daemon configuration that are not valid TOML, a
+/// mission the vehicle refuses at the start).
+#[test]
+fn a_refused_file_says_its_cause_once() {
+    let dir = scratch("paths-cause-once");
+    let bad = dir.join("bad.toml");
+    std::fs::write(&bad, "name = \"x\"\nduration_s = \"a\"\n").unwrap();
+    let square = root().join("configs/missions/square.plan");
+    let airfield = root().join("configs/scenarios/airfield.toml");
+    let cases: [(&[&str], &std::path::Path, &str); 4] = [
+        (
+            &["batch", "--out", "x.csv", "--scenario"],
+            &dir.join("missing.toml"),
+            "No such file",
+        ),
+        (
+            &["batch", "--out", "x.csv", "--scenario"],
+            &bad,
+            "expected f64",
+        ),
+        (&["up", "--config"], &bad, "unknown field `name`"),
+        (
+            &["batch", "--out", "x.csv", "--mission"],
+            &square,
+            "must start with a NAV_TAKEOFF",
+        ),
+    ];
+    // The CSV of an earlier run, which a refused run must leave as it was.
+    std::fs::write(dir.join("x.csv"), "an earlier run\n").unwrap();
+    for (args, file, cause) in cases {
+        let mut c = ndscd_in(&dir);
+        c.env_remove("RUST_BACKTRACE")
+            .env_remove("RUST_LIB_BACKTRACE");
+        c.args(args).arg(file);
+        if file == square.as_path() {
+            c.arg("--scenario").arg(&airfield);
+        }
+        let err = fails(&mut c);
+        assert_eq!(err.matches(cause).count(), 1, "{args:?} {file:?}:\n{err}");
+    }
+    assert_eq!(
+        std::fs::read_to_string(dir.join("x.csv")).unwrap(),
+        "an earlier run\n"
+    );
+    assert!(!dir.join("x.csv.partial").exists());
+    std::fs::remove_dir_all(&dir).unwrap();
+}
+
+/// A run that succeeds replaces the CSV at the end, and `--out /dev/stdout` writes the rows to
+/// the terminal or pipe (no file made beside it).
+#[test]
+fn a_batch_replaces_its_csv_at_the_end_and_writes_to_stdout() {
+    let dir = scratch("paths-csv-replace");
+    std::fs::write(dir.join("r.csv"), "an earlier run\n").unwrap();
+    ok(ndscd_in(&dir).args([
+        "batch",
+        "--scenario",
+        &helix(),
+        "--duration",
+        "1",
+        "--out",
+        "r.csv",
+    ]));
+    let csv = std::fs::read_to_string(dir.join("r.csv")).unwrap();
+    assert!(csv.starts_with("t,") && csv.lines().count() == 52, "{csv}");
+    assert!(!dir.join("r.csv.partial").exists());
+    let out = ok(ndscd_in(&dir).args([
+        "batch",
+        "--scenario",
+        &helix(),
+        "--duration",
+        "1",
+        "--out",
+        "/dev/stdout",
+    ]));
+    assert_eq!(
+        out.lines().filter(|l| l.starts_with("t,")).count(),
+        1,
+        "{out}"
+    );
+    assert!(out.contains("csv=/dev/stdout"), "{out}");
+    std::fs::remove_dir_all(&dir).unwrap();
+}
+
 /// The daemon's frame uses the scenario's `[origin]`: the GLOBAL_POSITION_INT it sends the ground
 /// station is around that point, as the simulator's is.
 #[test]

@@ -16,15 +16,15 @@ use serde::Deserialize;
 /// Errors loading or checking a scenario.
 #[derive(Debug, thiserror::Error)]
 pub enum ScenarioError {
-    #[error("cannot read scenario {path}: {source}")]
+    #[error("cannot read scenario {path}: {cause}")]
     Io {
         path: PathBuf,
-        source: std::io::Error,
+        cause: std::io::Error,
     },
-    #[error("scenario {path} is not valid TOML for a scenario: {source}")]
+    #[error("scenario {path} is not valid TOML for a scenario: {cause}")]
     Parse {
         path: PathBuf,
-        source: toml::de::Error,
+        cause: toml::de::Error,
     },
     #[error("scenario field `{field}` is invalid: {rule}")]
     Invalid {
@@ -259,14 +259,14 @@ impl Scenario {
     /// Reads and checks a scenario file; a relative `airframe` is resolved against the file's
     /// directory.
     pub fn load(path: &Path) -> Result<Self, ScenarioError> {
-        let text = std::fs::read_to_string(path).map_err(|source| ScenarioError::Io {
+        let text = std::fs::read_to_string(path).map_err(|cause| ScenarioError::Io {
             path: path.to_path_buf(),
-            source,
+            cause,
         })?;
         let mut s = Self::parse(&text).map_err(|e| match e {
-            ScenarioError::Parse { source, .. } => ScenarioError::Parse {
+            ScenarioError::Parse { cause, .. } => ScenarioError::Parse {
                 path: path.to_path_buf(),
-                source,
+                cause,
             },
             other => other,
         })?;
@@ -276,9 +276,9 @@ impl Scenario {
 
     /// Parses and checks scenario text.
     pub fn parse(text: &str) -> Result<Self, ScenarioError> {
-        let s: Scenario = toml::from_str(text).map_err(|source| ScenarioError::Parse {
+        let s: Scenario = toml::from_str(text).map_err(|cause| ScenarioError::Parse {
             path: PathBuf::new(),
-            source,
+            cause,
         })?;
         s.validate()?;
         Ok(s)

@@ -3,7 +3,6 @@
 //! AUTO.MISSION, and the flight cascade) in one process, no sockets. Physics at the scenario's step (default 4 ms, `--physics-step`; the simulator is stepped by the
 //! control period), control at `--rate`, CSV at 50 Hz, and a one-line summary.
 
-use std::fs::File;
 use std::io::{BufWriter, Write};
 use std::path::{Path, PathBuf};
 
@@ -507,15 +506,16 @@ pub fn run_cli(args: &super::BatchArgs, scenario: &Scenario) -> anyhow::Result<(
         .out
         .clone()
         .unwrap_or_else(|| PathBuf::from(format!("batch_aircraft_{}.csv", args.controller)));
-    let file = File::create(&out).with_context(|| format!("creating {}", out.display()))?;
-    // The rows are formatted and written on a thread of their own: the run's thread only copies
-    // each row's values (the file is the same bytes).
-    let mut csv = BackgroundCsv::spawn(csv_writer(BufWriter::with_capacity(1 << 16, file))?)?;
-    let wall = std::time::Instant::now();
-    let s = simulate(&scenario, airframe, &run, Some(&mut csv))?;
-    csv.finish()
-        .with_context(|| format!("writing {}", out.display()))?;
-    let wall_s = wall.elapsed().as_secs_f64();
+    let (s, wall_s) = super::csv_on_success(&out, |file| {
+        // The rows are formatted and written on a thread of their own: the run's thread only
+        // copies each row's values (the file is the same bytes).
+        let mut csv = BackgroundCsv::spawn(csv_writer(BufWriter::with_capacity(1 << 16, file))?)?;
+        let wall = std::time::Instant::now();
+        let s = simulate(&scenario, airframe, &run, Some(&mut csv))?;
+        csv.finish()
+            .with_context(|| format!("writing {}", out.display()))?;
+        Ok((s, wall.elapsed().as_secs_f64()))
+    })?;
     println!("{}", summary_line(&run, &s, wall_s, &out));
     Ok(())
 }

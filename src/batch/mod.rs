@@ -247,6 +247,39 @@ pub fn run(args: BatchArgs) -> anyhow::Result<()> {
     }
 }
 
+/// Runs `run` on a new file for the CSV `out` and keeps it only if the run succeeds: the rows go
+/// to `<out>.partial` beside it, renamed over `out` at the end, so a refused or failed run
+/// (a bad parameter, a mission the vehicle refuses, a write error) leaves whatever `out` held
+/// and no partial file. An `out` that exists and is not a regular file (`/dev/stdout`, a pipe)
+/// is written directly.
+pub(crate) fn csv_on_success<T>(
+    out: &Path,
+    run: impl FnOnce(File) -> anyhow::Result<T>,
+) -> anyhow::Result<T> {
+    let special = std::fs::metadata(out).is_ok_and(|m| !m.is_file());
+    if special {
+        let file = File::create(out).with_context(|| format!("opening {}", out.display()))?;
+        return run(file);
+    }
+    let mut name = out.file_name().unwrap_or_default().to_os_string();
+    name.push(".partial");
+    let partial = out.with_file_name(name);
+    let file = File::create(&partial).with_context(|| format!("creating {}", partial.display()))?;
+    match run(file) {
+        Ok(v) => {
+            std::fs::rename(&partial, out)
+                .with_context(|| format!("renaming {} to {}", partial.display(), out.display()))?;
+            Ok(v)
+        }
+        Err(e) => {
+            // The run's error is the one to report; a partial file that cannot be removed is
+            // left beside it, named as such.
+            let _ = std::fs::remove_file(&partial);
+            Err(e)
+        }
+    }
+}
+
 fn run_nominal(args: &BatchArgs, scenario: &Scenario) -> anyhow::Result<()> {
     let params = args.law_params();
     params.validate().context("position-loop parameters")?;
@@ -255,17 +288,19 @@ fn run_nominal(args: &BatchArgs, scenario: &Scenario) -> anyhow::Result<()> {
         .out
         .clone()
         .unwrap_or_else(|| PathBuf::from(format!("batch_nominal_{}.csv", args.controller)));
-    let file = File::create(&out).with_context(|| format!("creating {}", out.display()))?;
-    let mut csv = csv::CsvWriter::new(BufWriter::new(file), &nominal::EXTRA_COLUMNS)?;
-    let r = nominal::simulate(
-        scenario,
-        args.controller,
-        params.clone(),
-        args.rate,
-        duration,
-        Some(&mut csv),
-    )?;
-    csv.finish()?;
+    let r = csv_on_success(&out, |file| {
+        let mut csv = csv::CsvWriter::new(BufWriter::new(file), &nominal::EXTRA_COLUMNS)?;
+        let r = nominal::simulate(
+            scenario,
+            args.controller,
+            params.clone(),
+            args.rate,
+            duration,
+            Some(&mut csv),
+        )?;
+        csv.finish()?;
+        Ok(r)
+    })?;
     let s = r.summary;
     // The filter's derivative bias at this rate (0 for BSC, the sample derivative and Euler).
     let bias = if args.controller == LawKind::Bsc {

@@ -107,14 +107,14 @@ impl<M: AircraftModel> Cascade<M> {
         let limits = model.flight_limits();
         check_envelope(&pos.u_max, &limits)?;
         Ok(Self {
-            position: PositionLoop::new(kind, pos, limits).map_err(|source| ConfigError::Law {
+            position: PositionLoop::new(kind, pos, limits).map_err(|cause| ConfigError::Law {
                 section: "position",
-                source,
+                cause,
             })?,
             attitude: AttitudeLoop::new(attitude_law.unwrap_or(kind), att, model.inertia_kgm2())
-                .map_err(|source| ConfigError::Law {
+                .map_err(|cause| ConfigError::Law {
                     section: "attitude",
-                    source,
+                    cause,
                 })?,
             mapping: Mapping::new(config.mapping, config.mapping_rate_tau_s),
             thrust: ThrustLoop::new(config.thrust.k_accel, config.thrust.accel_tau_s),

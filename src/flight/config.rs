@@ -11,12 +11,12 @@ use super::mapping::MappingKind;
 #[derive(Debug, thiserror::Error)]
 pub enum ConfigError {
     /// A law parameter refused by the control module.
-    #[error("controller.{section}: {source}")]
+    #[error("controller.{section}: {cause}")]
     Law {
         /// `position` or `attitude`.
         section: &'static str,
         /// The law's own error.
-        source: ParamError,
+        cause: ParamError,
     },
     /// A name that is not a law, switching function, ...
     #[error("controller.{field}: {message}")]
@@ -117,7 +117,7 @@ impl LoopGains {
             )?,
         };
         p.validate_for(2, 3)
-            .map_err(|source| ConfigError::Law { section, source })?;
+            .map_err(|cause| ConfigError::Law { section, cause })?;
         Ok(p)
     }
 }

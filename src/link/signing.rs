@@ -26,12 +26,12 @@ use ndsc_link::mav::MavMessage;
 #[derive(Debug, thiserror::Error)]
 pub enum KeyError {
     /// The file could not be read.
-    #[error("signing key {path}: {source}")]
+    #[error("signing key {path}: {cause}")]
     Io {
         /// The file.
         path: String,
         /// The error.
-        source: std::io::Error,
+        cause: std::io::Error,
     },
     /// Anyone on the machine could read it.
     #[error("signing key {0} is world-readable (chmod o-r, e.g. 600)")]
@@ -45,9 +45,9 @@ pub enum KeyError {
 /// bytes. A file readable by others than its owner and group is refused (Unix).
 pub fn load_key(path: &Path) -> Result<[u8; 32], KeyError> {
     let name = path.display().to_string();
-    let io = |source| KeyError::Io {
+    let io = |cause| KeyError::Io {
         path: name.clone(),
-        source,
+        cause,
     };
     let meta = std::fs::metadata(path).map_err(io)?;
     #[cfg(unix)]

@@ -60,15 +60,28 @@ fn info(t: impl Into<String>) -> Event {
     Event::Text(Severity::Info, t.into())
 }
 
-/// Why a flight could not start on a mission ([`Autopilot::start_on_mission`]).
+/// Why a flight could not start on a mission ([`Autopilot::start_on_mission`]). The message
+/// says the cause, so the cause is not also its `source` (a report would print it twice).
 #[derive(Clone, Debug, PartialEq, thiserror::Error)]
 pub enum MissionStartError {
     /// The mission failed the upload's validation.
     #[error("mission refused: {0}")]
-    Invalid(#[from] ItemError),
+    Invalid(ItemError),
     /// AUTO.MISSION was refused.
     #[error("AUTO.MISSION refused: {0}")]
-    Refused(#[from] Refusal),
+    Refused(Refusal),
+}
+
+impl From<ItemError> for MissionStartError {
+    fn from(e: ItemError) -> Self {
+        Self::Invalid(e)
+    }
+}
+
+impl From<Refusal> for MissionStartError {
+    fn from(e: Refusal) -> Self {
+        Self::Refused(e)
+    }
 }
 
 /// Whether the shell replaces the laws' output.

@@ -66,7 +66,7 @@ pub const MAX_FENCE_ITEMS: usize = 64;
 #[derive(Clone, Copy, Debug, PartialEq, Eq, Error)]
 pub enum FenceError {
     /// One item is bad (command, frame, a parameter or a coordinate).
-    #[error("{0}")]
+    #[error(transparent)]
     Item(#[from] ItemError),
     /// A polygon's vertices are inconsistent (MAV_MISSION_INVALID_PARAM1: param1 is the count).
     #[error("item {seq}: {why}")]

@@ -78,8 +78,8 @@ pub enum ParseError {
     #[error("{at}: {what}")]
     Item { at: String, what: String },
     /// One item was decoded and refused by the mission-item validation.
-    #[error("{at}: {source}")]
-    Refused { at: String, source: ItemError },
+    #[error("{at}: {cause}")]
+    Refused { at: String, cause: ItemError },
     /// The items decoded but the mission as a whole is refused (size, DO_JUMP targets).
     #[error("mission refused: {0}")]
     Mission(ItemError),
@@ -89,10 +89,10 @@ pub enum ParseError {
 #[derive(Debug, Error)]
 pub enum MissionFileError {
     /// The file could not be read.
-    #[error("cannot read mission file {path}: {source}")]
+    #[error("cannot read mission file {path}: {cause}")]
     Io {
         path: PathBuf,
-        source: std::io::Error,
+        cause: std::io::Error,
     },
     /// The file was read and refused.
     #[error("mission file {path}: {error}")]
@@ -109,9 +109,9 @@ pub fn load_with<T>(
     path: &Path,
     parse: impl FnOnce(&str) -> Result<T, ParseError>,
 ) -> Result<T, MissionFileError> {
-    let text = std::fs::read_to_string(path).map_err(|source| MissionFileError::Io {
+    let text = std::fs::read_to_string(path).map_err(|cause| MissionFileError::Io {
         path: path.to_path_buf(),
-        source,
+        cause,
     })?;
     parse(&text).map_err(|error| MissionFileError::Parse {
         path: path.to_path_buf(),
@@ -195,9 +195,9 @@ fn finish(raw: Vec<RawItem>) -> Result<Vec<MissionItem>, ParseError> {
     let mut items = Vec::with_capacity(raw.len());
     for r in &raw {
         let f = r.fields()?;
-        let it = MissionItem::decode(f).map_err(|source| ParseError::Refused {
+        let it = MissionItem::decode(f).map_err(|cause| ParseError::Refused {
             at: r.at.clone(),
-            source,
+            cause,
         })?;
         items.push(it);
     }
@@ -830,7 +830,7 @@ mod tests {
             e,
             ParseError::Refused {
                 at: "mission.items[5]".into(),
-                source: ItemError::UnsupportedCommand(85)
+                cause: ItemError::UnsupportedCommand(85)
             }
         );
         assert!(e.to_string().contains("command 85 is not supported"), "{e}");
