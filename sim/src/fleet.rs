@@ -8,9 +8,12 @@
 //!   [`ALT_SPACING_M`] x (i - 1) higher, the rest unchanged: the helices are stacked, each
 //!   aircraft flying the same path in plan [`ALT_SPACING_M`] above the one below;
 //! - on the ground: parked side by side, [`PARK_SPACING_M`] x (i - 1) to the right of the
-//!   first, square to its heading (on the airfield: vehicle 1 on the centre line, the others on
-//!   the grass to its right; the ground is flat everywhere), and its built-in loiter stacked as
-//!   in the air;
+//!   first, square to its heading, and its built-in loiter stacked as in the air. When the
+//!   first stands on the scenario's runway, the others stand in a row on the grass to the
+//!   runway's right instead, square to the runway, the nearest [`PARK_SPACING_M`] / 2 beyond
+//!   the runway's edge (so its wing clears the edge), then [`PARK_SPACING_M`] apart: on the
+//!   airfield, 22.5 m, 37.5 m, ... right of the centre line. Off the runway, each takes off on
+//!   a line of its own, parallel to the runway (the ground is flat everywhere);
 //! - its seed is the scenario's plus i - 1, so turbulence and sensor noise differ per vehicle.
 //!
 //! Vehicle 1 is the scenario unchanged: a fleet of one is the single vehicle.
@@ -50,14 +53,17 @@ pub fn placed(scenario: &Scenario, vehicle: u8) -> Scenario {
     s.seed = scenario.seed.wrapping_add(k as u64);
     let up = ALT_SPACING_M * k;
     if s.initial.on_ground {
-        // Right of the heading: heading + 90 deg, clockwise from north.
-        let right = s.initial.heading_rad + std::f64::consts::FRAC_PI_2;
         let [n, e, d] = s.initial.pos_ned_m;
-        s.initial.pos_ned_m = [
-            n + PARK_SPACING_M * k * right.cos(),
-            e + PARK_SPACING_M * k * right.sin(),
-            d,
-        ];
+        let (right, offset_m) = match beside_the_runway(scenario) {
+            // The row on the grass: (i - 2) spacings beyond the nearest place.
+            Some((right, first_m)) => (right, first_m + PARK_SPACING_M * (k - 1.0)),
+            // Right of the heading: heading + 90 deg, clockwise from north.
+            None => (
+                s.initial.heading_rad + std::f64::consts::FRAC_PI_2,
+                PARK_SPACING_M * k,
+            ),
+        };
+        s.initial.pos_ned_m = [n + offset_m * right.cos(), e + offset_m * right.sin(), d];
     } else {
         let [n, e, d] = s.initial.pos_ned_m;
         s.initial.pos_ned_m = [n, e, d - up];
@@ -67,6 +73,21 @@ pub fn placed(scenario: &Scenario, vehicle: u8) -> Scenario {
         Trajectory::Loiter { alt_m, .. } => *alt_m += up,
     }
     s
+}
+
+/// When vehicle 1 parks on the scenario's runway: the direction to the runway's right [rad,
+/// clockwise from north] and how far along it vehicle 2 parks from vehicle 1 [m]
+/// ([`PARK_SPACING_M`] / 2 beyond the runway's right edge).
+fn beside_the_runway(scenario: &Scenario) -> Option<(f64, f64)> {
+    let r = scenario.runway.as_ref()?;
+    let course = r.heading_deg.to_radians();
+    let right = course + std::f64::consts::FRAC_PI_2;
+    let [n, e, _] = scenario.initial.pos_ned_m;
+    let (rn, re) = (n - r.threshold_ned_m[0], e - r.threshold_ned_m[1]);
+    let along = rn * course.cos() + re * course.sin();
+    let cross = rn * right.cos() + re * right.sin();
+    let on = (0.0..=r.length_m).contains(&along) && cross.abs() <= 0.5 * r.width_m;
+    on.then_some((right, 0.5 * r.width_m + 0.5 * PARK_SPACING_M - cross))
 }
 
 #[cfg(test)]
@@ -106,11 +127,22 @@ mod tests {
     #[test]
     fn parked_aircraft_stand_side_by_side_right_of_the_first() {
         let s = scenario("airfield.toml");
-        // Facing east (heading 90 deg): right is south, i.e. north decreasing.
+        // Facing east (heading 90 deg) on the centre line of the 30 m runway heading east: right
+        // is south (north decreasing); vehicle 2 on the grass 22.5 m south, the next 15 m on.
         let v2 = placed(&s, 2);
         let [n, e, _] = v2.initial.pos_ned_m;
-        assert!((n - (0.0 - PARK_SPACING_M)).abs() < 1e-9, "{n}");
+        assert!((n - (0.0 - 22.5)).abs() < 1e-9, "{n}");
         assert!((e - 10.0).abs() < 1e-9, "{e}");
+        let [n3, e3, _] = placed(&s, 3).initial.pos_ned_m;
+        assert!(
+            (n3 - (0.0 - 37.5)).abs() < 1e-9 && (e3 - 10.0).abs() < 1e-9,
+            "{n3} {e3}"
+        );
+        // Vehicle 1 off the runway: the plain row, 15 m apart right of its heading.
+        let mut off = s.clone();
+        off.initial.pos_ned_m = [100.0, 10.0, 0.0];
+        let [n, e, _] = placed(&off, 2).initial.pos_ned_m;
+        assert!((n - (100.0 - PARK_SPACING_M)).abs() < 1e-9 && (e - 10.0).abs() < 1e-9);
         let Trajectory::Loiter { alt_m, .. } = v2.trajectory else {
             panic!("loiter")
         };

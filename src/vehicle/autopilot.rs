@@ -497,9 +497,13 @@ impl Autopilot {
         events
     }
 
-    /// The line a takeoff from here rolls on: the runway's centre line when the course
-    /// (towards `toward_ne_m`, else the heading) is within [`RUNWAY_ALIGN_RAD`] of the
-    /// runway's; else the line from the aircraft on that course. (point, course [rad]).
+    /// The line a takeoff from here rolls on: the runway's centre line when the aircraft stands
+    /// on the runway and the course (towards `toward_ne_m`, else the heading) is within
+    /// [`RUNWAY_ALIGN_RAD`] of the runway's (a start on the runway too far from the centre line
+    /// is then aborted: [`crate::guidance::runway_takeoff::abort_cross_track_m`]); else the line
+    /// from the aircraft on that course, as PX4's runway takeoff rolls from where it starts (a
+    /// field, or a fleet's aircraft parked on the grass beside the runway). (point, course
+    /// [rad]).
     fn takeoff_line(&self, toward_ne_m: Option<Vector2<f64>>) -> (Vector2<f64>, f64) {
         let here = self.pv.pos_ned_m.xy();
         let course = match toward_ne_m {
@@ -507,7 +511,10 @@ impl Autopilot {
             _ => self.heading_rad,
         };
         match &self.runway {
-            Some(r) if wrap_pi(course - r.course_rad()).abs() <= RUNWAY_ALIGN_RAD => {
+            Some(r)
+                if r.contains(&here)
+                    && wrap_pi(course - r.course_rad()).abs() <= RUNWAY_ALIGN_RAD =>
+            {
                 (r.threshold_ne_m(), r.course_rad())
             }
             _ => (here, course),
@@ -2148,6 +2155,59 @@ mod tests {
                 .any(|x| x == "Takeoff aborted: 12.0 m off the centre line, braking"),
             "{:?}",
             s.events
+        );
+    }
+
+    /// Parked on the grass beside the runway (a fleet's aircraft 2..N stand 22.5 m, 37.5 m, ...
+    /// right of the centre line of the 30 m runway), facing along it: the takeoff rolls on the
+    /// aircraft's own line, parallel to the runway, and is not aborted for being off the centre
+    /// line.
+    #[test]
+    fn beside_the_runway_the_takeoff_rolls_on_its_own_line() {
+        for right_m in [15.5, 22.5, 37.5] {
+            beside_the_runway(right_m);
+        }
+    }
+
+    fn beside_the_runway(right_m: f64) {
+        let mut a = grounded();
+        let mut c = Crude::at_rest();
+        c.pv.pos_ned_m.x = -right_m;
+        a.observe(0.0, &c.obs(0.0));
+        a.apply(
+            VehicleCommand::Takeoff {
+                alt_above_home_m: Some(60.0),
+            },
+            0.0,
+        )
+        .unwrap();
+        a.apply(VehicleCommand::Arm, 0.0).unwrap();
+        let dt = 0.01;
+        let mut said = Vec::new();
+        for k in 1..=200 {
+            let t = k as f64 * dt;
+            a.observe(t, &c.obs(t));
+            let s = a.step(t);
+            said.extend(texts(&s.events));
+            let g = s.ground_roll.expect("rolling on the wheels");
+            assert!(wrap_pi(g.course_rad - runway().course_rad()).abs() < 1e-12);
+            c.advance(&s, dt);
+        }
+        assert!(
+            !said.iter().any(|x| x.contains("aborted")),
+            "{right_m} m: {said:?}"
+        );
+        assert!(a.armed());
+        let phase = a.runway_takeoff_phase().expect("taking off");
+        assert!(
+            phase.on_ground() && phase != RunwayTakeoffPhase::Aborted,
+            "{phase:?}"
+        );
+        assert!(c.pv.vel_ned_mps.y > 1.0, "{}", c.pv.vel_ned_mps);
+        assert!(
+            (c.pv.pos_ned_m.x + right_m).abs() < 0.5,
+            "{}",
+            c.pv.pos_ned_m
         );
     }
 

@@ -15,6 +15,7 @@ import time
 from pymavlink import mavutil
 from pymavlink.dialects.v20 import common as mavlink
 
+from conftest import AIRFIELD, ON_GROUND_SPEED
 from ndsc_tools import mav
 
 FLEET = 3
@@ -136,4 +137,49 @@ def test_three_vehicles_one_gcs_link_each_answers_for_itself(ndscd_factory, vehi
             assert systems == {k}, (k, systems)
         finally:
             api.close()
+    assert d.alive()
+
+
+def test_a_fleet_on_the_airfield_takes_off_from_beside_the_runway(ndscd_factory, vehicle_factory):
+    """Vehicle 2 is parked on the grass 22.5 m right of the runway's centre line (7.5 m beyond
+    the 30 m runway's edge), where the fleet rule puts it: armed with a takeoff it rolls on its
+    own line, parallel to the runway, and climbs away; vehicle 1, on the centre line, stays
+    parked and disarmed."""
+    v1 = vehicle_factory("udpin:127.0.0.1:0")
+    d = ndscd_factory(
+        v1.local_port(), speed=ON_GROUND_SPEED, extra=("--vehicles", "2"), scenario=AIRFIELD
+    )
+    v2 = mav.Vehicle(None, sysid=2, conn=v1.m)
+    for v in (v1, v2):
+        assert v.wait_heartbeat(wall_s=10.0) is not None, d.tail()
+    gp1 = v1.wait_type("GLOBAL_POSITION_INT", 5.0)
+    gp2 = v2.wait_type("GLOBAL_POSITION_INT", 5.0)
+    assert gp1 is not None and gp2 is not None, d.tail()
+    south_m = (gp1.lat - gp2.lat) / 1e7 * math.radians(1.0) * 6_378_137.0
+    assert abs(south_m - 22.5) < 0.5, south_m  # the runway heads east: right is south
+    field_amsl_m = gp2.alt / 1000.0 - gp2.relative_alt / 1000.0
+    ack = v2.command_long(
+        mavlink.MAV_CMD_NAV_TAKEOFF, (0, 0, 0, float("nan"), 0, 0, field_amsl_m + 80.0)
+    )
+    assert ack is not None and ack.result == mavlink.MAV_RESULT_ACCEPTED, (ack, d.tail())
+    ack = v2.arm()
+    assert ack is not None and ack.result == mavlink.MAV_RESULT_ACCEPTED, (ack, d.tail())
+    said: list[str] = []
+
+    def climbed(m) -> bool:
+        if m.get_type() == "STATUSTEXT":
+            said.append(m.text)
+        return m.get_type() == "GLOBAL_POSITION_INT" and m.relative_alt > 30_000
+
+    sim_s = 90.0
+    up = v2.wait(climbed, wall_s=sim_s / ON_GROUND_SPEED * 6.0 + 20.0, sim_s=sim_s)
+    assert up is not None, (said, d.tail())
+    assert not any("aborted" in t for t in said), said
+    # It rolled parallel to the runway: still about 22.5 m south of the centre line.
+    off_m = (gp1.lat - up.lat) / 1e7 * math.radians(1.0) * 6_378_137.0
+    assert abs(off_m - 22.5) < 5.0, off_m
+    hb = v1.wait_type("HEARTBEAT", 5.0, cond=lambda m: m.get_srcComponent() == 1)
+    assert hb is not None and not (hb.base_mode & mavlink.MAV_MODE_FLAG_SAFETY_ARMED)
+    gp1 = v1.wait_type("GLOBAL_POSITION_INT", 5.0)
+    assert gp1 is not None and abs(gp1.relative_alt) < 3000, gp1
     assert d.alive()
