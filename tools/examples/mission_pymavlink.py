@@ -9,7 +9,9 @@
     .venv/bin/python tools/examples/mission_pymavlink.py rtl            # AUTO.RTL, watch
 
 Listens on udpin:0.0.0.0:14550 (where ndscd and PX4 SITL send GCS telemetry) unless --url says
-otherwise. QGC WPL 110 files are read and written by pymavlink.mavwp (ndsc_tools.wpl).
+otherwise, and talks to the first autopilot it hears unless --sysid says which (a fleet,
+`ndscd up --vehicles N`, has systems 1..N there; vehicle i's API link is 14540 + i - 1).
+QGC WPL 110 files are read and written by pymavlink.mavwp (ndsc_tools.wpl).
 Without --file the mission is generated ahead of the aircraft: legs of --legs metres,
 each turned --turn degrees right of the last, at --alt metres above home, with a DO_CHANGE_SPEED
 to --speed after the first waypoint.
@@ -124,6 +126,12 @@ def main(argv=None) -> int:
         "--url", default="udpin:0.0.0.0:14550", help="pymavlink connection (default: %(default)s)"
     )
     ap.add_argument("--timeout", type=float, default=10.0, help="heartbeat wait [s]")
+    ap.add_argument(
+        "--sysid",
+        type=int,
+        help="the vehicle's system id (default: the first autopilot heard; one of a fleet, "
+        "ndscd up --vehicles N, on the GCS link: 1..N)",
+    )
     sub = ap.add_subparsers(dest="cmd", required=True)
     for name in ("upload", "fly"):
         p = sub.add_parser(name)
@@ -146,9 +154,10 @@ def main(argv=None) -> int:
     p.add_argument("--budget", type=float, default=300.0, help="vehicle seconds allowed")
     args = ap.parse_args(argv)
 
-    v = mav.Vehicle(args.url)
-    if v.wait_heartbeat(args.timeout) is None:
-        print(f"no heartbeat on {args.url} within {args.timeout} s", file=sys.stderr)
+    v = mav.connect(args.url, args.sysid, args.timeout)
+    if v is None:
+        who = "an autopilot" if args.sysid is None else f"system {args.sysid}"
+        print(f"no heartbeat from {who} on {args.url} within {args.timeout} s", file=sys.stderr)
         return 1
     print(f"vehicle in {v.mode()}, {'armed' if v.armed() else 'disarmed'}")
 

@@ -8,8 +8,10 @@
     .venv/bin/python tools/examples/params_pymavlink.py save params.txt  # name<TAB>value lines
 
 Listens where ndscd (and PX4 SITL) send ground-station telemetry, udpin:0.0.0.0:14550, unless
---url says otherwise. Don't run it at the same time as QGroundControl on the same port: only
-one program can listen there (use the API link, --url udpin:0.0.0.0:14540, instead).
+--url says otherwise, and talks to the first autopilot it hears unless --sysid says which (a
+fleet, `ndscd up --vehicles N`, has systems 1..N there). Don't run it at the same time as
+QGroundControl on the same port: only one program can listen there (use the API link, --url
+udpin:0.0.0.0:14540, instead; vehicle i of a fleet has 14540 + i - 1).
 
 A set is answered with the parameter's value: the new one, or the old one if the vehicle
 refused it; ndscd then also sends a STATUSTEXT saying why, which is printed. Values the
@@ -47,6 +49,12 @@ def main(argv=None) -> int:
         "--url", default="udpin:0.0.0.0:14550", help="pymavlink connection (default: %(default)s)"
     )
     ap.add_argument("--timeout", type=float, default=10.0, help="heartbeat wait [s]")
+    ap.add_argument(
+        "--sysid",
+        type=int,
+        help="the vehicle's system id (default: the first autopilot heard; one of a fleet, "
+        "ndscd up --vehicles N, on the GCS link: 1..N)",
+    )
     sub = ap.add_subparsers(dest="cmd", required=True)
     p = sub.add_parser("list", help="download every parameter")
     p.add_argument("--match", default="*", help="shell pattern on the name")
@@ -59,9 +67,10 @@ def main(argv=None) -> int:
     p.add_argument("file")
     args = ap.parse_args(argv)
 
-    v = mav.Vehicle(args.url)
-    if v.wait_heartbeat(args.timeout) is None:
-        print(f"no heartbeat on {args.url} within {args.timeout} s", file=sys.stderr)
+    v = mav.connect(args.url, args.sysid, args.timeout)
+    if v is None:
+        who = "an autopilot" if args.sysid is None else f"system {args.sysid}"
+        print(f"no heartbeat from {who} on {args.url} within {args.timeout} s", file=sys.stderr)
         return 1
 
     if args.cmd in ("list", "save"):

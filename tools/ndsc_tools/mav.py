@@ -111,6 +111,30 @@ def statustext(msg) -> str:
     return t.rstrip("\x00")
 
 
+def connect(url: str, sysid: int | None = None, wall_s: float = 10.0) -> Vehicle | None:
+    """A Vehicle on `url` once its heartbeat is heard: system `sysid`, or (None) the first
+    autopilot heard, as MAVSDK's `first_autopilot` picks one (a fleet's GCS link carries systems
+    1..N, each API link its own). None when no such heartbeat comes within `wall_s`."""
+    m = mavutil.mavlink_connection(url, source_system=255, source_component=190, dialect="common")
+    end = time.monotonic() + wall_s
+    while sysid is None and time.monotonic() < end:
+        hb = m.recv_match(type="HEARTBEAT", blocking=True, timeout=0.2)
+        if (
+            hb is not None
+            and hb.get_srcComponent() == VEHICLE_COMPID
+            and hb.type != mavlink.MAV_TYPE_GCS
+        ):
+            sysid = hb.get_srcSystem()
+    if sysid is None:
+        m.close()
+        return None
+    v = Vehicle(None, sysid=sysid, conn=m)
+    if v.wait_heartbeat(max(0.0, end - time.monotonic())) is None:
+        m.close()
+        return None
+    return v
+
+
 class Vehicle:
     """A pymavlink connection to one vehicle plus its clock and the last message of each type.
 
