@@ -255,27 +255,22 @@ fn a_refused_file_says_its_cause_once() {
 fn a_batch_replaces_its_csv_at_the_end_and_writes_to_stdout() {
     let dir = scratch("paths-csv-replace");
     std::fs::write(dir.join("r.csv"), "an earlier run\n").unwrap();
-    ok(ndscd_in(&dir).args([
-        "batch",
-        "--scenario",
-        &helix(),
-        "--duration",
-        "1",
-        "--out",
-        "r.csv",
-    ]));
+    let one_second = |out: &str| {
+        ok(ndscd_in(&dir).args([
+            "batch",
+            "--scenario",
+            &helix(),
+            "--duration",
+            "1",
+            "--out",
+            out,
+        ]))
+    };
+    one_second("r.csv");
     let csv = std::fs::read_to_string(dir.join("r.csv")).unwrap();
     assert!(csv.starts_with("t,") && csv.lines().count() == 52, "{csv}");
     assert!(!dir.join("r.csv.partial").exists());
-    let out = ok(ndscd_in(&dir).args([
-        "batch",
-        "--scenario",
-        &helix(),
-        "--duration",
-        "1",
-        "--out",
-        "/dev/stdout",
-    ]));
+    let out = one_second("/dev/stdout");
     assert_eq!(
         out.lines().filter(|l| l.starts_with("t,")).count(),
         1,

@@ -1833,6 +1833,20 @@ mod tests {
         )
     }
 
+    /// Observes `c` at t = 0, then a takeoff to 60 m above home and arming: the runway takeoff
+    /// starts.
+    fn takeoff_armed(a: &mut Autopilot, c: &Crude) {
+        a.observe(0.0, &c.obs(0.0));
+        a.apply(
+            VehicleCommand::Takeoff {
+                alt_above_home_m: Some(60.0),
+            },
+            0.0,
+        )
+        .unwrap();
+        a.apply(VehicleCommand::Arm, 0.0).unwrap();
+    }
+
     /// A crude aircraft for the autopilot alone: on the wheels it accelerates with the
     /// throttle (3 m/s^2 at full) along the runway, slows with the brake (3 m/s^2 at full) and
     /// rises 2 m/s once rotated past 33 m/s; in the air it is exactly where the reference is,
@@ -2067,15 +2081,7 @@ mod tests {
     fn a_takeoff_that_cannot_hold_the_runway_aborts_stops_and_disarms() {
         let mut a = grounded();
         let mut c = Crude::at_rest();
-        a.observe(0.0, &c.obs(0.0));
-        a.apply(
-            VehicleCommand::Takeoff {
-                alt_above_home_m: Some(60.0),
-            },
-            0.0,
-        )
-        .unwrap();
-        a.apply(VehicleCommand::Arm, 0.0).unwrap();
+        takeoff_armed(&mut a, &c);
         let (mut t, dt) = (0.0, 0.01);
         let mut ev = Vec::new();
         let mut braked_at = None;
@@ -2138,15 +2144,7 @@ mod tests {
         let mut a = grounded();
         let mut c = Crude::at_rest();
         c.pv.pos_ned_m.x = -12.0;
-        a.observe(0.0, &c.obs(0.0));
-        a.apply(
-            VehicleCommand::Takeoff {
-                alt_above_home_m: Some(60.0),
-            },
-            0.0,
-        )
-        .unwrap();
-        a.apply(VehicleCommand::Arm, 0.0).unwrap();
+        takeoff_armed(&mut a, &c);
         a.observe(0.01, &c.obs(0.01));
         let s = a.step(0.01);
         assert!(
@@ -2173,15 +2171,7 @@ mod tests {
         let mut a = grounded();
         let mut c = Crude::at_rest();
         c.pv.pos_ned_m.x = -right_m;
-        a.observe(0.0, &c.obs(0.0));
-        a.apply(
-            VehicleCommand::Takeoff {
-                alt_above_home_m: Some(60.0),
-            },
-            0.0,
-        )
-        .unwrap();
-        a.apply(VehicleCommand::Arm, 0.0).unwrap();
+        takeoff_armed(&mut a, &c);
         let dt = 0.01;
         let mut said = Vec::new();
         for k in 1..=200 {
