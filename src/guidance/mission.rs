@@ -20,7 +20,8 @@
 //!   a chain of DO_ items that loops without a NAV_ item between is cut after
 //!   [`MAX_DO_STEPS_PER_ENTRY`] steps and the mission ends there.
 //! - RETURN_TO_LAUNCH ends the mission with the RTL behaviour ([`super::rtl`]); reached (and
-//!   COMPLETE) when the reference is on the circle over home.
+//!   COMPLETE) when the reference is on the circle over home. (The vehicle's autopilot enters
+//!   AUTO.RTL when the item becomes current instead, as PX4 does.)
 //! - LOITER_TO_ALT circles its point (radius param2) until the aircraft is within
 //!   NAV_FW_ALT_RAD of its altitude and, with param1 = 1 ("heading required", what QGC's landing
 //!   pattern writes), until the course points at the next positioned item: the tangent exit.

@@ -1060,13 +1060,39 @@ impl Autopilot {
         if let Some(t) = notes.leash {
             events.push(info(t));
         }
+        let mut return_item = None;
         for ev in notes.mission {
             match ev {
-                MissionEvent::CurrentChanged(seq) => self.mission.note_progress(seq),
+                MissionEvent::CurrentChanged(seq) => {
+                    self.mission.note_progress(seq);
+                    let rtl = self
+                        .mission
+                        .items()
+                        .get(seq as usize)
+                        .is_some_and(|it| matches!(it.kind, ItemKind::ReturnToLaunch));
+                    if rtl && self.commander.mode == FlightMode::Mission {
+                        return_item = Some(seq);
+                    }
+                }
                 MissionEvent::Complete => events.push(info("Mission finished, loitering")),
                 MissionEvent::ItemReached(_) => {}
             }
             events.push(Event::Mission(ev));
+        }
+        if let Some(seq) = return_item {
+            // PX4's navigator issues a NAV_RETURN_TO_LAUNCH item as the command, and the
+            // commander enters AUTO.RTL: RTL_TYPE's destination, the runway's landing. The
+            // item is reached; when it is the last, the mission is complete (MAVSDK's
+            // is_mission_finished reads MISSION_CURRENT's COMPLETE).
+            events.push(Event::Mission(MissionEvent::ItemReached(seq)));
+            if seq as usize + 1 == self.mission.items().len() {
+                events.push(Event::Mission(MissionEvent::Complete));
+            }
+            events.push(info(format!("Mission item {seq}: return to launch")));
+            match self.apply(VehicleCommand::SetMode(FlightMode::Rtl), now_s) {
+                Ok(n) => events.extend(n),
+                Err(e) => events.push(Event::Text(Severity::Critical, e.to_string())),
+            }
         }
         if notes.climbed {
             events.push(info("Takeoff: altitude reached, loitering"));
@@ -2398,6 +2424,83 @@ mod tests {
     /// the mission landing (home when neither), 2 the mission path to the landing, 3 the
     /// closest of all three. From (0, -2000): home 2000 m away, the landing's start (the
     /// loiter at (-400, -1500)) 640 m, the rally point 3000 m, then 300 m.
+    /// A mission's NAV_RETURN_TO_LAUNCH item enters AUTO.RTL, as PX4's navigator issues it as
+    /// the command: the item reached, the mission complete (the item is the last), said, the
+    /// mode changed; RTL then flies (here home's loiter, RTL_TYPE 0 without a runway).
+    #[test]
+    fn a_mission_rtl_item_enters_auto_rtl() {
+        use crate::vehicle::mission::item::*;
+        use crate::vehicle::mission::ItemFields;
+        let f = Frame::default();
+        let item = |command: u16, ne: Option<(f64, f64)>| {
+            let (x, y) = ne.map_or((0, 0), |(n, e)| {
+                let (lat, lon, _) = f.geodetic(&Vector3::new(n, e, 0.0));
+                ((lat * 1e7).round() as i32, (lon * 1e7).round() as i32)
+            });
+            MissionItem::decode(ItemFields {
+                command,
+                frame: FRAME_GLOBAL_RELATIVE_ALT,
+                autocontinue: true,
+                params: [0.0; 4],
+                x,
+                y,
+                z: 100.0,
+            })
+            .unwrap()
+        };
+        let mut a = autopilot();
+        let mut pv = PosVel {
+            pos_ned_m: Vector3::new(0.0, -2000.0, -100.0),
+            vel_ned_mps: Vector3::new(40.0, 0.0, 0.0),
+        };
+        a.observe(0.0, &obs(pv, 0.0));
+        a.load_mission(
+            vec![
+                item(CMD_WAYPOINT, Some((400.0, -2000.0))),
+                item(CMD_RETURN_TO_LAUNCH, None),
+            ],
+            0.0,
+        )
+        .unwrap();
+        a.apply(VehicleCommand::SetMode(FlightMode::Mission), 0.0)
+            .unwrap();
+        let dt = 0.02;
+        let mut said = Vec::new();
+        let mut reached = Vec::new();
+        let mut complete_at = None;
+        let mut t = 0.0;
+        while t < 60.0 && a.mode() == FlightMode::Mission {
+            t += dt;
+            a.observe(t, &obs(pv, t));
+            let s = a.step(t);
+            said.extend(texts(&s.events));
+            reached.extend(s.events.iter().filter_map(|e| match e {
+                Event::Mission(MissionEvent::ItemReached(k)) => Some(*k),
+                _ => None,
+            }));
+            if s.events.contains(&Event::Mission(MissionEvent::Complete)) {
+                complete_at.get_or_insert(t);
+            }
+            // The aircraft flies the reference exactly.
+            pv = PosVel {
+                pos_ned_m: s.reference.pos_ned_m,
+                vel_ned_mps: s.reference.vel_ned_mps,
+            };
+        }
+        assert_eq!(a.mode(), FlightMode::Rtl, "{said:?}");
+        assert_eq!(reached, vec![0, 1]);
+        // The RTL item is the last: the mission is complete on that tick.
+        assert_eq!(complete_at, Some(t));
+        assert!(
+            said.iter().any(|x| x == "Mission item 1: return to launch"),
+            "{said:?}"
+        );
+        // The item was entered once the waypoint 400 m ahead was reached, about 10 s in.
+        assert!((5.0..20.0).contains(&t), "{t}");
+        let s = a.step(t + dt);
+        assert!(s.reference.pos_ned_m.iter().all(|x| x.is_finite()));
+    }
+
     #[test]
     fn rtl_type_picks_its_destination_as_px4_does() {
         use crate::vehicle::geofence::tests::{item as rally_item, ll};

@@ -155,3 +155,74 @@ def test_mavsdk_land_after_the_runway_takeoff_lands_on_the_runway_and_disarms(nd
         raise
     n, e = log["stop"]
     print(f"stopped {e:.0f} m past the threshold, {n:.2f} m off the centre line")
+
+
+MISSION_SPEED = 10.0  # the mission-and-return test: no hold sampled, so a faster clock
+
+
+async def mission_then_return(ndscd_factory, log):
+    """Arm, take off, fly a mission uploaded with `set_return_to_launch_after_mission(True)`
+    (MAVSDK appends a NAV_RETURN_TO_LAUNCH item): at that item the mode becomes Return, as with
+    PX4, and the return lands on the runway and disarms."""
+
+    def wall(sim_s: float) -> float:
+        return sim_s / MISSION_SPEED * 6.0 + 20.0
+
+    port = free_udp_port()
+    config = Configuration.create_with_component_type(ComponentType.GROUND_STATION)
+    async with Mavsdk(config) as sdk:
+        await sdk.add_any_connection(f"udpin://127.0.0.1:{port}")
+        daemon = ndscd_factory(
+            free_udp_port(), api_remote_port=port, speed=MISSION_SPEED, scenario=AIRFIELD
+        )
+        log["daemon"] = daemon
+        system = await sdk.first_autopilot(timeout_s=10.0)
+        assert system is not None, "MAVSDK found no autopilot within 10 s"
+        d = mc.Drone(sdk, system)
+        await mc.wait_healthy(d, timeout_s=15.0)
+        home = await mc.first(d.telemetry.subscribe_home(), lambda h: True, 10.0)
+        await d.action.set_takeoff_altitude(TAKEOFF_ALT_M)
+        await d.action.arm()
+        await d.action.takeoff()
+        await mc.first(
+            d.telemetry.subscribe_flight_mode(), lambda m: m == FlightMode.HOLD, wall(120.0)
+        )
+        lat, lon, _alt, course = await mc.fix(d)
+        plan = mc.plan_ahead(lat, lon, course, 80.0, legs_m=(600.0, 600.0))
+        await d.mission.set_return_to_launch_after_mission(True)
+        await d.mission.upload_mission(plan)
+        await d.mission.start_mission()
+        await mc.first(d.telemetry.subscribe_flight_mode(), lambda m: m == FlightMode.MISSION, 10.0)
+        # Two 600 m legs at 45 m/s, then the RTL item: Return.
+        await mc.first(
+            d.telemetry.subscribe_flight_mode(),
+            lambda m: m == FlightMode.RETURN_TO_LAUNCH,
+            wall(120.0),
+        )
+        assert await d.mission.is_mission_finished()
+        # Home, AUTO.LAND's pattern onto the runway, the roll-out: as Action.land's, within
+        # about 400 s of vehicle time; then COM_DISARM_LAND.
+        await mc.first(
+            d.telemetry.subscribe_landed_state(), lambda x: x == LandedState.ON_GROUND, wall(500.0)
+        )
+        armed = await mc.first(d.telemetry.subscribe_armed(), lambda a: not a, wall(10.0))
+        assert armed is False, "still armed after landing"
+        p = await mc.first(d.telemetry.subscribe_position(), lambda p: True, 10.0)
+        n, e = geo.north_east_m(
+            home.latitude_deg, home.longitude_deg, p.latitude_deg, p.longitude_deg
+        )
+        log["stop"] = (n, e)
+        assert 0.0 <= e <= RUNWAY_LENGTH_M and abs(n) <= RUNWAY_HALF_WIDTH_M, (n, e)
+
+
+@pytest.mark.timeout(300)
+def test_mavsdk_mission_with_return_after_it_returns_and_lands_on_the_runway(ndscd_factory):
+    log = {}
+    try:
+        asyncio.run(asyncio.wait_for(mission_then_return(ndscd_factory, log), 270.0))
+    except BaseException:
+        if "daemon" in log:
+            print(log["daemon"].tail(60))
+        raise
+    n, e = log["stop"]
+    print(f"stopped {e:.0f} m past the threshold, {n:.2f} m off the centre line")
