@@ -2418,36 +2418,39 @@ mod tests {
         assert_eq!(a.mode(), FlightMode::Offboard);
     }
 
-    /// RTL_TYPE 0 returns to the closer of home and the nearest rally point; 1 to the rally
-    /// point whatever the distance.
-    /// RTL_TYPE as PX4 means it (rtl_params.c): 0 home or the rally point, 1 the rally point or
-    /// the mission landing (home when neither), 2 the mission path to the landing, 3 the
-    /// closest of all three. From (0, -2000): home 2000 m away, the landing's start (the
-    /// loiter at (-400, -1500)) 640 m, the rally point 3000 m, then 300 m.
+    /// A mission item at (north, east) [m] of the default frame (none: x = y = 0), altitude `z`
+    /// above home.
+    fn relative_item(
+        command: u16,
+        params: [f32; 4],
+        ne: Option<(f64, f64)>,
+        z: f32,
+    ) -> MissionItem {
+        use crate::vehicle::mission::item::FRAME_GLOBAL_RELATIVE_ALT;
+        use crate::vehicle::mission::ItemFields;
+        let (x, y) = ne.map_or((0, 0), |(n, e)| {
+            let (lat, lon, _) = Frame::default().geodetic(&Vector3::new(n, e, 0.0));
+            ((lat * 1e7).round() as i32, (lon * 1e7).round() as i32)
+        });
+        MissionItem::decode(ItemFields {
+            command,
+            frame: FRAME_GLOBAL_RELATIVE_ALT,
+            autocontinue: true,
+            params,
+            x,
+            y,
+            z,
+        })
+        .unwrap()
+    }
+
     /// A mission's NAV_RETURN_TO_LAUNCH item enters AUTO.RTL, as PX4's navigator issues it as
     /// the command: the item reached, the mission complete (the item is the last), said, the
     /// mode changed; RTL then flies (here home's loiter, RTL_TYPE 0 without a runway).
     #[test]
     fn a_mission_rtl_item_enters_auto_rtl() {
         use crate::vehicle::mission::item::*;
-        use crate::vehicle::mission::ItemFields;
-        let f = Frame::default();
-        let item = |command: u16, ne: Option<(f64, f64)>| {
-            let (x, y) = ne.map_or((0, 0), |(n, e)| {
-                let (lat, lon, _) = f.geodetic(&Vector3::new(n, e, 0.0));
-                ((lat * 1e7).round() as i32, (lon * 1e7).round() as i32)
-            });
-            MissionItem::decode(ItemFields {
-                command,
-                frame: FRAME_GLOBAL_RELATIVE_ALT,
-                autocontinue: true,
-                params: [0.0; 4],
-                x,
-                y,
-                z: 100.0,
-            })
-            .unwrap()
-        };
+        let item = |command: u16, ne| relative_item(command, [0.0; 4], ne, 100.0);
         let mut a = autopilot();
         let mut pv = PosVel {
             pos_ned_m: Vector3::new(0.0, -2000.0, -100.0),
@@ -2501,29 +2504,18 @@ mod tests {
         assert!(s.reference.pos_ned_m.iter().all(|x| x.is_finite()));
     }
 
+    /// RTL_TYPE 0 returns to the closer of home and the nearest rally point; 1 to the rally
+    /// point whatever the distance.
+    /// RTL_TYPE as PX4 means it (rtl_params.c): 0 home or the rally point, 1 the rally point or
+    /// the mission landing (home when neither), 2 the mission path to the landing, 3 the
+    /// closest of all three. From (0, -2000): home 2000 m away, the landing's start (the
+    /// loiter at (-400, -1500)) 640 m, the rally point 3000 m, then 300 m.
     #[test]
     fn rtl_type_picks_its_destination_as_px4_does() {
         use crate::vehicle::geofence::tests::{item as rally_item, ll};
         use crate::vehicle::geofence::CMD_RALLY_POINT;
         use crate::vehicle::mission::item::*;
-        use crate::vehicle::mission::ItemFields;
-        let f = Frame::default();
-        let item = |command: u16, params: [f32; 4], ne: Option<(f64, f64)>, z: f32| {
-            let (x, y) = ne.map_or((0, 0), |(n, e)| {
-                let (lat, lon, _) = f.geodetic(&Vector3::new(n, e, 0.0));
-                ((lat * 1e7).round() as i32, (lon * 1e7).round() as i32)
-            });
-            MissionItem::decode(ItemFields {
-                command,
-                frame: FRAME_GLOBAL_RELATIVE_ALT,
-                autocontinue: true,
-                params,
-                x,
-                y,
-                z,
-            })
-            .unwrap()
-        };
+        let item = relative_item;
         let wp = item(CMD_WAYPOINT, [0.0; 4], Some((3000.0, 0.0)), 100.0);
         let landing = vec![
             wp,

@@ -13,6 +13,7 @@ altitude is reached the loiter must do better: 5 m covers the turn onto the circ
 """
 
 import asyncio
+import contextlib
 
 import pytest
 from mavsdk.asyncio import ComponentType, Configuration, Mavsdk
@@ -34,20 +35,26 @@ def wall_for(sim_s: float) -> float:
     return sim_s / SPEED * 6.0 + 20.0
 
 
-async def runway_takeoff(ndscd_factory, log, then_land=False):
+@contextlib.asynccontextmanager
+async def airfield_drone(ndscd_factory, log, speed: float):
+    """MAVSDK on the API link of `ndscd up` on the airfield at `speed`, the vehicle healthy."""
     port = free_udp_port()
     config = Configuration.create_with_component_type(ComponentType.GROUND_STATION)
     async with Mavsdk(config) as sdk:
         await sdk.add_any_connection(f"udpin://127.0.0.1:{port}")
         daemon = ndscd_factory(
-            free_udp_port(), api_remote_port=port, speed=SPEED, scenario=AIRFIELD
+            free_udp_port(), api_remote_port=port, speed=speed, scenario=AIRFIELD
         )
         log["daemon"] = daemon
         system = await sdk.first_autopilot(timeout_s=10.0)
         assert system is not None, "MAVSDK found no autopilot within 10 s"
         d = mc.Drone(sdk, system)
         await mc.wait_healthy(d, timeout_s=15.0)
+        yield d
 
+
+async def runway_takeoff(ndscd_factory, log, then_land=False):
+    async with airfield_drone(ndscd_factory, log, SPEED) as d:
         # At boot: on the ground, disarmed.
         ls = await mc.first(d.telemetry.subscribe_landed_state(), lambda x: True, 10.0)
         assert ls == LandedState.ON_GROUND, ls
@@ -132,27 +139,28 @@ async def land_on_the_runway(d, log):
     assert abs(v.north_m_s) + abs(v.east_m_s) < 0.5, v
 
 
-@pytest.mark.timeout(240)
-def test_mavsdk_runway_takeoff_to_the_takeoff_altitude(ndscd_factory):
+def fly(flight, ndscd_factory, wall_s: float, **kw) -> dict:
+    """Runs `flight(ndscd_factory, log, **kw)` within wall_s; on a failure prints the daemon's
+    last lines. Returns the log it filled."""
     log = {}
     try:
-        asyncio.run(asyncio.wait_for(runway_takeoff(ndscd_factory, log), 200.0))
+        asyncio.run(asyncio.wait_for(flight(ndscd_factory, log, **kw), wall_s))
     except BaseException:
         if "daemon" in log:
             print(log["daemon"].tail(60))
         raise
+    return log
+
+
+@pytest.mark.timeout(240)
+def test_mavsdk_runway_takeoff_to_the_takeoff_altitude(ndscd_factory):
+    log = fly(runway_takeoff, ndscd_factory, 200.0)
     print(f"holding between {log['hold'][0]:.2f} and {log['hold'][1]:.2f} m")
 
 
 @pytest.mark.timeout(480)
 def test_mavsdk_land_after_the_runway_takeoff_lands_on_the_runway_and_disarms(ndscd_factory):
-    log = {}
-    try:
-        asyncio.run(asyncio.wait_for(runway_takeoff(ndscd_factory, log, then_land=True), 450.0))
-    except BaseException:
-        if "daemon" in log:
-            print(log["daemon"].tail(60))
-        raise
+    log = fly(runway_takeoff, ndscd_factory, 450.0, then_land=True)
     n, e = log["stop"]
     print(f"stopped {e:.0f} m past the threshold, {n:.2f} m off the centre line")
 
@@ -168,18 +176,7 @@ async def mission_then_return(ndscd_factory, log):
     def wall(sim_s: float) -> float:
         return sim_s / MISSION_SPEED * 6.0 + 20.0
 
-    port = free_udp_port()
-    config = Configuration.create_with_component_type(ComponentType.GROUND_STATION)
-    async with Mavsdk(config) as sdk:
-        await sdk.add_any_connection(f"udpin://127.0.0.1:{port}")
-        daemon = ndscd_factory(
-            free_udp_port(), api_remote_port=port, speed=MISSION_SPEED, scenario=AIRFIELD
-        )
-        log["daemon"] = daemon
-        system = await sdk.first_autopilot(timeout_s=10.0)
-        assert system is not None, "MAVSDK found no autopilot within 10 s"
-        d = mc.Drone(sdk, system)
-        await mc.wait_healthy(d, timeout_s=15.0)
+    async with airfield_drone(ndscd_factory, log, MISSION_SPEED) as d:
         home = await mc.first(d.telemetry.subscribe_home(), lambda h: True, 10.0)
         await d.action.set_takeoff_altitude(TAKEOFF_ALT_M)
         await d.action.arm()
@@ -217,12 +214,6 @@ async def mission_then_return(ndscd_factory, log):
 
 @pytest.mark.timeout(300)
 def test_mavsdk_mission_with_return_after_it_returns_and_lands_on_the_runway(ndscd_factory):
-    log = {}
-    try:
-        asyncio.run(asyncio.wait_for(mission_then_return(ndscd_factory, log), 270.0))
-    except BaseException:
-        if "daemon" in log:
-            print(log["daemon"].tail(60))
-        raise
+    log = fly(mission_then_return, ndscd_factory, 270.0)
     n, e = log["stop"]
     print(f"stopped {e:.0f} m past the threshold, {n:.2f} m off the centre line")
