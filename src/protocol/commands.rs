@@ -38,6 +38,7 @@ pub mod id {
     pub const DO_CHANGE_SPEED: u16 = C::MAV_CMD_DO_CHANGE_SPEED as u16;
     pub const DO_SET_HOME: u16 = C::MAV_CMD_DO_SET_HOME as u16;
     pub const DO_REPOSITION: u16 = C::MAV_CMD_DO_REPOSITION as u16;
+    pub const DO_ORBIT: u16 = C::MAV_CMD_DO_ORBIT as u16;
     pub const DO_SET_MISSION_CURRENT: u16 = C::MAV_CMD_DO_SET_MISSION_CURRENT as u16;
     pub const MISSION_START: u16 = C::MAV_CMD_MISSION_START as u16;
     pub const COMPONENT_ARM_DISARM: u16 = C::MAV_CMD_COMPONENT_ARM_DISARM as u16;
@@ -191,7 +192,11 @@ pub fn decode(c: &CommandIn, frame: &Frame) -> Result<Action, Rejected> {
     if let Some(f) = c.int_frame {
         let positional = matches!(
             c.command,
-            id::NAV_LOITER_UNLIM | id::NAV_TAKEOFF | id::DO_REPOSITION | id::DO_SET_HOME
+            id::NAV_LOITER_UNLIM
+                | id::NAV_TAKEOFF
+                | id::DO_REPOSITION
+                | id::DO_ORBIT
+                | id::DO_SET_HOME
         );
         if positional
             && !matches!(
@@ -254,6 +259,16 @@ pub fn decode(c: &CommandIn, frame: &Frame) -> Result<Action, Rejected> {
             center_ne_m: c.point_ne(frame),
             alt_up_m: c.alt_up_m(frame),
             radius_m: param_set(p3).filter(|r| *r > 0.0).map(|r| r as f64),
+        }),
+        // PX4's fixed-wing navigator flies DO_ORBIT as a reposition onto the circle: param1 the
+        // radius (its sign, the direction, is not taken: the loiter keeps its own, as for
+        // NAV_LOITER_UNLIM commands; 0 or unset: NAV_LOITER_RAD), params 2-4 (velocity, yaw
+        // behaviour, orbits) not used (orbits for ever), the centre and altitude as
+        // DO_REPOSITION's (unset: here).
+        id::DO_ORBIT => Action::Vehicle(V::LoiterAt {
+            center_ne_m: c.point_ne(frame),
+            alt_up_m: c.alt_up_m(frame),
+            radius_m: param_set(p1).filter(|r| *r != 0.0).map(|r| r.abs() as f64),
         }),
         id::MISSION_START => Action::Vehicle(V::MissionStart {
             first: param_set(p1).filter(|x| *x >= 0.0).map(|x| x as u16),
@@ -483,6 +498,43 @@ mod tests {
         };
         assert!((ne - Vector2::new(300.0, -200.0)).norm() < 0.02);
         assert_eq!(up, 90.0);
+    }
+
+    #[test]
+    fn orbit_is_a_loiter_at_its_centre_with_its_radius() {
+        let o = GeoOrigin::default();
+        let (lat, lon, _) = o.to_geodetic(&Vector3::new(-500.0, 250.0, 0.0));
+        let mut ci = cmd(
+            id::DO_ORBIT,
+            [-350.0, NAN, NAN, NAN],
+            (lat * 1e7).round(),
+            (lon * 1e7).round(),
+            120.0,
+        );
+        ci.int_frame = Some(FRAME_GLOBAL_RELATIVE_ALT_INT);
+        let Ok(Action::Vehicle(VehicleCommand::LoiterAt {
+            center_ne_m: Some(ne),
+            alt_up_m: Some(up),
+            radius_m: Some(r),
+        })) = decode(&ci, &Frame::at(o))
+        else {
+            panic!()
+        };
+        assert!((ne - Vector2::new(-500.0, 250.0)).norm() < 0.02, "{ne}");
+        assert_eq!((up, r), (120.0, 350.0));
+        // No centre, altitude or radius: here, at this altitude, NAV_LOITER_RAD.
+        let here = cmd(id::DO_ORBIT, [NAN; 4], f64::NAN, f64::NAN, NAN);
+        assert_eq!(
+            decode(&here, &Frame::at(o)),
+            Ok(Action::Vehicle(VehicleCommand::LoiterAt {
+                center_ne_m: None,
+                alt_up_m: None,
+                radius_m: None
+            }))
+        );
+        // A local frame is refused, as for the other positional commands.
+        ci.int_frame = Some(1); // MAV_FRAME_LOCAL_NED
+        assert!(decode(&ci, &Frame::at(o)).is_err());
     }
 
     #[test]
