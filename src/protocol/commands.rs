@@ -39,6 +39,7 @@ pub mod id {
     pub const DO_SET_HOME: u16 = C::MAV_CMD_DO_SET_HOME as u16;
     pub const DO_REPOSITION: u16 = C::MAV_CMD_DO_REPOSITION as u16;
     pub const DO_ORBIT: u16 = C::MAV_CMD_DO_ORBIT as u16;
+    pub const DO_CHANGE_ALTITUDE: u16 = C::MAV_CMD_DO_CHANGE_ALTITUDE as u16;
     pub const DO_SET_MISSION_CURRENT: u16 = C::MAV_CMD_DO_SET_MISSION_CURRENT as u16;
     pub const MISSION_START: u16 = C::MAV_CMD_MISSION_START as u16;
     pub const COMPONENT_ARM_DISARM: u16 = C::MAV_CMD_COMPONENT_ARM_DISARM as u16;
@@ -270,6 +271,27 @@ pub fn decode(c: &CommandIn, frame: &Frame) -> Result<Action, Rejected> {
             alt_up_m: c.alt_up_m(frame),
             radius_m: param_set(p1).filter(|r| *r != 0.0).map(|r| r.abs() as f64),
         }),
+        // PX4's navigator: a loiter here at the new altitude (its commander enters AUTO.LOITER
+        // for it). param1 the altitude, param2 its frame: GLOBAL_RELATIVE_ALT(_INT) above home,
+        // anything else above mean sea level.
+        id::DO_CHANGE_ALTITUDE => {
+            let z = param_set(p1)
+                .ok_or_else(|| Rejected::denied("Change altitude: no altitude given"))?
+                as f64;
+            let relative = matches!(
+                p2 as u8,
+                FRAME_GLOBAL_RELATIVE_ALT | FRAME_GLOBAL_RELATIVE_ALT_INT
+            ) && p2.fract() == 0.0;
+            Action::Vehicle(V::LoiterAt {
+                center_ne_m: None,
+                alt_up_m: Some(if relative {
+                    frame.up_of_rel(z)
+                } else {
+                    frame.up_of_msl(z)
+                }),
+                radius_m: None,
+            })
+        }
         id::MISSION_START => Action::Vehicle(V::MissionStart {
             first: param_set(p1).filter(|x| *x >= 0.0).map(|x| x as u16),
         }),
@@ -535,6 +557,41 @@ mod tests {
         // A local frame is refused, as for the other positional commands.
         ci.int_frame = Some(1); // MAV_FRAME_LOCAL_NED
         assert!(decode(&ci, &Frame::at(o)).is_err());
+    }
+
+    #[test]
+    fn change_altitude_loiters_here_at_the_altitude_in_its_frame() {
+        let o = GeoOrigin::default();
+        let f = Frame {
+            origin: o,
+            home_ned_m: Vector3::new(0.0, 0.0, -10.0),
+        };
+        let at = |alt: f32, frame: f32| {
+            decode(
+                &cmd(
+                    id::DO_CHANGE_ALTITUDE,
+                    [alt, frame, 0.0, 0.0],
+                    0.0,
+                    0.0,
+                    0.0,
+                ),
+                &f,
+            )
+        };
+        let loiter = |up: f64| {
+            Ok(Action::Vehicle(VehicleCommand::LoiterAt {
+                center_ne_m: None,
+                alt_up_m: Some(up),
+                radius_m: None,
+            }))
+        };
+        // Above home (10 m up), and above mean sea level.
+        assert_eq!(at(150.0, FRAME_GLOBAL_RELATIVE_ALT as f32), loiter(160.0));
+        assert_eq!(
+            at(o.alt_m as f32 + 150.0, FRAME_GLOBAL as f32),
+            loiter(150.0)
+        );
+        assert!(at(NAN, FRAME_GLOBAL as f32).is_err());
     }
 
     #[test]
