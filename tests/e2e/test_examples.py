@@ -1,6 +1,6 @@
 """The example scripts of tools/examples run as a user runs them, as programs against `ndscd up`:
 params_pymavlink.py reads and sets a parameter (and reports a refused one), mission_pymavlink.py
-flies a mission and downloads it, on one vehicle and on one vehicle of a fleet (`--sysid`), and
+flies a mission, downloads it, saves it to a QGC WPL file and uploads that, on one vehicle and on one vehicle of a fleet (`--sysid`), and
 mission_mavsdk.py flies its mission over the API link and returns home.
 """
 
@@ -31,7 +31,7 @@ def _ok(p: subprocess.CompletedProcess) -> str:
     return p.stdout
 
 
-def test_pymavlink_examples_read_set_fly_and_download(ndscd_factory):
+def test_pymavlink_examples_read_set_fly_and_download(ndscd_factory, tmp_path):
     port = free_udp_port()
     d = ndscd_factory(port, speed=SPEED)
     url = ("--url", f"udpin:127.0.0.1:{port}")
@@ -47,6 +47,14 @@ def test_pymavlink_examples_read_set_fly_and_download(ndscd_factory):
     assert "AUTO.MISSION" in out and "mission complete" in out, out
     out = _ok(_run("mission_pymavlink.py", *url, "download"))
     assert "4 items" in out, out
+    # Saved in QGroundControl's layout (the vehicle's home on the first line, seq 0) and sent
+    # back whole: the home line is not uploaded as an item.
+    saved = tmp_path / "m.waypoints"
+    _ok(_run("mission_pymavlink.py", *url, "download", "--file", str(saved)))
+    first = saved.read_text().splitlines()[1].split("\t")
+    assert first[0] == "0" and abs(float(first[8]) - 47.397742) < 1e-6, first
+    out = _ok(_run("mission_pymavlink.py", *url, "upload", "--file", str(saved)))
+    assert "uploaded 4 items" in out, out
     assert d.alive(), d.tail()
 
 

@@ -11,7 +11,9 @@
 Listens on udpin:0.0.0.0:14550 (where ndscd and PX4 SITL send GCS telemetry) unless --url says
 otherwise, and talks to the first autopilot it hears unless --sysid says which (a fleet,
 `ndscd up --vehicles N`, has systems 1..N there; vehicle i's API link is 14540 + i - 1).
-QGC WPL 110 files are read and written by pymavlink.mavwp (ndsc_tools.wpl).
+QGC WPL 110 files are read and written by pymavlink.mavwp (ndsc_tools.wpl), in QGroundControl's
+layout: the home position on the first line (seq 0), skipped on reading as `ndscd --mission`
+skips it; `download --file` writes the vehicle's home there.
 Without --file the mission is generated ahead of the aircraft: legs of --legs metres,
 each turned --turn degrees right of the last, at --alt metres above home, with a DO_CHANGE_SPEED
 to --speed after the first waypoint.
@@ -170,7 +172,10 @@ def main(argv=None) -> int:
         for k, it in enumerate(items):
             print(describe(k, it))
         if args.file:
-            wpl.save(args.file, items)
+            # QGroundControl's layout: the vehicle's home on the first line (seq 0).
+            h = v.home()
+            home = None if h is None else (h.latitude / 1e7, h.longitude / 1e7, h.altitude / 1e3)
+            wpl.save(args.file, items, home)
             print(f"saved to {args.file}")
         return 0
 
@@ -191,9 +196,12 @@ def main(argv=None) -> int:
         for _, text in v.statustexts[-3:]:
             print(f"vehicle: {text}")
         return 3
+    n_texts = len(v.statustexts)
     v.m.set_mode("MISSION")  # DO_SET_MODE(base flags, 4, 4)
     if v.wait_mode("MISSION", 3.0) is None:
         print(f"mode did not change to MISSION (still {v.mode()})")
+        for _, text in v.statustexts[n_texts:]:
+            print(f"vehicle: {text}")
         return 3
     print("AUTO.MISSION")
     if not watch_mission(v, items, args.budget):

@@ -6,9 +6,18 @@ and y in degrees (MISSION_ITEM's float form, written with six decimals, about 0.
 become `mav.Item`s (x, y in degrees * 1e7, as MISSION_ITEM_INT carries them) and back. The
 file keeps the float frames, as QGroundControl and MAVProxy write it: an item in an `_INT`
 frame is saved in its float counterpart (GLOBAL_RELATIVE_ALT_INT as GLOBAL_RELATIVE_ALT, ...).
+
+The home line: QGroundControl and Mission Planner write the home position as the first line,
+seq 0, and number the mission from 1 (DO_JUMP targets too). `load` skips such a line and moves
+the jump targets down by one, exactly as `ndscd up --mission` / `batch --mission` read the file;
+a file whose first line has seq 1 (no home line) keeps every item. `save` writes that layout: a
+home line when the home position is given, else the items from seq 1 and no home line, so both
+readers get the mission back whole.
 """
 
 from __future__ import annotations
+
+import math
 
 from pymavlink import mavwp
 
@@ -41,36 +50,88 @@ def items_from_loader(wp: mavwp.MAVWPLoader) -> list[Item]:
     return out
 
 
+def first_seq(path: str) -> int | None:
+    """The seq column of the file's first item line (None: no item line, or not a number)."""
+    with open(path) as f:
+        lines = f.read().splitlines()[1:]
+    for line in lines:
+        cols = line.split()
+        if cols and not cols[0].startswith("#"):
+            try:
+                return int(cols[0])
+            except ValueError:
+                return None
+    return None
+
+
+def _jumps_moved(items: list[Item], by: int) -> list[Item]:
+    """`items` with every whole DO_JUMP target moved by `by`."""
+    out = []
+    for it in items:
+        t = it.params[0]
+        if it.command == mavlink.MAV_CMD_DO_JUMP and math.isfinite(t) and t == int(t):
+            it = Item(
+                it.command, it.frame, (t + by, *it.params[1:]), it.x, it.y, it.z, it.autocontinue
+            )
+        out.append(it)
+    return out
+
+
 def load(path: str) -> list[Item]:
-    """The items of a QGC WPL file (mavwp raises MAVWPError for another format or a bad line)."""
+    """The mission of a QGC WPL file, its home line skipped (module doc); mavwp raises
+    MAVWPError for another format or a bad line, ValueError here for a DO_JUMP to the home
+    line."""
     wp = mavwp.MAVWPLoader()
     wp.load(path)
-    return items_from_loader(wp)
+    items = items_from_loader(wp)
+    if not items or first_seq(path) != 0:
+        return items
+    items = items[1:]
+    if any(it.command == mavlink.MAV_CMD_DO_JUMP and it.params[0] < 1 for it in items):
+        raise ValueError(f"{path}: DO_JUMP to the home line (item 0)")
+    return _jumps_moved(items, -1)
 
 
-def loader_from_items(items: list[Item]) -> mavwp.MAVWPLoader:
-    """A mavwp loader holding `items` as MISSION_ITEMs (seq 0.., none current, float frames)."""
+def _mission_item(seq: int, it: Item) -> mavlink.MAVLink_mission_item_message:
+    return mavlink.MAVLink_mission_item_message(
+        0,
+        0,
+        seq,
+        FLOAT_FRAME.get(it.frame, it.frame),
+        it.command,
+        0,
+        it.autocontinue,
+        *it.params,
+        it.x / 1e7,
+        it.y / 1e7,
+        it.z,
+        mavlink.MAV_MISSION_TYPE_MISSION,
+    )
+
+
+def loader_from_items(
+    items: list[Item], home: tuple[float, float, float] | None = None
+) -> mavwp.MAVWPLoader:
+    """A mavwp loader holding `items` as MISSION_ITEMs numbered from 1 (none current, float
+    frames), after a home line at seq 0 (lat, lon [deg], altitude AMSL [m]) when `home` is
+    given, its DO_JUMP targets then counting home as 0."""
     wp = mavwp.MAVWPLoader()
-    for seq, it in enumerate(items):
-        wp.add(
-            mavlink.MAVLink_mission_item_message(
-                0,
-                0,
-                seq,
-                FLOAT_FRAME.get(it.frame, it.frame),
-                it.command,
-                0,
-                it.autocontinue,
-                *it.params,
-                it.x / 1e7,
-                it.y / 1e7,
-                it.z,
-                mavlink.MAV_MISSION_TYPE_MISSION,
-            )
-        )
+    if home is not None:
+        lat, lon, alt = home
+        h = Item(mavlink.MAV_CMD_NAV_WAYPOINT, mavlink.MAV_FRAME_GLOBAL, x=0, y=0, z=alt)
+        w = _mission_item(0, h)
+        w.x, w.y, w.current = lat, lon, 1
+        wp.add(w)
+        items = _jumps_moved(items, +1)
+    for it in items:
+        wp.add(_mission_item(0, it))
+    if home is None:
+        for w in wp.wpoints:
+            w.seq += 1
     return wp
 
 
-def save(path: str, items: list[Item]) -> None:
-    """Writes `items` as a QGC WPL 110 file."""
-    loader_from_items(items).save(path)
+def save(path: str, items: list[Item], home: tuple[float, float, float] | None = None) -> None:
+    """Writes `items` as a QGC WPL 110 file, with a home line when `home` (lat, lon [deg],
+    altitude AMSL [m]) is given (module doc)."""
+    loader_from_items(items, home).save(path)
