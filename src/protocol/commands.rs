@@ -464,6 +464,18 @@ mod tests {
         );
     }
 
+    /// The LoiterAt `c` decodes to: (centre, altitude up, radius).
+    fn loiter_at(c: &CommandIn, f: &Frame) -> (Option<Vector2<f64>>, Option<f64>, Option<f64>) {
+        match decode(c, f) {
+            Ok(Action::Vehicle(VehicleCommand::LoiterAt {
+                center_ne_m,
+                alt_up_m,
+                radius_m,
+            })) => (center_ne_m, alt_up_m, radius_m),
+            other => panic!("{other:?}"),
+        }
+    }
+
     #[test]
     fn reposition_reads_degrees_and_amsl_and_nan_means_here() {
         let o = GeoOrigin::default();
@@ -486,14 +498,7 @@ mod tests {
         assert!((ne - Vector2::new(300.0, -200.0)).norm() < 0.01, "{ne}");
         assert!((up - 150.0).abs() < 1e-3 && r == 400.0);
         let here = cmd(id::DO_REPOSITION, [NAN; 4], f64::NAN, f64::NAN, NAN);
-        assert_eq!(
-            decode(&here, &Frame::at(o)),
-            Ok(Action::Vehicle(VehicleCommand::LoiterAt {
-                center_ne_m: None,
-                alt_up_m: None,
-                radius_m: None
-            }))
-        );
+        assert_eq!(loiter_at(&here, &Frame::at(o)), (None, None, None));
         // COMMAND_INT, relative altitude.
         let mut ci = cmd(
             id::DO_REPOSITION,
@@ -534,26 +539,14 @@ mod tests {
             120.0,
         );
         ci.int_frame = Some(FRAME_GLOBAL_RELATIVE_ALT_INT);
-        let Ok(Action::Vehicle(VehicleCommand::LoiterAt {
-            center_ne_m: Some(ne),
-            alt_up_m: Some(up),
-            radius_m: Some(r),
-        })) = decode(&ci, &Frame::at(o))
-        else {
-            panic!()
+        let (Some(ne), up, r) = loiter_at(&ci, &Frame::at(o)) else {
+            panic!("no centre")
         };
         assert!((ne - Vector2::new(-500.0, 250.0)).norm() < 0.02, "{ne}");
-        assert_eq!((up, r), (120.0, 350.0));
+        assert_eq!((up, r), (Some(120.0), Some(350.0)));
         // No centre, altitude or radius: here, at this altitude, NAV_LOITER_RAD.
         let here = cmd(id::DO_ORBIT, [NAN; 4], f64::NAN, f64::NAN, NAN);
-        assert_eq!(
-            decode(&here, &Frame::at(o)),
-            Ok(Action::Vehicle(VehicleCommand::LoiterAt {
-                center_ne_m: None,
-                alt_up_m: None,
-                radius_m: None
-            }))
-        );
+        assert_eq!(loiter_at(&here, &Frame::at(o)), (None, None, None));
         // A local frame is refused, as for the other positional commands.
         ci.int_frame = Some(1); // MAV_FRAME_LOCAL_NED
         assert!(decode(&ci, &Frame::at(o)).is_err());
