@@ -17,6 +17,7 @@ readers get the mission back whole.
 
 from __future__ import annotations
 
+import dataclasses
 import math
 
 from pymavlink import mavwp
@@ -70,9 +71,7 @@ def _jumps_moved(items: list[Item], by: int) -> list[Item]:
     for it in items:
         t = it.params[0]
         if it.command == mavlink.MAV_CMD_DO_JUMP and math.isfinite(t) and t == int(t):
-            it = Item(
-                it.command, it.frame, (t + by, *it.params[1:]), it.x, it.y, it.z, it.autocontinue
-            )
+            it = dataclasses.replace(it, params=(t + by, *it.params[1:]))
         out.append(it)
     return out
 
@@ -92,14 +91,15 @@ def load(path: str) -> list[Item]:
     return _jumps_moved(items, -1)
 
 
-def _mission_item(seq: int, it: Item) -> mavlink.MAVLink_mission_item_message:
+def _mission_item(it: Item, current: int = 0) -> mavlink.MAVLink_mission_item_message:
+    """`it` as a MISSION_ITEM (float frame, degrees); its seq is the loader's to set."""
     return mavlink.MAVLink_mission_item_message(
         0,
         0,
-        seq,
+        0,
         FLOAT_FRAME.get(it.frame, it.frame),
         it.command,
-        0,
+        current,
         it.autocontinue,
         *it.params,
         it.x / 1e7,
@@ -118,13 +118,17 @@ def loader_from_items(
     wp = mavwp.MAVWPLoader()
     if home is not None:
         lat, lon, alt = home
-        h = Item(mavlink.MAV_CMD_NAV_WAYPOINT, mavlink.MAV_FRAME_GLOBAL, x=0, y=0, z=alt)
-        w = _mission_item(0, h)
-        w.x, w.y, w.current = lat, lon, 1
-        wp.add(w)
+        h = Item(
+            mavlink.MAV_CMD_NAV_WAYPOINT,
+            mavlink.MAV_FRAME_GLOBAL,
+            x=round(lat * 1e7),
+            y=round(lon * 1e7),
+            z=alt,
+        )
+        wp.add(_mission_item(h, current=1))
         items = _jumps_moved(items, +1)
     for it in items:
-        wp.add(_mission_item(0, it))
+        wp.add(_mission_item(it))
     if home is None:
         for w in wp.wpoints:
             w.seq += 1
